@@ -1,0 +1,223 @@
+"""``zenav bench``: measurements on the real code paths, written to docs/benchmarks.md.
+
+Each benchmark returns a JSON-able dict and a markdown section; sections are replaced in place
+in docs/benchmarks.md between ``<!-- bench:NAME -->`` markers, so benchmarks run separately
+keep each other's results. Every figure is reported with min / median / p99 where it is a
+distribution, with the machine, the date and the commit.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import platform
+import re
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zenav.config import ROOT, load
+from dataclasses import dataclass
+
+BENCH_MD = ROOT / "docs" / "benchmarks.md"
+
+
+@dataclass(frozen=True)
+class SimBenchConfig:
+    """scenario: world to measure; scans: timed scans per backend; warmup: untimed calls;
+    single_steps: timed single-env steps; batch_envs: envs of the batched backend;
+    batch_steps: timed batched steps; seed."""
+
+    scenario: str = "restaurant"
+    scans: int = 200
+    warmup: int = 20
+    single_steps: int = 500
+    batch_envs: int = 64
+    batch_steps: int = 100
+    seed: int = 0
+
+
+def machine() -> dict[str, Any]:
+    """Where and when a benchmark ran."""
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+    except Exception:
+        commit = ""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "date": dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "commit": commit or "uncommitted",
+    }
+
+
+def stats(samples_ms: list[float] | np.ndarray) -> dict[str, float]:
+    a = np.asarray(samples_ms, dtype=np.float64)
+    return {
+        "min": float(a.min()),
+        "median": float(np.median(a)),
+        "p99": float(np.percentile(a, 99)),
+        "mean": float(a.mean()),
+        "n": int(a.size),
+    }
+
+
+def timed(fn: Callable[[], Any], n: int, warmup: int) -> list[float]:
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(n):
+        t = time.perf_counter()
+        fn()
+        out.append((time.perf_counter() - t) * 1e3)
+    return out
+
+
+def bench_sim(cfg: SimBenchConfig | None = None) -> tuple[dict[str, Any], str]:
+    """Per-scan cost of both backends and single/batched env-steps/s on one scenario."""
+    import numba
+
+    from zenav.sim.batch import BatchWorld
+    from zenav.sim.world import load_sim_config, make_world
+    from zenav.worlds.scenario import load_scenario
+
+    cfg = cfg or load(SimBenchConfig, ROOT / "config/bench/sim.yaml")
+    sc = load_scenario(cfg.scenario)
+    scfg = load_sim_config()
+    worlds = {b: make_world(b, sc, scfg) for b in ("pybullet", "fast")}
+    rng = np.random.default_rng(cfg.seed)
+    for w in worlds.values():
+        w.reset(cfg.seed)
+    # the same poses for both backends: a random walk of the robot through the scene
+    res: dict[str, Any] = {
+        "scenario": cfg.scenario,
+        "pedestrians": sc.pedestrians.count,
+        "segments": int(len(sc.geometry().segments)),
+        "beams": worlds["fast"].robot.lidar_beams,
+    }
+    scan_ms = {}
+    scan_stats = {}
+    for name, w in worlds.items():
+        w.reset(cfg.seed)
+        samples = timed(w.scan, cfg.scans, cfg.warmup)
+        scan_stats[name] = stats(samples)
+        scan_ms[name] = scan_stats[name]["median"]
+    res["scan_ms"] = scan_ms
+    res["scan_ms_stats"] = scan_stats
+    res["scan_ratio"] = scan_ms["pybullet"] / scan_ms["fast"]
+    cmds = rng.uniform([0.0, -1.0], [0.8, 1.0], size=(cfg.single_steps, 2))
+    single = {}
+    for name, w in worlds.items():
+        w.reset(cfg.seed)
+        n = cfg.single_steps if name == "fast" else max(cfg.single_steps // 5, 10)
+        t = time.perf_counter()
+        for k in range(n):
+            w.step(*cmds[k])
+            w.scan()
+        single[name] = n / (time.perf_counter() - t)
+    b = BatchWorld(cfg.batch_envs, scfg)
+    for e in range(cfg.batch_envs):
+        b.set_scenario(e, sc)
+        b.reset(e, cfg.seed + e)
+    bc = rng.uniform([0.0, -1.0], [0.8, 1.0], size=(cfg.batch_envs, 2))
+    for _ in range(5):
+        b.step(bc)
+        b.scans()
+    t = time.perf_counter()
+    for _ in range(cfg.batch_steps):
+        b.step(bc)
+        b.scans()
+    batched = cfg.batch_envs * cfg.batch_steps / (time.perf_counter() - t)
+    res["steps_per_s"] = {
+        "single": single["fast"],
+        "single_pybullet": single["pybullet"],
+        "batched": batched,
+    }
+    res["batch_envs"] = cfg.batch_envs
+    res["numba_threads"] = numba.get_num_threads()
+    for w in worlds.values():
+        w.close()
+    s = scan_stats
+    md = "\n".join(
+        [
+            f"Scenario `{cfg.scenario}`: {res['segments']} wall/furniture segments, {len(sc.cylinders)} cylinders, "
+            f"{res['pedestrians']} pedestrians, {res['beams']} beams. Command: `zenav bench sim`.",
+            "",
+            "| measure | PyBullet `rayTestBatch` | fast (numba) | ratio |",
+            "|---|---|---|---|",
+            f"| ms per scan, min / median / p99 | {s['pybullet']['min']:.3f} / {s['pybullet']['median']:.3f} / {s['pybullet']['p99']:.3f} "
+            f"| {s['fast']['min']:.4f} / {s['fast']['median']:.4f} / {s['fast']['p99']:.4f} | **{res['scan_ratio']:.0f}x** (target >= 20x) |",
+            f"| single-env steps/s (step + scan) | {single['pybullet']:.0f} | {single['fast']:.0f} | {single['fast'] / single['pybullet']:.0f}x |",
+            f"| batched env-steps/s ({cfg.batch_envs} envs, {res['numba_threads']} threads, pedestrians + lidar) | - | **{batched:.0f}** (target >= 10000) | |",
+        ]
+    )
+    return res, md
+
+
+def write_section(
+    name: str, title: str, body: str, info: dict[str, Any], path: Path = BENCH_MD
+) -> None:
+    """Replace (or append) the section ``name`` of docs/benchmarks.md."""
+    head = "# Benchmarks\n\nWritten by `zenav bench`; each section keeps the machine, date and commit it ran on.\n"
+    text = path.read_text() if path.exists() else head
+    where = f"Machine: {info['cpu']}, {info['cores']} cores, Python {info['python']}; {info['date']}; commit {info['commit']}."
+    block = f"<!-- bench:{name} -->\n## {title}\n\n{where}\n\n{body}\n<!-- /bench:{name} -->"
+    pat = re.compile(rf"<!-- bench:{name} -->.*?<!-- /bench:{name} -->", re.S)
+    text = (
+        pat.sub(lambda _m: block, text)
+        if pat.search(text)
+        else text.rstrip() + "\n\n" + block + "\n"
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+BENCHES: dict[str, tuple[str, Callable[[], tuple[dict[str, Any], str]]]] = {
+    "sim": ("Simulators", bench_sim),
+}
+
+
+def run(which: str, json_out: str | None, write_md: bool = True) -> dict[str, Any]:
+    names = list(BENCHES) if which == "all" else [which]
+    info = machine()
+    out: dict[str, Any] = {"machine": info}
+    for n in names:
+        title, fn = BENCHES[n]
+        res, md = fn()
+        out.update(res if len(names) == 1 else {n: res})
+        if len(names) > 1:
+            out.update(
+                {
+                    k: v
+                    for k, v in res.items()
+                    if k in ("scan_ms", "steps_per_s", "latency_ms", "rss_mb")
+                }
+            )
+        if write_md:
+            write_section(n, title, md, info)
+    if json_out:
+        Path(json_out).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_out).write_text(json.dumps(out, indent=2))
+    return out

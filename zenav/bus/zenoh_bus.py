@@ -1,0 +1,153 @@
+"""The real bus: an Eclipse Zenoh session.
+
+Never fork after opening (start children with ``subprocess``); close the session (``with`` or
+:meth:`ZenohBus.close`) so callback subscribers do not hang interpreter exit.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from zenav.bus.base import AliveCallback, Bus, Query, QueryCallback, SampleCallback
+from zenav.config import project_path
+from zenav.errors import ConfigError
+
+#: Default Zenoh config: local peer, multicast scouting off, ephemeral loopback listener.
+DEFAULT_ZENOH_CONFIG = "config/zenoh/local.json5"
+
+
+def zenoh_config(
+    path: str | Path | None = None,
+    *,
+    connect: list[str] | None = None,
+    listen: list[str] | None = None,
+    mode: str | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> zenoh.Config:
+    """Build a Zenoh config from a json5 file plus command-line overrides.
+
+    ``connect`` / ``listen`` replace the file's endpoint lists when given; ``overrides`` maps
+    Zenoh config paths (``"scouting/multicast/enabled"``) to values.
+    """
+    p = project_path(path or DEFAULT_ZENOH_CONFIG)
+    try:
+        conf = zenoh.Config.from_file(str(p))
+    except Exception as e:
+        raise ConfigError(str(path or p), "", f"not a valid Zenoh config: {e}") from e
+    items: dict[str, Any] = dict(overrides or {})
+    if mode is not None:
+        items["mode"] = mode
+    if connect is not None:
+        items["connect/endpoints"] = list(connect)
+    if listen is not None:
+        items["listen/endpoints"] = list(listen)
+    for k, v in items.items():
+        try:
+            conf.insert_json5(k, json.dumps(v))
+        except Exception as e:
+            raise ConfigError(str(path or p), k, f"rejected by Zenoh: {e}") from e
+    return conf
+
+
+class _ZQuery(Query):
+    def __init__(self, q: zenoh.Query) -> None:
+        self._q: zenoh.Query | None = q
+        self.key = str(q.key_expr)
+        self.payload = q.payload.to_bytes() if q.payload is not None else b""
+
+    def reply(self, key: str, payload: bytes) -> None:
+        if self._q is not None:
+            self._q.reply(key, payload)
+
+    def finish(self) -> None:
+        if self._q is not None:
+            self._q.drop()
+            self._q = None
+
+
+class _Undeclarer:
+    def __init__(self, obj: Any) -> None:
+        self._obj = obj
+
+    def undeclare(self) -> None:
+        if self._obj is not None:
+            try:
+                self._obj.undeclare()
+            except Exception:  # already gone with the session
+                pass
+            self._obj = None
+
+
+class ZenohBus(Bus):
+    """A :class:`Bus` over one Zenoh session."""
+
+    def __init__(self, config: zenoh.Config) -> None:
+        self.session = zenoh.open(config)
+        self._pubs: dict[str, zenoh.Publisher] = {}
+        self._lock = threading.Lock()
+        self._decls: list[_Undeclarer] = []
+        self._closed = False
+
+    def _keep(self, obj: Any) -> _Undeclarer:
+        u = _Undeclarer(obj)
+        self._decls.append(u)
+        return u
+
+    def put(self, key: str, payload: bytes) -> None:
+        with self._lock:
+            pub = self._pubs.get(key)
+            if pub is None:
+                pub = self._pubs[key] = self.session.declare_publisher(key)
+        pub.put(payload)
+
+    def subscribe(self, key: str, callback: SampleCallback) -> _Undeclarer:
+        def on_sample(s: zenoh.Sample) -> None:
+            callback(str(s.key_expr), s.payload.to_bytes())
+
+        return self._keep(self.session.declare_subscriber(key, on_sample))
+
+    def queryable(self, key: str, callback: QueryCallback) -> _Undeclarer:
+        return self._keep(self.session.declare_queryable(key, lambda q: callback(_ZQuery(q))))
+
+    def query(self, key: str, payload: bytes, timeout: float) -> list[tuple[str, bytes]]:
+        out = []
+        for r in self.session.get(key, payload=payload, timeout=timeout):
+            if r.ok is not None:
+                out.append((str(r.ok.key_expr), r.ok.payload.to_bytes()))
+        return out
+
+    def token(self, key: str) -> _Undeclarer:
+        return self._keep(self.session.liveliness().declare_token(key))
+
+    def alive(self, pattern: str, timeout: float = 1.0) -> list[str]:
+        keys = set()
+        for r in self.session.liveliness().get(pattern, timeout=timeout):
+            if r.ok is not None:
+                keys.add(str(r.ok.key_expr))
+        return sorted(keys)
+
+    def watch_alive(self, pattern: str, callback: AliveCallback) -> _Undeclarer:
+        def on_sample(s: zenoh.Sample) -> None:
+            callback(str(s.key_expr), s.kind == zenoh.SampleKind.PUT)
+
+        sub = self.session.liveliness().declare_subscriber(pattern, on_sample, history=True)
+        return self._keep(sub)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for d in reversed(self._decls):
+            d.undeclare()
+        for p in self._pubs.values():
+            try:
+                p.undeclare()
+            except Exception:
+                pass
+        self._pubs.clear()
+        self.session.close()

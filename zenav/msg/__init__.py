@@ -1,0 +1,51 @@
+"""Typed bus messages and their msgpack codec. See :mod:`zenav.msg.types` for the payloads."""
+
+from zenav.errors import DecodeError
+from zenav.msg.codec import SCHEMA_VERSION, Message, decode, encode, message_types
+from zenav.msg.types import (
+    Clock,
+    Congestion,
+    EpisodeReply,
+    EpisodeRequest,
+    Goal,
+    LoMap,
+    NavStatus,
+    Obstacles,
+    OracleReply,
+    OracleRequest,
+    Odom,
+    SafetyEvent,
+    SafeTwist,
+    Scan,
+    ServiceStatus,
+    SimTruth,
+    Subgoal,
+    Twist,
+)
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "Clock",
+    "Congestion",
+    "DecodeError",
+    "EpisodeReply",
+    "EpisodeRequest",
+    "Goal",
+    "LoMap",
+    "Message",
+    "NavStatus",
+    "Obstacles",
+    "Odom",
+    "OracleReply",
+    "OracleRequest",
+    "SafeTwist",
+    "SafetyEvent",
+    "Scan",
+    "ServiceStatus",
+    "SimTruth",
+    "Subgoal",
+    "Twist",
+    "decode",
+    "encode",
+    "message_types",
+]

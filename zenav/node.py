@@ -1,0 +1,433 @@
+"""Service runtime: a thin shell that connects a pure core to the bus.
+
+A service subclasses :class:`Service`, names its config dataclass, declares its ports from that
+config, and implements one handler per input. The runtime:
+
+- loads and validates the config from YAML and logs the effective values;
+- opens the bus (Zenoh from ``config/zenoh/*.json5`` plus command-line overrides);
+- subscribes its inputs; bus callbacks only enqueue, the service's own loop decodes and calls
+  the handlers (one thread, no locks in service code);
+- counts and drops payloads that do not decode (logged once per key and field), keeps running;
+- declares the liveliness token ``zenav/{ns}/alive/{service}`` once set up;
+- publishes :class:`~zenav.msg.ServiceStatus` periodically on ``zenav/{ns}/status/{service}``;
+- stops cleanly on SIGINT / SIGTERM (closes the session, exit code 0).
+
+Minimal example (the shape of every service in ``services/``)::
+
+    @dataclass(frozen=True)
+    class EchoConfig:
+        input: str = "scan"
+
+    class Echo(Service[EchoConfig]):
+        name = "echo"
+        config_type = EchoConfig
+
+        @classmethod
+        def ports(cls, cfg):
+            return [In(cfg.input, Scan, "on_scan")], [Out("echo", Scan)]
+
+        def on_scan(self, scan: Scan) -> None:
+            self.publish("echo", scan)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import heapq
+import json
+import logging
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Generic, TypeVar
+
+from zenav import keys
+from zenav.bus.base import Bus, Query
+from zenav.config import load, project_path, to_dict
+from zenav.errors import ConfigError, DecodeError, ZenavError
+from zenav.msg import Message, ServiceStatus, decode, encode
+
+C = TypeVar("C")
+
+#: How often a service publishes its status [s] (wall clock: this is health, not control).
+STATUS_PERIOD_S = 1.0
+
+
+@dataclass(frozen=True)
+class In:
+    """An input port: a topic (relative to the namespace), its message type and handler name.
+
+    ``query=True`` declares a queryable instead: the handler returns the reply message.
+    ``keep_last=True`` keeps only the newest unprocessed sample (sensor streams in real time).
+    ``absolute=True`` means ``topic`` is a full key expression (e.g. the oracle's).
+    ``external=False`` marks an input a graph must feed from one of its own nodes.
+    """
+
+    topic: str
+    msg: type[Message]
+    handler: str
+    query: bool = False
+    keep_last: bool = False
+    absolute: bool = False
+
+
+@dataclass(frozen=True)
+class Out:
+    """An output port: a topic and its message type (``absolute`` as for :class:`In`)."""
+
+    topic: str
+    msg: type[Message]
+    absolute: bool = False
+
+
+@dataclass
+class Counters:
+    """Health counters of a service since start."""
+
+    received: int = 0
+    published: int = 0
+    dropped: int = 0
+    errors: int = 0
+    last_error: str = ""
+
+
+class Service(Generic[C]):
+    """Base of every zenav service. See the module docstring."""
+
+    name: ClassVar[str] = ""
+    config_type: ClassVar[type]
+
+    def __init__(
+        self, config: C, bus: Bus, ns: str = keys.DEFAULT_NS, instance: str | None = None
+    ) -> None:
+        self.instance = instance or self.name
+        self.cfg = config
+        self.bus = bus
+        self.ns = keys.check_ns(ns)
+        self.log = logging.getLogger(f"zenav.{self.name}")
+        self.counters = Counters()
+        self._events: queue.SimpleQueue[tuple[int, Any]] = queue.SimpleQueue()
+        self._latest: dict[int, Any] = {}
+        self._latest_lock = threading.Lock()
+        self._stop = threading.Event()
+        self._timers: list[tuple[float, int, float, Callable[[], None]]] = []
+        self._timer_id = 0
+        self._seen_errors: set[tuple[str, str]] = set()
+        self._t0 = time.monotonic()
+        self._handles: list[Any] = []
+        ins, outs = self.ports(config)
+        self._inputs = list(ins)
+        self._outputs = {o.topic: o for o in outs}
+        self._out_keys = {o.topic: self._key(o.topic, o.absolute) for o in outs}
+        self.setup()
+        for i, port in enumerate(self._inputs):
+            k = self._key(port.topic, port.absolute)
+            if port.query:
+                self._handles.append(bus.queryable(k, lambda q, i=i: self._enqueue(i, q)))
+            else:
+                self._handles.append(bus.subscribe(k, lambda _k, p, i=i: self._enqueue(i, p)))
+        self.every(STATUS_PERIOD_S, self.publish_status)
+        self._token = bus.token(keys.alive(self.ns, self.instance))
+
+    # -- to override -----------------------------------------------------------------------
+    @classmethod
+    def ports(cls, cfg: C) -> tuple[Sequence[In], Sequence[Out]]:
+        """Inputs and outputs for this config. Pure: the launcher calls it to validate graphs."""
+        return [], []
+
+    def setup(self) -> None:
+        """Build the core (called once before the inputs are subscribed)."""
+
+    def teardown(self) -> None:
+        """Release the core's resources (called once after the loop ends)."""
+
+    # -- runtime ---------------------------------------------------------------------------
+    def _key(self, topic: str, absolute: bool) -> str:
+        return topic if absolute else keys.key(self.ns, topic)
+
+    def _enqueue(self, index: int, item: Any) -> None:
+        # Runs on a bus thread: hand over and return, never block.
+        if self._inputs[index].keep_last:
+            with self._latest_lock:
+                fresh = index not in self._latest
+                self._latest[index] = item
+            if fresh:
+                self._events.put((index, None))
+        else:
+            self._events.put((index, item))
+
+    def every(self, period: float, fn: Callable[[], None]) -> None:
+        """Call ``fn`` every ``period`` seconds of wall time from the service loop."""
+        self._timer_id += 1
+        heapq.heappush(self._timers, (time.monotonic() + period, self._timer_id, period, fn))
+
+    def publish(self, topic: str, msg: Message) -> None:
+        """Publish ``msg`` on one of the declared output topics."""
+        port = self._outputs.get(topic)
+        if port is None:
+            raise ZenavError(f"{self.name}: {topic!r} is not a declared output")
+        if not isinstance(msg, port.msg):
+            raise ZenavError(
+                f"{self.name}: {topic} carries {port.msg.__name__}, not {type(msg).__name__}"
+            )
+        self.bus.put(self._out_keys[topic], encode(msg))
+        self.counters.published += 1
+
+    def note_error(self, where: str, kind: str, text: str) -> None:
+        """Count an error; log it the first time this (where, kind) occurs."""
+        self.counters.last_error = f"{where}: {text}"
+        if (where, kind) not in self._seen_errors:
+            self._seen_errors.add((where, kind))
+            self.log.warning(
+                "%s: %s (further ones of this kind are counted, not logged)", where, text
+            )
+
+    def _dispatch(self, index: int, item: Any) -> None:
+        port = self._inputs[index]
+        if item is None and port.keep_last:
+            with self._latest_lock:
+                item = self._latest.pop(index, None)
+            if item is None:
+                return
+        self.counters.received += 1
+        k = self._key(port.topic, port.absolute)
+        handler = getattr(self, port.handler)
+        if port.query:
+            q: Query = item
+            try:
+                try:
+                    msg = decode(q.payload, port.msg)
+                except DecodeError as e:
+                    self.counters.dropped += 1
+                    self.note_error(k, e.field, str(e))
+                    return
+                reply = handler(msg)
+                if reply is not None:
+                    q.reply(q.key, encode(reply))
+            except Exception as e:
+                self._handler_failed(k, e)
+            finally:
+                q.finish()
+            return
+        try:
+            msg = decode(item, port.msg)
+        except DecodeError as e:
+            self.counters.dropped += 1
+            self.note_error(k, e.field, str(e))
+            return
+        try:
+            handler(msg)
+        except Exception as e:
+            self._handler_failed(k, e)
+
+    def _handler_failed(self, key: str, e: Exception) -> None:
+        self.counters.errors += 1
+        self.note_error(key, type(e).__name__, f"handler failed: {type(e).__name__}: {e}")
+        if (key, "trace:" + type(e).__name__) not in self._seen_errors:
+            self._seen_errors.add((key, "trace:" + type(e).__name__))
+            self.log.debug("%s", traceback.format_exc())
+
+    def _run_timers(self) -> float:
+        now = time.monotonic()
+        while self._timers and self._timers[0][0] <= now:
+            due, tid, period, fn = heapq.heappop(self._timers)
+            try:
+                fn()
+            except Exception as e:
+                self._handler_failed(f"timer:{getattr(fn, '__name__', 'fn')}", e)
+            nxt = max(due + period, now)
+            heapq.heappush(self._timers, (nxt, tid, period, fn))
+        return self._timers[0][0] - time.monotonic() if self._timers else 0.1
+
+    def spin_once(self, timeout: float = 0.0) -> bool:
+        """Process at most one event (waiting up to ``timeout``) and due timers.
+
+        Returns whether an event was processed. Tests over a MemoryBus drive a service with this.
+        """
+        wait = min(max(self._run_timers(), 0.0), timeout)
+        try:
+            index, item = self._events.get(timeout=wait) if wait > 0 else self._events.get_nowait()
+        except queue.Empty:
+            return False
+        self._dispatch(index, item)
+        return True
+
+    def spin_pending(self) -> int:
+        """Process every queued event; return how many."""
+        n = 0
+        while self.spin_once(0.0):
+            n += 1
+        return n
+
+    def run(self) -> None:
+        """The service loop: until :meth:`stop`."""
+        self.log.info("%s running (ns=%s)", self.name, self.ns)
+        while not self._stop.is_set():
+            self.spin_once(0.1)
+
+    def stop(self) -> None:
+        """Ask the loop to end (safe from signal handlers and other threads)."""
+        self._stop.set()
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def publish_status(self, state: str = "running") -> None:
+        c = self.counters
+        st = ServiceStatus(
+            service=self.instance,
+            state=state,
+            received=c.received,
+            published=c.published,
+            dropped=c.dropped,
+            last_error=c.last_error[:500],
+            uptime=time.monotonic() - self._t0,
+        )
+        self.bus.put(keys.status(self.ns, self.instance), encode(st))
+
+    def close(self) -> None:
+        """Undeclare the token and inputs, then tear the core down (the bus stays open)."""
+        for h in [self._token, *self._handles]:
+            h.undeclare()
+        self._handles.clear()
+        self.teardown()
+
+
+def _parser(cls: type[Service[Any]]) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=f"python -m services.{cls.name}",
+        description=(cls.__doc__ or cls.name).strip().splitlines()[0],
+    )
+    p.add_argument(
+        "--config",
+        default=f"config/services/{cls.name}.yaml",
+        help="service config YAML (default: %(default)s)",
+    )
+    p.add_argument(
+        "--zenoh",
+        default="config/zenoh/local.json5",
+        help="Zenoh config json5 (default: %(default)s)",
+    )
+    p.add_argument("--connect", action="append", help="Zenoh endpoint to connect to (repeatable)")
+    p.add_argument("--listen", action="append", help="Zenoh endpoint to listen on (repeatable)")
+    p.add_argument(
+        "--ns",
+        default=os.environ.get("ZENAV_NS", keys.DEFAULT_NS),
+        help="robot namespace (default: $ZENAV_NS or %(default)s)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=YAML",
+        help="override one config field, e.g. --set lockstep=false (repeatable)",
+    )
+    p.add_argument("--name", default=cls.name, help="instance name for liveliness and status")
+    p.add_argument(
+        "--watch-parent",
+        type=int,
+        default=0,
+        metavar="PID",
+        help="exit when process PID is gone (the launcher passes its own pid)",
+    )
+    p.add_argument("--log-level", default="INFO", help="logging level (default: %(default)s)")
+    return p
+
+
+def load_service_config(cls: type[Service[Any]], path: str | Path, sets: Sequence[str] = ()) -> Any:
+    """Load a service's config file and apply ``FIELD=YAML`` overrides (validated the same way)."""
+    import yaml
+
+    from zenav.config import from_dict, read_yaml
+
+    data = read_yaml(path) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(str(path), "", "must be a mapping")
+    for s in sets:
+        if "=" not in s:
+            raise ConfigError("--set", s, "expected FIELD=VALUE")
+        k, v = s.split("=", 1)
+        node = data
+        parts = k.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = yaml.safe_load(v)
+    if not sets:
+        return load(cls.config_type, path)
+    return from_dict(cls.config_type, data, f"{path} (with --set)")
+
+
+def setup_logging(level: str) -> None:
+    logging.basicConfig(
+        level=getattr(logging, level.upper(), logging.INFO),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+
+
+def main(cls: type[Service[Any]], argv: Sequence[str] | None = None) -> int:
+    """Entry point of a service process: parse args, load config, open Zenoh, run, close."""
+    from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
+
+    args = _parser(cls).parse_args(argv)
+    setup_logging(args.log_level)
+    log = logging.getLogger(f"zenav.{cls.name}")
+    try:
+        cfg = load_service_config(cls, project_path(args.config), args.set)
+        zconf = zenoh_config(args.zenoh, connect=args.connect, listen=args.listen)
+    except ConfigError as e:
+        log.error("refused config: %s", e)
+        return 2
+    log.info("effective config: %s", json.dumps(to_dict(cfg), sort_keys=True))
+    stop = threading.Event()
+    svc: Service[Any] | None = None
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop.set()
+        if svc is not None:
+            svc.stop()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    with ZenohBus(zconf) as bus:
+        try:
+            svc = cls(cfg, bus, args.ns, args.name)
+        except ZenavError as e:
+            log.error("cannot start: %s", e)
+            return 3
+        if stop.is_set():
+            svc.stop()
+        if args.watch_parent:
+            parent = args.watch_parent
+
+            def check_parent() -> None:
+                if os.getppid() != parent:
+                    log.warning("launcher (pid %d) is gone: stopping", parent)
+                    assert svc is not None
+                    svc.stop()
+
+            svc.every(0.5, check_parent)
+        try:
+            svc.run()
+        finally:
+            try:
+                svc.publish_status("stopping")
+            except Exception:
+                pass
+            svc.close()
+    log.info("%s stopped", cls.name)
+    return 0
+
+
+def service_fields(cls: type[Service[Any]]) -> list[str]:
+    """Names of a service config's fields (for docs and --help)."""
+    return [f.name for f in dataclasses.fields(cls.config_type)]

@@ -1,0 +1,90 @@
+"""Differential-drive robot: limits, circular footprint, and the kinematics both backends use."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from zenav.config import ROOT, load
+from zenav.sim import kernels
+
+ROBOT_DIR = ROOT / "config" / "robots"
+
+
+@dataclass(frozen=True)
+class RobotProfile:
+    """Limits and footprint of a differential-drive robot.
+
+    radius: circular footprint radius [m].
+    v_min, v_max: forward speed limits [m/s] (v_min < 0 allows reversing).
+    w_max: yaw-rate limit [rad/s] (symmetric).
+    a_max: linear acceleration limit [m/s^2]; alpha_max: yaw acceleration limit [rad/s^2].
+    lidar_*: the robot's own lidar (the sim renders this geometry).
+    """
+
+    name: str
+    radius: float
+    v_min: float
+    v_max: float
+    w_max: float
+    a_max: float
+    alpha_max: float
+    lidar_beams: int = 1080
+    lidar_range_min: float = 0.3
+    lidar_range_max: float = 6.0
+    lidar_angle_min: float = -math.pi
+    description: str = ""
+
+    def validate(self) -> None:
+        if self.radius <= 0 or self.v_max <= 0 or self.w_max <= 0:
+            raise ValueError("radius, v_max and w_max must be positive")
+        if self.v_min > 0 or self.a_max <= 0 or self.alpha_max <= 0:
+            raise ValueError("need v_min <= 0 and positive acceleration limits")
+        if self.lidar_beams < 1 or self.lidar_range_max <= self.lidar_range_min:
+            raise ValueError("need lidar_beams >= 1 and lidar_range_max > lidar_range_min")
+
+    @property
+    def lidar_increment(self) -> float:
+        """Angle between beams [rad] for a full 360 deg scan."""
+        return 2 * math.pi / self.lidar_beams
+
+    def beam_angles(self) -> np.ndarray:
+        """float64[n] beam bearings in the robot frame [rad]."""
+        return self.lidar_angle_min + np.arange(self.lidar_beams) * self.lidar_increment
+
+
+def load_robot(name: str) -> RobotProfile:
+    """A robot profile from ``config/robots/<name>.yaml``."""
+    return load(RobotProfile, ROBOT_DIR / f"{name}.yaml")
+
+
+def wrap(a: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return float(kernels.wrap_angle(float(a)))
+
+
+def limit_twist(
+    profile: RobotProfile, v: float, w: float, v_cmd: float, w_cmd: float, dt: float
+) -> tuple[float, float]:
+    """Apply the profile's velocity and acceleration limits: the twist reached after ``dt`` [s]."""
+    return kernels.limit_twist(
+        v,
+        w,
+        v_cmd,
+        w_cmd,
+        profile.v_min,
+        profile.v_max,
+        profile.w_max,
+        profile.a_max,
+        profile.alpha_max,
+        dt,
+    )
+
+
+def integrate(
+    x: float, y: float, yaw: float, v: float, w: float, dt: float
+) -> tuple[float, float, float]:
+    """Exact unicycle motion over ``dt`` [s] at constant (v, w): the new pose."""
+    return kernels.integrate(x, y, yaw, v, w, dt)
