@@ -16,13 +16,13 @@ import re
 import subprocess
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from zenav.config import ROOT, load
-from dataclasses import dataclass
 
 BENCH_MD = ROOT / "docs" / "benchmarks.md"
 
@@ -112,7 +112,7 @@ def bench_sim(cfg: SimBenchConfig | None = None) -> tuple[dict[str, Any], str]:
     res: dict[str, Any] = {
         "scenario": cfg.scenario,
         "pedestrians": sc.pedestrians.count,
-        "segments": int(len(sc.geometry().segments)),
+        "segments": len(sc.geometry().segments),
         "beams": worlds["fast"].robot.lidar_beams,
     }
     scan_ms = {}

@@ -33,7 +33,9 @@ Minimal example (the shape of every service in ``services/``)::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import functools
 import heapq
 import json
 import logging
@@ -131,9 +133,9 @@ class Service(Generic[C]):
         for i, port in enumerate(self._inputs):
             k = self._key(port.topic, port.absolute)
             if port.query:
-                self._handles.append(bus.queryable(k, lambda q, i=i: self._enqueue(i, q)))
+                self._handles.append(bus.queryable(k, functools.partial(self._enqueue, i)))
             else:
-                self._handles.append(bus.subscribe(k, lambda _k, p, i=i: self._enqueue(i, p)))
+                self._handles.append(bus.subscribe(k, functools.partial(self._on_sample, i)))
         self.every(STATUS_PERIOD_S, self.publish_status)
         self._token = bus.token(keys.alive(self.ns, self.instance))
 
@@ -152,6 +154,9 @@ class Service(Generic[C]):
     # -- runtime ---------------------------------------------------------------------------
     def _key(self, topic: str, absolute: bool) -> str:
         return topic if absolute else keys.key(self.ns, topic)
+
+    def _on_sample(self, index: int, _key: str, payload: bytes) -> None:
+        self._enqueue(index, payload)
 
     def _enqueue(self, index: int, item: Any) -> None:
         # Runs on a bus thread: hand over and return, never block.
@@ -419,10 +424,8 @@ def main(cls: type[Service[Any]], argv: Sequence[str] | None = None) -> int:
         try:
             svc.run()
         finally:
-            try:
+            with contextlib.suppress(Exception):
                 svc.publish_status("stopping")
-            except Exception:
-                pass
             svc.close()
     log.info("%s stopped", cls.name)
     return 0

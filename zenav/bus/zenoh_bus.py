@@ -6,6 +6,7 @@ Never fork after opening (start children with ``subprocess``); close the session
 
 from __future__ import annotations
 
+import contextlib
 import json
 import threading
 from pathlib import Path
@@ -76,10 +77,8 @@ class _Undeclarer:
 
     def undeclare(self) -> None:
         if self._obj is not None:
-            try:
+            with contextlib.suppress(Exception):  # already gone with the session
                 self._obj.undeclare()
-            except Exception:  # already gone with the session
-                pass
             self._obj = None
 
 
@@ -145,9 +144,7 @@ class ZenohBus(Bus):
         for d in reversed(self._decls):
             d.undeclare()
         for p in self._pubs.values():
-            try:
+            with contextlib.suppress(Exception):
                 p.undeclare()
-            except Exception:
-                pass
         self._pubs.clear()
         self.session.close()

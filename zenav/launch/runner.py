@@ -8,6 +8,7 @@ children are started with ``subprocess`` (fork + exec).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
@@ -192,8 +193,10 @@ class Launcher:
         """Current pid of each running child."""
         return {i: c.proc.pid for i, c in self.children.items() if c.proc and c.proc.poll() is None}
 
-    def wait_ready(self, timeout: float | None = None) -> None:
-        """Block until every child's liveliness token is up.
+    def wait_ready(
+        self, timeout: float | None = None, cancel: threading.Event | None = None
+    ) -> None:
+        """Block until every child's liveliness token is up (or ``cancel`` is set).
 
         Raises:
             ServiceError: naming the services that did not come up, with the tail of their logs.
@@ -202,6 +205,8 @@ class Launcher:
             timeout if timeout is not None else self.graph.ready_timeout_s
         )
         while time.monotonic() < deadline:
+            if cancel is not None and cancel.is_set():
+                raise ServiceError("interrupted while waiting for the services to come up")
             self.poll()
             with self._lock:
                 if all(c.alive for c in self.children.values()):
@@ -312,17 +317,13 @@ class Launcher:
             _signal_group(p, signal.SIGTERM)
         deadline = time.monotonic() + self.graph.stop_timeout_s
         for p in procs:
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 p.wait(timeout=max(0.05, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                pass
         for p in procs:
             # Kill the whole group even if the leader exited: it may have left children.
             _signal_group(p, signal.SIGKILL)
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 p.wait(timeout=2.0)
-            except subprocess.TimeoutExpired:
-                pass
         for c in self.children.values():
             c.state = "stopped"
             if c.reader is not None:
@@ -333,10 +334,8 @@ class Launcher:
 
 
 def _signal_group(p: subprocess.Popen[str], sig: int) -> None:
-    try:
+    with contextlib.suppress(ProcessLookupError, PermissionError):
         os.killpg(p.pid, sig)
-    except (ProcessLookupError, PermissionError):
-        pass
 
 
 def run_foreground(
@@ -353,10 +352,10 @@ def run_foreground(
     try:
         launcher.start()
         try:
-            launcher.wait_ready()
+            launcher.wait_ready(cancel=stop)
         except ServiceError as e:
             out.write(f"[launch] {e}\n")
-            return 1
+            return 0 if stop.is_set() else 1
         out.write(f"[launch] all services up (endpoint {launcher.endpoint})\n{launcher.table()}\n")
         out.flush()
         last_table = time.monotonic()

@@ -313,7 +313,7 @@ def decode(data: bytes | bytearray | memoryview, cls: type[M]) -> M:
     extra = sorted(str(k) for k in d if k not in fields and k not in ("_t", "_v"))
     if extra:
         raise DecodeError(extra[0], "unknown field", tag)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for name, f in fields.items():
         spec: Spec = f.metadata["spec"]
         if name not in d:

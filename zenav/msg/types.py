@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from zenav.errors import DecodeError
-
 from zenav.msg.codec import (
     Message,
     angle,

@@ -9,7 +9,6 @@ Shapes: N envs, S segments, C circles, P pedestrians, W waypoints, n beams.
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from zenav.sim import kernels

@@ -17,6 +17,8 @@ import numpy as np
 from numba import njit, prange
 
 TWO_PI = 2.0 * math.pi
+#: Bisection steps that place a blocked robot at its point of contact (2^-10 of a step).
+CONTACT_BISECTIONS = 10
 
 
 @njit(cache=True)
@@ -75,8 +77,8 @@ def _seg_dist(px: float, py: float, x1: float, y1: float, x2: float, y2: float) 
 
 @njit(cache=True)
 def _beam_range(lo: float, span: float, inc: float, n: int) -> tuple[int, int]:
-    i0 = int(math.ceil(lo / inc - 1e-9))
-    i1 = int(math.floor((lo + span) / inc + 1e-9))
+    i0 = math.ceil(lo / inc - 1e-9)
+    i1 = math.floor((lo + span) / inc + 1e-9)
     if i1 - i0 + 1 > n:
         i1 = i0 + n - 1
     return i0, i1

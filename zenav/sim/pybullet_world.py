@@ -38,7 +38,8 @@ class PyBulletWorld(World):
         self, scenario: Scenario, config: SimConfig | None = None, robot: RobotProfile | None = None
     ) -> None:
         self._cid = p.connect(p.DIRECT)
-        self._static = -1
+        self._statics: list[int] = []
+        self._static_set: set[int] = set()
         self._peds: list[int] = []
         self._ped_shape = -1
         super().__init__(scenario, config, robot)
@@ -58,45 +59,46 @@ class PyBulletWorld(World):
     def _load_geometry(self) -> None:
         c = self._cid
         p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 0, physicsClientId=c)
-        if self._static >= 0:
-            p.removeBody(self._static, physicsClientId=c)
-            self._static = -1
+        for b in self._statics:
+            p.removeBody(b, physicsClientId=c)
+        self._statics = []
         sc = self.scenario
         rects = [
             *wall_rects(sc),
             *((b.center[0], b.center[1], b.size[0], b.size[1], b.yaw) for b in sc.boxes),
         ]
-        types, radii, half, lengths, pos, orn = [], [], [], [], [], []
+        # One static body per shape: PyBullet's compound shapes (createCollisionShapeArray)
+        # were seen to drop some of their children from ray tests.
         for cx, cy, lx, ly, yaw in rects:
-            types.append(p.GEOM_BOX)
-            radii.append(0.0)
-            half.append([lx / 2, ly / 2, BODY_HEIGHT / 2])
-            lengths.append(0.0)
-            pos.append([cx, cy, 0.0])
-            orn.append(p.getQuaternionFromEuler([0, 0, yaw]))
+            shape = p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=[lx / 2, ly / 2, BODY_HEIGHT / 2], physicsClientId=c
+            )
+            self._statics.append(
+                p.createMultiBody(
+                    0,
+                    shape,
+                    basePosition=[cx, cy, BODY_HEIGHT / 2],
+                    baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
+                    physicsClientId=c,
+                )
+            )
         for cyl in sc.cylinders:
-            types.append(p.GEOM_CYLINDER)
-            radii.append(cyl.radius)
-            half.append([0, 0, 0])
-            lengths.append(BODY_HEIGHT)
-            pos.append([cyl.center[0], cyl.center[1], 0.0])
-            orn.append([0, 0, 0, 1])
-        if types:
-            shape = p.createCollisionShapeArray(
-                shapeTypes=types,
-                radii=radii,
-                halfExtents=half,
-                lengths=lengths,
-                collisionFramePositions=pos,
-                collisionFrameOrientations=orn,
-                physicsClientId=c,
+            shape = p.createCollisionShape(
+                p.GEOM_CYLINDER, radius=cyl.radius, height=BODY_HEIGHT, physicsClientId=c
             )
-            self._static = p.createMultiBody(
-                0, shape, basePosition=[0, 0, BODY_HEIGHT / 2], physicsClientId=c
+            self._statics.append(
+                p.createMultiBody(
+                    0,
+                    shape,
+                    basePosition=[cyl.center[0], cyl.center[1], BODY_HEIGHT / 2],
+                    physicsClientId=c,
+                )
             )
+        for b in self._statics:
             p.setCollisionFilterGroupMask(
-                self._static, -1, GROUP_SCENE, GROUP_SCENE | GROUP_ROBOT, physicsClientId=c
+                b, -1, GROUP_SCENE, GROUP_SCENE | GROUP_ROBOT, physicsClientId=c
             )
+        self._static_set = set(self._statics)
         p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 1, physicsClientId=c)
 
     def _sync_pedestrians(self) -> None:
@@ -122,6 +124,9 @@ class PyBulletWorld(World):
             else:
                 xy = [0.0, 0.0, -10.0 - 2 * i]  # parked below the floor, out of every ray
             p.resetBasePositionAndOrientation(b, xy, [0, 0, 0, 1], physicsClientId=c)
+        # Moving a static body does not refresh its broad-phase bounds: ray tests would still
+        # see the pedestrians where they were. performCollisionDetection updates them.
+        p.performCollisionDetection(physicsClientId=c)
 
     def _cast(self, pose: np.ndarray) -> np.ndarray:
         rb = self.robot
@@ -146,16 +151,27 @@ class PyBulletWorld(World):
             self._robot_body, [x, y, BODY_HEIGHT / 2], [0, 0, 0, 1], physicsClientId=c
         )
         r = self.robot.radius
-
-        def dist(body: int) -> float:
+        q = CLEARANCE_QUERY + r
+        near = (
+            p.getOverlappingObjects(
+                [x - q, y - q, 0.0], [x + q, y + q, BODY_HEIGHT], physicsClientId=c
+            )
+            or []
+        )
+        ds = dp = math.inf
+        peds = set(self._peds[: self.peds.count])
+        for body, _link in near:
+            if body == self._robot_body or (body not in self._static_set and body not in peds):
+                continue
             pts = p.getClosestPoints(self._robot_body, body, CLEARANCE_QUERY, physicsClientId=c)
-            return min((q[8] for q in pts), default=math.inf) + r
-
-        ds = dist(self._static) if self._static >= 0 else math.inf
-        dp = min((dist(b) for b in self._peds[: self.peds.count]), default=math.inf)
+            d = min((pt[8] for pt in pts), default=math.inf) + r
+            if body in peds:
+                dp = min(dp, d)
+            else:
+                ds = min(ds, d)
         return ds, dp
 
     def close(self) -> None:
-        if self._cid is not None and p.isConnected(self._cid):
+        if self._cid >= 0 and p.isConnected(self._cid):
             p.disconnect(self._cid)
-        self._cid = None  # type: ignore[assignment]
+        self._cid = -1

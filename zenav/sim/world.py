@@ -7,8 +7,8 @@ kinematics, pedestrians, collision response and bookkeeping are this module's, u
 
 Step order (one control period ``dt``):
   1. the command is limited (speed, acceleration) and integrated to a candidate pose;
-  2. if the candidate overlaps an obstacle or pedestrian the translation is refused (the robot
-     cannot pass through anything), the rotation kept, and the forward speed zeroed;
+  2. if the candidate overlaps an obstacle or pedestrian the robot advances only to the point of
+     contact (it cannot pass through anything), keeps the rotation, and its speed is zeroed;
   3. pedestrians advance (the robot repels them);
   4. ``in_collision`` = the move was refused or a pedestrian now overlaps the robot; a collision
      *event* is counted when contact begins. Collisions never end the episode.
@@ -17,7 +17,6 @@ Step order (one control period ``dt``):
 from __future__ import annotations
 
 import abc
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -132,12 +131,14 @@ class PedestrianState:
         return len(self.pos)
 
     def copy(self) -> PedestrianState:
-        return dataclasses.replace(
-            self,
-            **{
-                k: np.copy(getattr(self, k))
-                for k in ("pos", "vel", "v0", "routes", "route_len", "route_idx")
-            },
+        return PedestrianState(
+            np.copy(self.pos),
+            np.copy(self.vel),
+            np.copy(self.v0),
+            np.copy(self.routes),
+            np.copy(self.route_len),
+            np.copy(self.route_idx),
+            self.radius,
         )
 
 
@@ -340,10 +341,19 @@ class World(abc.ABC):
             float(self.pose[0]), float(self.pose[1]), float(self.pose[2]), v, w, dt
         )
         static_c, ped_c = self._clearance(x, y)
-        blocked = min(static_c, ped_c) < self.robot.radius
+        r = self.robot.radius
+        blocked = min(static_c, ped_c) < r
         if blocked:
-            x, y = float(self.pose[0]), float(self.pose[1])
-            v = 0.0
+            # advance only to the point of contact (bisection on the translated fraction)
+            x0, y0 = float(self.pose[0]), float(self.pose[1])
+            lo, hi = 0.0, 1.0
+            for _ in range(kernels.CONTACT_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                if min(self._clearance(x0 + mid * (x - x0), y0 + mid * (y - y0))) >= r:
+                    lo = mid
+                else:
+                    hi = mid
+            x, y, v = x0 + lo * (x - x0), y0 + lo * (y - y0), 0.0
         self.pose[:] = (x, y, yaw)
         self.twist[:] = (v, w)
         if self.peds.count:

@@ -8,11 +8,11 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle, Polygon, Rectangle
 
-from zenav.worlds.scenario import Scenario, wall_rects  # noqa: E402
+from zenav.worlds.scenario import Scenario, wall_rects
 
 WALL_COLOR = "#333333"
 FURNITURE_COLOR = "#a0784a"
@@ -59,8 +59,8 @@ def draw_scenario(sc: Scenario, ax: Any = None, tasks: bool = True, routes: bool
                 ax.plot(*t.goal, "*", color=color, ms=14)
                 ax.text(t.goal[0], t.goal[1] + 0.3, f"G{i}", color=color, ha="center", fontsize=8)
     if routes:
-        for r in sc.pedestrians.routes:
-            a = np.array(r)
+        for route in sc.pedestrians.routes:
+            a = np.array(route)
             ax.plot(a[:, 0], a[:, 1], "--", color="tab:purple", lw=1)
     ax.set_xlim(sc.bounds[0] - 0.3, sc.bounds[2] + 0.3)
     ax.set_ylim(sc.bounds[1] - 0.3, sc.bounds[3] + 0.3)

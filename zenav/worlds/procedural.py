@@ -9,6 +9,7 @@ gives the same map; training and evaluation use disjoint seed ranges (config/wor
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -75,8 +76,8 @@ def generate(seed: int, cfg: ProceduralConfig | None = None, robot_radius: float
     y_lo = 0.0
     if rng.uniform() < cfg.corridor_p:
         y_lo = cfg.corridor_width  # a corridor along the bottom edge, opened to every room above
-    nx = max(1, int(round(W / rng.uniform(*cfg.room))))
-    ny = max(1, int(round((H - y_lo) / rng.uniform(*cfg.room))))
+    nx = max(1, round(W / rng.uniform(*cfg.room)))
+    ny = max(1, round((H - y_lo) / rng.uniform(*cfg.room)))
     xs = np.linspace(0, W, nx + 1)
     ys = np.linspace(y_lo, H, ny + 1)
     # spanning tree over rooms (randomised DFS) -> doors
@@ -155,15 +156,18 @@ def generate(seed: int, cfg: ProceduralConfig | None = None, robot_radius: float
             return False
         # keep off interior walls
         for line in walls[1:]:
-            (ax, ay), (bx, by) = line
-            t = np.clip(
-                ((x - ax) * (bx - ax) + (y - ay) * (by - ay))
-                / max((bx - ax) ** 2 + (by - ay) ** 2, 1e-9),
-                0,
-                1,
-            )
-            if math.hypot(x - (ax + t * (bx - ax)), y - (ay + t * (by - ay))) < r + cfg.clearance:
-                return False
+            for (ax, ay), (bx, by) in itertools.pairwise(line):
+                t = np.clip(
+                    ((x - ax) * (bx - ax) + (y - ay) * (by - ay))
+                    / max((bx - ax) ** 2 + (by - ay) ** 2, 1e-9),
+                    0,
+                    1,
+                )
+                if (
+                    math.hypot(x - (ax + t * (bx - ax)), y - (ay + t * (by - ay)))
+                    < r + cfg.clearance
+                ):
+                    return False
         return True
 
     for _ in range(int(rng.integers(cfg.traps[0], cfg.traps[1] + 1))):

@@ -27,6 +27,7 @@ is a :class:`~zenav.errors.ScenarioError` naming the file, the field and the rea
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -228,7 +229,7 @@ def wall_rects(sc: Scenario) -> list[tuple[float, float, float, float, float]]:
     out = []
     t = sc.wall_thickness
     for line in sc.walls:
-        for (x1, y1), (x2, y2) in zip(line[:-1], line[1:], strict=True):
+        for (x1, y1), (x2, y2) in itertools.pairwise(line):
             length = math.hypot(x2 - x1, y2 - y1)
             if length <= 0:
                 continue

@@ -1,0 +1,194 @@
+"""Services and the launcher as real processes over Zenoh on loopback."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from zenav import keys
+from zenav.bus.zenoh_bus import ZenohBus
+from zenav.msg import EpisodeReply, EpisodeRequest, Odom, ServiceStatus
+from zenav.testing import Inbox, query_one
+
+NS = "tb3"
+
+
+def test_service_process_comes_up_answers_and_survives_garbage(
+    zbus: ZenohBus, start_service
+) -> None:  # type: ignore[no-untyped-def]
+    odom = Inbox(zbus, keys.key(NS, keys.ODOM), Odom)
+    status = Inbox(zbus, keys.status(NS, "sim"), ServiceStatus)
+    sim = start_service("sim", sets=["backend=fast", "autostart=false", "lockstep_timeout_s=60"])
+    rep = query_one(
+        zbus,
+        keys.key(NS, keys.SIM_EPISODE),
+        EpisodeRequest(op="reset", scenario="home1", task=0, seed=3),
+        EpisodeReply,
+    )
+    assert rep.ok and rep.episode == 1 and tuple(rep.start[:2]) == (1.0, 3.0)
+    first = odom.wait_for(lambda o: o.seq == 0)
+    assert (first.x, first.y) == (1.0, 3.0)
+    # garbage on its command input: counted, dropped, the service keeps running and answering
+    for payload in (b"\xff\x00junk", b"", b"\x93\x01\x02"):
+        zbus.put(keys.key(NS, keys.CMD_SAFE), payload)
+    st = status.wait_for(lambda s: s.dropped >= 3, timeout=15)
+    assert "cmd/safe" in st.last_error
+    rep2 = query_one(zbus, keys.key(NS, keys.SIM_EPISODE), EpisodeRequest(op="info"), EpisodeReply)
+    assert rep2.ok and rep2.episode == 1
+    # a bad query payload gets no reply but does not kill the service
+    assert zbus.query(keys.key(NS, keys.SIM_EPISODE), b"nonsense", 1.0) == []
+    assert sim.proc.poll() is None
+    assert sim.stop(signal.SIGINT) == 0
+    assert "stopped" in sim.output()
+
+
+def test_service_refuses_bad_config(tmp_path: Path, endpoint: str) -> None:
+    bad = tmp_path / "sim.yaml"
+    bad.write_text("backend: fast\nmode: sometimes\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "services.sim", "--config", str(bad), "--connect", endpoint],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2
+    assert str(bad) in r.stderr and "mode" in r.stderr
+
+
+def _children_of(launcher_pid: int) -> dict[int, str]:
+    """Service processes started by a launcher: they carry --watch-parent <pid>."""
+    out = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            args = (d / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if (
+            b"--watch-parent" in args
+            and args[args.index(b"--watch-parent") + 1] == str(launcher_pid).encode()
+        ):
+            name = args[args.index(b"--name") + 1].decode()
+            out[int(d.name)] = name
+    return out
+
+
+def _wait(pred, timeout: float, what: str):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_launcher_starts_restarts_and_leaves_no_child(
+    tmp_path: Path, zbus: ZenohBus, endpoint: str
+) -> None:
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("backend: fast\nautostart: false\n")
+    graph = tmp_path / "g.yaml"
+    graph.write_text(
+        f"name: t\nnamespace: {NS}\nexternal: [cmd/safe]\nready_timeout_s: 120\nnodes:\n"
+        f"  - {{id: sim_a, service: sim, config: {cfg}, restart: {{policy: on-failure, max_restarts: 3, backoff_s: 0.2, backoff_max_s: 1.0}}}}\n"
+        f"  - {{id: sim_b, service: sim, config: {cfg}}}\n"
+    )
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "zenav.cli",
+            "launch",
+            str(graph),
+            "--connect",
+            endpoint,
+            "--log-dir",
+            str(tmp_path / "logs"),
+            "--status-every",
+            "1",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        _wait(lambda: keys.alive(NS, "sim_a") in zbus.alive(keys.alive_all(NS)), 120, "sim_a token")
+        kids = _wait(
+            lambda: _children_of(proc.pid) if len(_children_of(proc.pid)) == 2 else None,
+            30,
+            "two children",
+        )
+        victim = next(pid for pid, name in kids.items() if name == "sim_a")
+        os.kill(victim, signal.SIGKILL)
+        new = _wait(
+            lambda: [p for p, n in _children_of(proc.pid).items() if n == "sim_a" and p != victim],
+            60,
+            "restart",
+        )
+        _wait(
+            lambda: keys.alive(NS, "sim_a") in zbus.alive(keys.alive_all(NS)),
+            120,
+            "sim_a token after restart",
+        )
+        pids = set(_children_of(proc.pid)) | set(new)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+        assert proc.returncode == 0, out
+        assert "restarting" in out and "stopped" in out
+        time.sleep(0.5)
+        alive = [
+            p
+            for p in pids
+            if Path(f"/proc/{p}").exists()
+            and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()
+        ]
+        assert alive == [], f"children left: {alive}"
+        assert (tmp_path / "logs" / "sim_a.log").read_text().count("--- start") == 2
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_launcher_names_the_service_that_does_not_come_up(tmp_path: Path, endpoint: str) -> None:
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("backend: fast\nscenario: no_such_scenario\n")
+    graph = tmp_path / "g.yaml"
+    graph.write_text(
+        f"name: t\nexternal: [cmd/safe]\nready_timeout_s: 60\nnodes:\n  - {{id: broken, service: sim, config: {cfg}, restart: {{policy: never}}}}\n"
+    )
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "zenav.cli",
+            "launch",
+            str(graph),
+            "--connect",
+            endpoint,
+            "--log-dir",
+            str(tmp_path / "logs"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 1
+    assert "did not come up: broken" in r.stdout and "no_such_scenario" in r.stdout
+
+
+@pytest.mark.parametrize("cmd", [["--help"], ["launch", "--help"], ["graph", "launch/sim.yaml"]])
+def test_cli_answers(cmd: list[str]) -> None:
+    r = subprocess.run(
+        [sys.executable, "-m", "zenav.cli", *cmd], capture_output=True, text=True, timeout=60
+    )
+    assert r.returncode == 0 and r.stdout

@@ -1,0 +1,170 @@
+"""Both simulators: scan parity, trajectory parity, determinism, batching, the sim service."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from zenav import keys
+from zenav.bus.zenoh_bus import ZenohBus
+from zenav.msg import EpisodeReply, EpisodeRequest, Odom, SafeTwist, Scan, SimTruth
+from zenav.sim.batch import BatchWorld
+from zenav.sim.pybullet_world import PyBulletWorld
+from zenav.sim.world import FastWorld, load_sim_config
+from zenav.testing import Inbox, query_one
+from zenav.worlds.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def restaurant_worlds():  # type: ignore[no-untyped-def]
+    sc = load_scenario("restaurant")
+    cfg = load_sim_config()
+    fast, pb = FastWorld(sc, cfg), PyBulletWorld(sc, cfg)
+    yield fast, pb
+    pb.close()
+
+
+def _compare(a: np.ndarray, b: np.ndarray, rmax: float) -> np.ndarray:
+    return np.abs(np.where(np.isfinite(a), a, rmax) - np.where(np.isfinite(b), b, rmax))
+
+
+def test_scans_agree_between_backends(restaurant_worlds) -> None:  # type: ignore[no-untyped-def]
+    fast, pb = restaurant_worlds
+    rng = np.random.default_rng(1)
+    diffs = []
+    for seed in range(5):
+        for w in (fast, pb):
+            w.reset(seed)
+        for _ in range(8):
+            # random free poses, the same for both
+            while True:
+                p = np.array(
+                    [*rng.uniform([0.5, 0.5], [15.5, 11.5]), rng.uniform(-math.pi, math.pi)]
+                )
+                if min(fast._clearance(p[0], p[1])) > 0.3:  # not inside furniture or a pedestrian
+                    break
+            diffs.append(_compare(fast._cast(p), pb._cast(p), fast.robot.lidar_range_max))
+    d = np.concatenate(diffs)
+    assert np.median(d) <= 0.01
+    assert (d <= 0.05).mean() >= 0.99
+
+
+def test_same_commands_give_the_same_trajectories(restaurant_worlds) -> None:  # type: ignore[no-untyped-def]
+    fast, pb = restaurant_worlds
+    rng = np.random.default_rng(2)
+    cmds = rng.uniform([0.0, -1.5], [0.8, 1.5], size=(200, 2))
+    for w in (fast, pb):
+        w.reset(11, task=0)
+    for v, om in cmds:
+        for w in (fast, pb):
+            w.step(v, om)
+        assert np.abs(fast.pose[:2] - pb.pose[:2]).max() <= 0.01
+        assert np.abs(fast.peds.pos - pb.peds.pos).max() <= 0.01
+    assert fast.collisions == pb.collisions
+
+
+def test_same_seed_same_episode_other_seed_other_pedestrians() -> None:
+    sc = load_scenario("restaurant")
+    cfg = load_sim_config()
+
+    def run(seed: int) -> tuple[np.ndarray, np.ndarray]:
+        w = FastWorld(sc, cfg)
+        w.reset(seed)
+        traj, peds = [], []
+        for k in range(60):
+            w.step(0.4, 0.3 * math.sin(k / 10))
+            traj.append(w.pose.copy())
+            peds.append(w.peds.pos.copy())
+        return np.array(traj), np.array(peds)
+
+    a, b, c = run(4), run(4), run(5)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert not np.allclose(a[1], c[1])
+
+
+def test_batched_backend_equals_single_worlds() -> None:
+    sc = load_scenario("site30").with_pedestrians(10)
+    cfg = load_sim_config()
+    n = 3
+    batch = BatchWorld(n, cfg)
+    singles = [FastWorld(sc, cfg) for _ in range(n)]
+    for e in range(n):
+        batch.set_scenario(e, sc)
+        batch.reset(e, 100 + e)
+        singles[e].reset(100 + e)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        cmds = rng.uniform([0, -1], [0.8, 1], size=(n, 2))
+        batch.step(cmds)
+        for e, w in enumerate(singles):
+            w.step(*cmds[e])
+    scans = batch.scans()
+    for e, w in enumerate(singles):
+        assert np.allclose(batch.pose[e], w.pose, atol=1e-9)
+        assert np.allclose(batch.pedestrians(e)[:, :2], w.peds.pos, atol=1e-9)
+        assert np.array_equal(scans[e], w.scan())
+        assert batch.collisions[e] == w.collisions
+
+
+def test_driving_into_a_wall_is_one_collision_event_and_no_pass_through() -> None:
+    sc = load_scenario("home1")
+    w = FastWorld(sc, load_sim_config())
+    w.reset(0, start=np.array([5.5, 1.0, 0.0]), goal=np.array([6.5, 1.0]))  # wall at x = 7
+    for _ in range(80):
+        w.step(0.8, 0.0)
+    assert w.collisions == 1
+    assert w.pose[0] < 7.0 - 0.05 - w.robot.radius + 0.1
+    assert w.in_collision
+
+
+def test_sim_service_lockstep_over_zenoh(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    ns = "tb3"
+    odom = Inbox(zbus, keys.key(ns, keys.ODOM), Odom)
+    scan = Inbox(zbus, keys.key(ns, keys.SCAN), Scan)
+    truth = Inbox(zbus, keys.key(ns, keys.SIM_TRUTH), SimTruth)
+    start_service("sim", sets=["autostart=false", "lockstep_timeout_s=30"])  # PyBullet backend
+    rep = query_one(
+        zbus,
+        keys.key(ns, keys.SIM_EPISODE),
+        EpisodeRequest(op="reset", scenario="home1", task=0, seed=1),
+        EpisodeReply,
+    )
+    assert rep.ok, rep.error
+    cmd_key = keys.key(ns, keys.CMD_SAFE)
+    last = None
+    for k in range(50):
+        o = odom.wait_for(lambda m, k=k: m.seq == k)
+        s = scan.wait_for(lambda m, k=k: m.seq == k)
+        t = truth.wait_for(lambda m, k=k: m.seq == k)
+        assert (
+            s.ranges.shape == (1080,)
+            and math.isclose(o.x, t.x)
+            and math.isclose(o.stamp, 0.1 * k, abs_tol=1e-9)
+        )
+        if last is not None:  # moved as commanded: forward along +x at up to 0.4 m/s
+            assert 0.0 <= o.x - last.x <= 0.4 * 0.1 + 1e-9
+        last = o
+        from zenav.msg import encode
+
+        zbus.put(cmd_key, encode(SafeTwist(v=0.4, w=0.0, factor=1.0, stamp=o.stamp, seq=k)))
+    assert last is not None and last.x > 1.0 + 0.4 * 49 * 0.1 * 0.7
+    assert t.collisions == 0
+    # now drive into the wall east of the start (home1: sofa / coffee-table free line y = 3)
+    rep = query_one(
+        zbus,
+        keys.key(ns, keys.SIM_EPISODE),
+        EpisodeRequest(op="reset", scenario="home1", task=0, seed=1),
+        EpisodeReply,
+    )
+    from zenav.msg import encode
+
+    k = 0
+    final = None
+    while k < 150:
+        o = odom.wait_for(lambda m, k=k: m.seq == k)
+        final = truth.wait_for(lambda m, k=k: m.seq == k)
+        zbus.put(cmd_key, encode(SafeTwist(v=0.8, w=0.0, factor=1.0, stamp=o.stamp, seq=k)))
+        k += 1
+    assert final is not None and final.collisions == 1 and final.in_collision
