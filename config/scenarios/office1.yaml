@@ -6,10 +6,10 @@ bounds: [0, 0, 20, 12]
 wall_thickness: 0.1
 walls:
   - [[0, 0], [20, 0], [20, 12], [0, 12], [0, 0]]
-  - [[14, 12], [14, 8.5]]           # meeting room A (14..20 x 6..12), door 1.5 m at y 6..7.5 on x=14
-  - [[14, 7.5], [14, 6], [16, 6]]
+  - [[14, 12], [14, 8.6]]           # meeting room A (14..20 x 6..12), door 1.6 m at y 7..8.6 on x=14
+  - [[14, 7.0], [14, 6], [16, 6]]
   - [[17.5, 6], [20, 6]]            # door between rooms at x 16..17.5
-  - [[14, 0], [14, 3.5]]            # meeting room B (14..20 x 0..6), door 1.5 m at y 3.5..5
+  - [[14, 0], [14, 3.5]]            # meeting room B (14..20 x 0..6), door 2.5 m at y 3.5..6
 boxes:
   - {center: [4, 3], size: [3.2, 1.6], yaw: 0}
   - {center: [4, 8.5], size: [3.2, 1.6], yaw: 0}

@@ -1,0 +1,4 @@
+# Evaluation (zenav/eval/runner.py: EvalConfig).
+backend: fast            # fast | pybullet
+time_limit_factor: 4.0   # an episode may take 4 x (shortest path / max speed) of sim time ...
+min_time_s: 60.0         # ... but at least 60 s

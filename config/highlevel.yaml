@@ -1,0 +1,8 @@
+# High-level planner (zenav/planning/highlevel.py: HighLevelConfig).
+policy: direct          # direct: the goal clipped into lidar range (the paper's low-level-only setup)
+goal_tolerance: 0.5     # [m] (paper)
+forced_update_s: 30.0   # [s, sim time] (paper)
+time_limit_s: 300.0     # [s, sim time] a goal not reached by then has failed
+history: 4              # LOMaps at the last 4 decisions (paper: now + previous 3)
+final_leg: true         # a goal in clear line of sight within range is its own sub-goal
+direct_range: 6.0       # [m] the direct policy clips the goal to the lidar range

@@ -1,0 +1,19 @@
+# Low-level controller (zenav/policy/lowlevel.py: LowLevelConfig).
+policy: dwa             # dwa (classical baseline); cpo | ppo once trained
+robot: sim              # limits from config/robots/sim.yaml
+dwa:                    # zenav/policy/dwa.py: DWAConfig
+  v_samples: 9
+  w_samples: 21
+  horizon_s: 2.0        # [s] prediction horizon
+  predict_dt: 0.1       # [s]
+  window_dt: 0.3        # [s] the window: speeds reachable in this time
+  heading_weight: 0.3   # x heading error at the end / pi
+  goal_weight: 1.0      # x change of goal distance / the horizon's reach
+  clearance_weight: 0.5 # x max(0, 1 - clearance / clearance_cap)
+  speed_weight: 0.2     # x v / v_max (a reward)
+  safety_margin: 0.07   # [m] extra clearance every trajectory keeps (tuned on home1/office1:
+                        # 0.05 collided, the lidar reads nothing nearer than 0.3 m; 0.1 froze in doors)
+  clearance_cap: 0.6    # [m]
+  point_stride: 2       # every 2nd beam
+  stuck_turn_speed: 1.0 # [rad/s] when nothing is admissible
+  stall_speed: 0.05     # [m/s] below this short of the goal, keep moving if that is safe

@@ -1,0 +1,198 @@
+"""In-process evaluation: seeded episodes through the same cores the services run.
+
+World (fast backend by default) -> Perception -> HighLevel (sub-goal policy + update rule) ->
+LowLevel (motion policy) -> World. Per-episode records are appended as JSON lines so an
+interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zenav.config import ROOT, config_hash, load, to_dict
+from zenav.eval.metrics import Episode, summarize
+from zenav.perception.core import Perception, PerceptionConfig, load_perception_config
+from zenav.planning.highlevel import HighLevel, HighLevelConfig, load_highlevel_config, make_subgoal_policy
+from zenav.planning.oracle import Oracle, load_oracle_config
+from zenav.policy.lowlevel import LowLevelConfig, LowLevelObs, load_lowlevel_config, make_motion_policy, subgoal_in_robot_frame
+from zenav.sim.world import World, load_sim_config, make_world
+from zenav.worlds.scenario import Scenario, load_scenario
+
+#: Policy presets: which sub-goal policy and motion policy make a named stack.
+PRESETS: dict[str, tuple[str, str]] = {"dwa": ("direct", "dwa")}
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """time_limit_factor, min_time_s: an episode's time limit is max(min_time_s, factor x
+    shortest path / max speed) [s of sim time]. backend: "fast" or "pybullet"."""
+
+    backend: str = "fast"
+    time_limit_factor: float = 4.0
+    min_time_s: float = 60.0
+
+
+def load_eval_config(path: str = "config/eval.yaml") -> EvalConfig:
+    return load(EvalConfig, ROOT / path)
+
+
+@dataclass
+class Stack:
+    """The three cores of one navigation stack."""
+
+    perception: Perception
+    highlevel: HighLevel
+    lowlevel: Any
+    pcfg: PerceptionConfig
+    hcfg: HighLevelConfig
+    lcfg: LowLevelConfig
+
+
+def make_stack(highlevel: str, lowlevel: str) -> Stack:
+    pcfg = load_perception_config()
+    hcfg = load_highlevel_config()
+    lcfg = load_lowlevel_config()
+    import dataclasses
+
+    hcfg = dataclasses.replace(hcfg, policy=highlevel)
+    lcfg = dataclasses.replace(lcfg, policy=lowlevel)
+    return Stack(Perception(pcfg), HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg)), make_motion_policy(lcfg, pcfg), pcfg, hcfg, lcfg)
+
+
+@dataclass
+class Trace:
+    """What happened in one episode, for pictures: poses float[T, 3], sub-goals float[K, 2],
+    pedestrians float[T, P, 4], collision flags bool[T]."""
+
+    poses: list[np.ndarray] = field(default_factory=list)
+    subgoals: list[tuple[float, float]] = field(default_factory=list)
+    pedestrians: list[np.ndarray] = field(default_factory=list)
+    collisions: list[bool] = field(default_factory=list)
+
+
+def run_episode(world: World, stack: Stack, oracle: Oracle, cfg: EvalConfig, index: int, seed: int, task: int | None = None, peds: int | None = None, ped_speed: float | None = None, trace: Trace | None = None) -> Episode:
+    """One seeded episode; returns its record (and fills ``trace`` if given)."""
+    start, goal = world.reset(seed, task=task, peds=peds, ped_speed=ped_speed)
+    sp = oracle.shortest(world.scenario, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
+    shortest = sp.length if sp.reachable else float(np.hypot(*(goal - start[:2])))
+    vmax = world.robot.v_max
+    limit = max(cfg.min_time_s, cfg.time_limit_factor * shortest / vmax)
+    hl = stack.highlevel
+    hl.set_goal(float(goal[0]), float(goal[1]), index, time_limit_s=limit)
+    stack.lowlevel.reset()
+    rb = world.robot
+    path = 0.0
+    prev = world.pose[:2].copy()
+    success, reason = False, "time limit"
+    while True:
+        perc = stack.perception.process(world.scan(), rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max)
+        x, y, yaw, v, w = world.odom()
+        dec = hl.step(world.time, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
+        if trace is not None:
+            trace.poses.append(world.pose.copy())
+            trace.pedestrians.append(world.truth().pedestrians)
+            trace.collisions.append(world.in_collision)
+            if dec.new:
+                trace.subgoals.append((dec.x, dec.y))
+        if dec.state == "reached":
+            success, reason = True, "reached"
+            break
+        if dec.state == "failed":
+            break
+        cmd = (0.0, 0.0)
+        if dec.active:
+            sub = subgoal_in_robot_frame((x, y, yaw), dec.x, dec.y)
+            cmd = stack.lowlevel.act(LowLevelObs(perc.ranges, perc.pooled, perc.points, v, w, sub))
+        world.step(*cmd)
+        path += float(np.hypot(*(world.pose[:2] - prev)))
+        prev = world.pose[:2].copy()
+    return Episode(
+        index=index, seed=seed, success=success, collisions=int(world.collisions), path_length=path,
+        time=float(world.time), shortest_length=float(shortest), v_max=vmax, subgoals=hl.count,
+        start=(float(start[0]), float(start[1]), float(start[2])), goal=(float(goal[0]), float(goal[1])), reason=reason,
+    )
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """One evaluation run: what to run and where to keep its records."""
+
+    scenario: str
+    highlevel: str
+    lowlevel: str
+    episodes: int
+    seed: int
+    peds: int | None = None
+    ped_speed: float | None = None
+    backend: str = "fast"
+    task: int | None = None
+
+    def key(self) -> str:
+        """Identifies the run's records (a resumed run must match it)."""
+        return config_hash({k: v for k, v in to_dict(self).items() if k != "episodes"})
+
+
+def read_records(path: Path, key: str) -> dict[int, Episode]:
+    """Episodes already recorded for run ``key`` (a torn last line is ignored)."""
+    done: dict[int, Episode] = {}
+    if not path.exists():
+        return done
+    for line in path.read_text().splitlines():
+        try:
+            d = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if d.get("run") != key:
+            continue
+        ep = d["episode"]
+        ep["start"], ep["goal"] = tuple(ep["start"]), tuple(ep["goal"])
+        done[int(ep["index"])] = Episode(**ep)
+    return done
+
+
+def evaluate(spec: EvalSpec, records: Path | None = None, progress: bool = True) -> tuple[dict[str, Any], list[Episode]]:
+    """Run (or resume) an evaluation; return the summary and the episodes."""
+    from tqdm import tqdm
+
+    cfg = load_eval_config()
+    import dataclasses
+
+    cfg = dataclasses.replace(cfg, backend=spec.backend)
+    sc: Scenario = load_scenario(spec.scenario)
+    world = make_world(cfg.backend, sc, load_sim_config())
+    stack = make_stack(spec.highlevel, spec.lowlevel)
+    oracle = Oracle(load_oracle_config())
+    key = spec.key()
+    done = read_records(records, key) if records else {}
+    episodes: list[Episode] = []
+    bar: Iterator[int] | Any = range(spec.episodes)
+    if progress:
+        bar = tqdm(bar, desc=f"{spec.scenario}/{spec.highlevel}+{spec.lowlevel}", unit="ep")
+    try:
+        for i in bar:
+            if i in done:
+                episodes.append(done[i])
+                continue
+            ep = run_episode(world, stack, oracle, cfg, i, spec.seed + i, spec.task, spec.peds, spec.ped_speed)
+            episodes.append(ep)
+            if records is not None:
+                records.parent.mkdir(parents=True, exist_ok=True)
+                with records.open("a") as f:
+                    f.write(json.dumps({"run": key, "episode": ep.to_dict()}) + "\n")
+            if progress:
+                m = summarize(episodes)
+                bar.set_postfix(SR=f"{m['SR']:.0f}", CT=f"{m['CT']:.2f}")  # type: ignore[union-attr]
+    finally:
+        world.close()
+    summary: dict[str, Any] = dict(summarize(episodes))
+    summary.update({"scenario": spec.scenario, "highlevel": spec.highlevel, "lowlevel": spec.lowlevel, "seed": spec.seed, "backend": cfg.backend, "peds": spec.peds, "ped_speed": spec.ped_speed})
+    if not all(math.isfinite(float(v)) for k, v in summary.items() if k in ("SR", "SRN", "CT", "SPL", "SNT")):
+        raise RuntimeError("non-finite metric")
+    return summary, episodes

@@ -1,0 +1,386 @@
+"""Perception core: scan adapter, LOMap, sub-goal sectors and mask, obstacle encoding,
+congestion. Pure numpy/numba, no bus.
+
+Frames: robot frame, x forward, y left, bearings counter-clockwise from x [rad]. The policy's
+lidar geometry is fixed by config (paper: 1080 beams over 360 deg, 0.3-6 m).
+
+LOMap grid: ``uint8[H, W]``, robot at the centre cell, row index grows *forward* (+x) and
+column index grows to the *left* (+y): cell (i, j) centre = ((i - H/2 + 0.5) res,
+(j - W/2 + 0.5) res). 0 free, 1 occupied, 2 unknown.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from zenav.config import ROOT, load
+
+FREE, OCCUPIED, UNKNOWN = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """Perception parameters.
+
+    beams, angle_min, range_min, range_max: the policy's lidar geometry (paper: 1080, -pi,
+    0.3 m, 6 m). max_invalid_fraction: a scan with more NaN beams is flagged ``degraded``.
+    lomap_size: cells per side; lomap_resolution: cell size [m] (size * res = 2 * range_max by
+    default: the map covers the lidar's reach). lomap_step: ray-march step as a fraction of a
+    cell. sector_distance_bins, sector_angle_bins: the high-level action grid (paper: 15 x 15).
+    robot_radius [m], sector_margin [m]: a sector is allowed when its point is this clear.
+    pool: beams per min-pooled value (paper: 30 -> 36 values). safe_distance d_s [m] (paper: 3).
+    congestion_alpha, congestion_beta, update_min, update_max: d_u = clip(alpha C + beta,
+    min, max) (paper: 0.25, 0.25, 0.5, 2).
+    """
+
+    beams: int = 1080
+    angle_min: float = -math.pi
+    range_min: float = 0.3
+    range_max: float = 6.0
+    max_invalid_fraction: float = 0.2
+    lomap_size: int = 48
+    lomap_resolution: float = 0.25
+    lomap_step: float = 0.5
+    sector_distance_bins: int = 15
+    sector_angle_bins: int = 15
+    robot_radius: float = 0.2
+    sector_margin: float = 0.1
+    pool: int = 30
+    safe_distance: float = 3.0
+    congestion_alpha: float = 0.25
+    congestion_beta: float = 0.25
+    update_min: float = 0.5
+    update_max: float = 2.0
+
+    def validate(self) -> None:
+        if self.beams % self.pool:
+            raise ValueError("beams must be a multiple of pool")
+        if self.range_max <= self.range_min or self.lomap_size < 4 or self.lomap_resolution <= 0:
+            raise ValueError("need range_max > range_min, lomap_size >= 4, lomap_resolution > 0")
+        if self.safe_distance <= 1.0:
+            raise ValueError("safe_distance must exceed 1 m (it is a logarithm's base)")
+
+    @property
+    def increment(self) -> float:
+        return 2 * math.pi / self.beams
+
+    def angles(self) -> np.ndarray:
+        """float64[beams] bearings of the policy's beams [rad]."""
+        return self.angle_min + np.arange(self.beams) * self.increment
+
+    @property
+    def sectors(self) -> int:
+        return self.sector_distance_bins * self.sector_angle_bins
+
+
+def load_perception_config(path: str = "config/perception.yaml") -> PerceptionConfig:
+    return load(PerceptionConfig, ROOT / path)
+
+
+# -- scan adapter ----------------------------------------------------------------------------
+
+
+def adapt_scan(
+    ranges: np.ndarray,
+    angle_min: float,
+    angle_increment: float,
+    range_min: float,
+    range_max: float,
+    cfg: PerceptionConfig,
+) -> tuple[np.ndarray, float]:
+    """Resample any planar scan to the policy's geometry.
+
+    Each policy beam takes the nearest source beam by bearing (none when the source does not
+    cover that bearing). Source ``inf`` or > its range_max -> ``inf`` (no return); ``NaN``, 0 or
+    < its range_min -> ``NaN`` (unknown); returns nearer than the policy's range_min read
+    range_min, farther than its range_max read ``inf``.
+
+    Returns:
+        (float32[cfg.beams] ranges, fraction of policy beams that are unknown).
+    """
+    src = np.asarray(ranges, dtype=np.float64)
+    n = len(src)
+    r = src.copy()
+    with np.errstate(invalid="ignore"):
+        r[np.isnan(src) | (src < range_min)] = np.nan
+        r[np.isinf(src) | (src > range_max)] = np.inf
+    tgt = cfg.angles()
+    span = n * angle_increment
+    rel = np.mod(tgt - angle_min, 2 * math.pi)
+    idx = np.rint(rel / angle_increment).astype(np.int64)
+    full = span >= 2 * math.pi - 1e-6
+    if full:
+        idx %= n
+        out = r[idx]
+    else:
+        inside = idx < n
+        out = np.full(cfg.beams, np.nan)
+        out[inside] = r[idx[inside]]
+    with np.errstate(invalid="ignore"):
+        out = np.where(out < cfg.range_min, cfg.range_min, out)
+        out = np.where(out > cfg.range_max, np.inf, out)
+    out32 = out.astype(np.float32)
+    return out32, float(np.isnan(out32).mean())
+
+
+def finite_ranges(ranges: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
+    """Ranges for geometry: no return (inf) and unknown (NaN) read as range_max."""
+    r = np.asarray(ranges, dtype=np.float64)
+    return np.where(np.isfinite(r), r, cfg.range_max)
+
+
+# -- LOMap -----------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _trace(ranges: np.ndarray, angles: np.ndarray, rmax: float, size: int, res: float, step: float, out: np.ndarray) -> None:
+    half = size / 2.0
+    for b in range(ranges.shape[0]):
+        r = ranges[b]
+        if np.isnan(r):
+            continue
+        hit = np.isfinite(r)
+        reach = r if hit else rmax
+        c, s = math.cos(angles[b]), math.sin(angles[b])
+        t = 0.0
+        while t < reach:
+            i = int(math.floor(c * t / res + half))
+            j = int(math.floor(s * t / res + half))
+            if i < 0 or j < 0 or i >= size or j >= size:
+                break
+            if out[i, j] == 2:
+                out[i, j] = 0
+            t += step
+    for b in range(ranges.shape[0]):
+        r = ranges[b]
+        if np.isfinite(r):
+            c, s = math.cos(angles[b]), math.sin(angles[b])
+            i = int(math.floor(c * r / res + half))
+            j = int(math.floor(s * r / res + half))
+            if 0 <= i < size and 0 <= j < size:
+                out[i, j] = 1
+
+
+def build_lomap(ranges: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
+    """uint8[H, W] egocentric LOMap from policy-geometry ranges (ray tracing each beam)."""
+    out = np.full((cfg.lomap_size, cfg.lomap_size), UNKNOWN, dtype=np.uint8)
+    _trace(np.asarray(ranges, np.float64), cfg.angles(), cfg.range_max, cfg.lomap_size, cfg.lomap_resolution, cfg.lomap_resolution * cfg.lomap_step, out)
+    return out
+
+
+class LoMapHistory:
+    """The LOMaps at the last ``depth`` high-level decisions, newest first (the paper's map of
+    now and of the previous three steps). Before ``depth`` decisions, the oldest map repeats."""
+
+    def __init__(self, depth: int = 4) -> None:
+        self.depth = depth
+        self._maps: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self._maps = []
+
+    def push(self, lomap: np.ndarray) -> np.ndarray:
+        """Record the map of a new decision; return the stack uint8[depth, H, W]."""
+        self._maps.insert(0, lomap)
+        del self._maps[self.depth :]
+        return self.stack()
+
+    def stack(self, current: np.ndarray | None = None) -> np.ndarray:
+        maps = list(self._maps) if current is None else [current, *self._maps[: self.depth - 1]]
+        if not maps:
+            raise ValueError("no LOMap yet")
+        while len(maps) < self.depth:
+            maps.append(maps[-1])
+        return np.stack(maps)
+
+
+# -- sub-goal sectors ------------------------------------------------------------------------
+
+
+def sector_polar(cfg: PerceptionConfig) -> np.ndarray:
+    """float64[225, 2] (d [m], theta [rad]) of each sector's sub-goal point (its centre).
+
+    Sector index = distance_bin * angle_bins + angle_bin; distance bins split
+    [range_min, range_max], angle bins split [-pi, pi).
+    """
+    dd = (cfg.range_max - cfg.range_min) / cfg.sector_distance_bins
+    da = 2 * math.pi / cfg.sector_angle_bins
+    d = cfg.range_min + (np.arange(cfg.sector_distance_bins) + 0.5) * dd
+    a = -math.pi + (np.arange(cfg.sector_angle_bins) + 0.5) * da
+    D, A = np.meshgrid(d, a, indexing="ij")
+    return np.stack([D.ravel(), A.ravel()], axis=1)
+
+
+def polar_to_sector(d: float, theta: float, cfg: PerceptionConfig) -> int:
+    """The sector containing the robot-frame polar point (d, theta) (d clipped into range)."""
+    dd = (cfg.range_max - cfg.range_min) / cfg.sector_distance_bins
+    k = int(np.clip((d - cfg.range_min) // dd, 0, cfg.sector_distance_bins - 1))
+    a = (theta + math.pi) % (2 * math.pi)
+    j = int(min(a // (2 * math.pi / cfg.sector_angle_bins), cfg.sector_angle_bins - 1))
+    return k * cfg.sector_angle_bins + j
+
+
+@njit(cache=True)
+def _mask(points: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: float, out: np.ndarray) -> None:
+    for s in range(points.shape[0]):
+        px, py = points[s, 0], points[s, 1]
+        ll = px * px + py * py
+        ok = True
+        for h in range(hits.shape[0]):
+            hx, hy = hits[h, 0], hits[h, 1]
+            dx, dy = hx - px, hy - py
+            if dx * dx + dy * dy < point_clear * point_clear:
+                ok = False
+                break
+            t = (hx * px + hy * py) / ll
+            t = min(1.0, max(0.0, t))
+            ex, ey = hx - t * px, hy - t * py
+            if ex * ex + ey * ey < path_clear * path_clear:
+                ok = False
+                break
+        out[s] = ok
+
+
+def sector_mask(ranges: np.ndarray, cfg: PerceptionConfig, polar: np.ndarray | None = None) -> np.ndarray:
+    """bool[225]: sectors whose sub-goal point is observed free, clear of every scan return by
+    robot_radius + sector_margin, and reachable along a straight line clear by robot_radius.
+
+    Unknown (NaN) beams block the sectors behind them: a sub-goal must lie in observed space.
+    """
+    polar = sector_polar(cfg) if polar is None else polar
+    r = np.asarray(ranges, np.float64)
+    ang = cfg.angles()
+    hit = np.isfinite(r)
+    hits = np.stack([r[hit] * np.cos(ang[hit]), r[hit] * np.sin(ang[hit])], axis=1)
+    pts = np.stack([polar[:, 0] * np.cos(polar[:, 1]), polar[:, 0] * np.sin(polar[:, 1])], axis=1)
+    out = np.zeros(len(polar), dtype=np.bool_)
+    _mask(pts, hits.reshape(-1, 2), cfg.robot_radius + cfg.sector_margin, cfg.robot_radius, out)
+    # the beam through the point must have seen that far (observed free, not unknown)
+    b = np.rint((np.mod(polar[:, 1] - cfg.angle_min, 2 * math.pi)) / cfg.increment).astype(int) % cfg.beams
+    seen = np.where(np.isnan(r), -1.0, np.where(np.isinf(r), np.inf, r))[b]
+    out &= seen >= polar[:, 0]
+    return out
+
+
+# -- obstacle encoding and congestion --------------------------------------------------------
+
+
+def min_pool(ranges: np.ndarray, cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Min-pool 1080 -> 36: (float32[36] ranges [m], float64[36] bearing of each minimum [rad]).
+
+    No return (inf) reads range_max; a block of only unknown beams reads range_max too (it is
+    flagged through the scan's invalid fraction).
+    """
+    r = np.asarray(ranges, np.float64).reshape(-1, cfg.pool)
+    r = np.where(np.isinf(r), cfg.range_max, r)
+    filled = np.where(np.isnan(r), np.inf, r)
+    k = np.argmin(filled, axis=1)
+    vals = filled[np.arange(len(k)), k]
+    vals = np.where(np.isinf(vals), cfg.range_max, vals)
+    ang = cfg.angles().reshape(-1, cfg.pool)[np.arange(len(k)), k]
+    return vals.astype(np.float32), ang
+
+
+def obstacle_list(pooled: np.ndarray, bearings: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
+    """float32[k, 2] pooled obstacles closer than d_s as (d, theta), sorted by threat ascending:
+    farthest first, nearest last; equal distances by theta descending (paper, Sec. III-C)."""
+    keep = pooled < cfg.safe_distance
+    d = pooled[keep].astype(np.float64)
+    th = bearings[keep]
+    order = np.lexsort((-th, -d))
+    return np.stack([d[order], th[order]], axis=1).astype(np.float32).reshape(-1, 2)
+
+
+def padded_obstacles(points: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
+    """float32[36, 2]: the obstacle list front-padded with (d_s, 0) "no threat" entries, so the
+    nearest obstacle is always last (the policy's fixed-size input)."""
+    n = cfg.beams // cfg.pool
+    out = np.zeros((n, 2), dtype=np.float32)
+    out[:, 0] = cfg.safe_distance
+    k = min(len(points), n)
+    if k:
+        out[n - k :] = points[len(points) - k :]
+    return out
+
+
+def congestion(ranges: np.ndarray, cfg: PerceptionConfig) -> float:
+    """C^t = (1/n) sum_i 1 / log_{d_s}(l_i + 1) over the n beams (paper eq. 7).
+
+    Beams with no return (inf) or unknown (NaN) contribute 0 (nothing seen within range).
+    """
+    r = np.asarray(ranges, np.float64)
+    ok = np.isfinite(r)
+    terms = np.zeros(len(r))
+    terms[ok] = math.log(cfg.safe_distance) / np.log(r[ok] + 1.0)
+    return float(terms.sum() / len(r))
+
+
+def update_distance(c: float, cfg: PerceptionConfig) -> float:
+    """d_u = clip(alpha C + beta, update_min, update_max) [m] (paper eq. 8)."""
+    return float(np.clip(cfg.congestion_alpha * c + cfg.congestion_beta, cfg.update_min, cfg.update_max))
+
+
+@dataclass(frozen=True)
+class PerceptionOutput:
+    """Everything perception derives from one scan (robot frame)."""
+
+    ranges: np.ndarray  # float32[beams] policy-geometry ranges
+    lomap: np.ndarray  # uint8[H, W]
+    mask: np.ndarray  # bool[225]
+    pooled: np.ndarray  # float32[36]
+    points: np.ndarray  # float32[k, 2] threat-sorted obstacles within d_s
+    congestion: float
+    update_distance: float  # [m]
+    invalid_fraction: float
+    degraded: bool
+
+
+class Perception:
+    """The perception core the service and the in-process evaluation both call."""
+
+    def __init__(self, cfg: PerceptionConfig) -> None:
+        self.cfg = cfg
+        self.polar = sector_polar(cfg)
+
+    def process(self, ranges: np.ndarray, angle_min: float, angle_increment: float, range_min: float, range_max: float) -> PerceptionOutput:
+        cfg = self.cfg
+        r, invalid = adapt_scan(ranges, angle_min, angle_increment, range_min, range_max, cfg)
+        pooled, bearings = min_pool(r, cfg)
+        c = congestion(r, cfg)
+        return PerceptionOutput(
+            ranges=r,
+            lomap=build_lomap(r, cfg),
+            mask=sector_mask(r, cfg, self.polar),
+            pooled=pooled,
+            points=obstacle_list(pooled, bearings, cfg),
+            congestion=c,
+            update_distance=update_distance(c, cfg),
+            invalid_fraction=invalid,
+            degraded=invalid > cfg.max_invalid_fraction,
+        )
+
+
+def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
+    """Whether the straight line from the robot to the robot-frame point (d, theta) runs
+    through observed-free LOMap cells with the robot radius to spare (the last-leg test)."""
+    res = cfg.lomap_resolution
+    n = lomap.shape[0]
+    half = n / 2.0
+    rad = int(math.ceil(cfg.robot_radius / res))
+    steps = int(math.ceil(d / (res * cfg.lomap_step))) + 1
+    for k in range(steps + 1):
+        t = d * k / steps
+        i = int(math.floor(math.cos(theta) * t / res + half))
+        j = int(math.floor(math.sin(theta) * t / res + half))
+        if not (0 <= i < n and 0 <= j < n):
+            return False
+        if lomap[i, j] != FREE:
+            return False
+        window = lomap[max(0, i - rad) : i + rad + 1, max(0, j - rad) : j + rad + 1]
+        if (window == OCCUPIED).any():
+            return False
+    return True

@@ -1,0 +1,188 @@
+"""High-level planner core: holds the goal, runs the paper's sub-goal update rule, and asks a
+pluggable sub-goal policy for the next sub-goal.
+
+Update rule (paper, Sec. III-B): a new sub-goal is chosen when a new goal arrives, when the
+robot comes within d_u of the current sub-goal (d_u from the congestion C^t), or when it has not
+come within d_u for ``forced_update_s`` of sim time. The last leg: when the goal is within
+lidar range and in clear line of sight, the goal itself is the sub-goal. The goal is reached
+within ``goal_tolerance``; a goal not reached within ``time_limit_s`` of sim time fails.
+Times are message stamps (sim time), never the wall clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from zenav.config import ROOT, load
+from zenav.perception.core import LoMapHistory, PerceptionConfig, lomap_clear_path, sector_polar
+
+
+@dataclass(frozen=True)
+class HighLevelConfig:
+    """policy: sub-goal policy name ("direct"; "ddqn" once trained). goal_tolerance: reached
+    within this [m] (paper: 0.5). forced_update_s: new sub-goal after this much sim time
+    without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
+    [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
+    clear line of sight within range. direct_range: the direct policy clips the goal to this
+    distance along its bearing [m] (the lidar range)."""
+
+    policy: str = "direct"
+    goal_tolerance: float = 0.5
+    forced_update_s: float = 30.0
+    time_limit_s: float = 300.0
+    history: int = 4
+    final_leg: bool = True
+    direct_range: float = 6.0
+
+    def validate(self) -> None:
+        if min(self.goal_tolerance, self.forced_update_s, self.time_limit_s, self.direct_range) <= 0 or self.history < 1:
+            raise ValueError("tolerances, times and direct_range must be positive, history >= 1")
+
+
+def load_highlevel_config(path: str = "config/highlevel.yaml") -> HighLevelConfig:
+    return load(HighLevelConfig, ROOT / path)
+
+
+@dataclass(frozen=True)
+class HighLevelObs:
+    """What a sub-goal policy sees: LOMap stack uint8[k, H, W] (newest first), sector mask
+    bool[225], goal polar (d [m], theta [rad]) in the robot frame."""
+
+    lomaps: np.ndarray
+    mask: np.ndarray
+    goal_polar: tuple[float, float]
+
+
+class SubgoalPolicy(Protocol):
+    def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+        """A sub-goal as robot-frame polar (d, theta) and its sector (-1 for none)."""
+        ...
+
+
+class DirectPolicy:
+    """The paper's "low-level only" configuration: the goal itself, clipped into lidar range
+    along its bearing."""
+
+    def __init__(self, max_range: float) -> None:
+        self.max_range = max_range
+
+    def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+        d, th = obs.goal_polar
+        return min(d, self.max_range), th, -1
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One high-level tick: the sub-goal (odom frame), why, and the navigation state."""
+
+    x: float
+    y: float
+    sector: int
+    reason: str
+    active: bool
+    state: str  # idle | navigating | reached | failed
+    distance: float  # to the goal [m]
+    subgoals: int
+    new: bool  # a sub-goal was chosen on this tick
+
+
+def to_polar(pose: tuple[float, float, float], x: float, y: float) -> tuple[float, float]:
+    """Odom-frame point -> robot-frame polar (d, theta)."""
+    dx, dy = x - pose[0], y - pose[1]
+    th = math.atan2(dy, dx) - pose[2]
+    return math.hypot(dx, dy), (th + math.pi) % (2 * math.pi) - math.pi
+
+
+class HighLevel:
+    """The high-level planner core, shared by the service and in-process evaluation."""
+
+    def __init__(self, cfg: HighLevelConfig, pcfg: PerceptionConfig, policy: SubgoalPolicy) -> None:
+        self.cfg = cfg
+        self.pcfg = pcfg
+        self.policy = policy
+        self.polar = sector_polar(pcfg)
+        self.history = LoMapHistory(cfg.history)
+        self.goal: tuple[float, float] | None = None
+        self.goal_id = 0
+        self.state = "idle"
+        self.time_limit = cfg.time_limit_s
+        self._reset_goal_state()
+
+    def _reset_goal_state(self) -> None:
+        self.subgoal: tuple[float, float] | None = None
+        self.sector = -1
+        self.final = False
+        self.chosen_at = 0.0
+        self.goal_at: float | None = None
+        self.count = 0
+        self.history.reset()
+
+    def set_goal(self, x: float, y: float, goal_id: int, time_limit_s: float | None = None) -> None:
+        """A new goal (odom frame): the next tick chooses a sub-goal for it. ``time_limit_s``
+        overrides the configured limit for this goal (evaluation scales it with the task)."""
+        self.goal = (float(x), float(y))
+        self.goal_id = goal_id
+        self.state = "navigating"
+        self.time_limit = self.cfg.time_limit_s if time_limit_s is None else time_limit_s
+        self._reset_goal_state()
+
+    def cancel(self) -> None:
+        self.goal = None
+        self.state = "idle"
+        self._reset_goal_state()
+
+    def _choose(self, t: float, pose: tuple[float, float, float], lomap: np.ndarray, mask: np.ndarray, reason: str) -> str:
+        assert self.goal is not None
+        gd, gth = to_polar(pose, *self.goal)
+        stack = self.history.push(lomap)
+        if self.cfg.final_leg and gd <= self.pcfg.range_max and lomap_clear_path(lomap, gd, gth, self.pcfg):
+            self.subgoal, self.sector, self.final = self.goal, -1, True
+            reason = "final"
+        else:
+            d, th, sector = self.policy.choose(HighLevelObs(stack, mask, (gd, gth)))
+            a = pose[2] + th
+            self.subgoal = (pose[0] + d * math.cos(a), pose[1] + d * math.sin(a))
+            self.sector = sector
+        self.chosen_at = t
+        self.count += 1
+        return reason
+
+    def step(self, t: float, pose: tuple[float, float, float], lomap: np.ndarray, mask: np.ndarray, update_distance: float) -> Decision:
+        """One tick at sim time ``t`` [s] with the robot's odom pose and this tick's perception."""
+        if self.goal is None or self.state in ("reached", "failed"):
+            x, y = self.subgoal or (pose[0], pose[1])
+            dist = math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1]) if self.goal else 0.0
+            return Decision(x, y, -1, "hold", False, self.state, dist, self.count, False)
+        if self.goal_at is None:
+            self.goal_at = t
+        dist = math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1])
+        if dist < self.cfg.goal_tolerance:
+            self.state = "reached"
+            return Decision(self.goal[0], self.goal[1], -1, "final", False, "reached", dist, self.count, False)
+        if t - self.goal_at > self.time_limit:
+            self.state = "failed"
+            return Decision(pose[0], pose[1], -1, "hold", False, "failed", dist, self.count, False)
+        reason = ""
+        if self.subgoal is None:
+            reason = "new_goal"
+        elif not self.final and math.hypot(self.subgoal[0] - pose[0], self.subgoal[1] - pose[1]) < update_distance:
+            reason = "reached"
+        elif t - self.chosen_at >= self.cfg.forced_update_s:
+            reason = "timeout"
+            self.final = False
+        new = bool(reason)
+        if new:
+            reason = self._choose(t, pose, lomap, mask, reason)
+        assert self.subgoal is not None
+        return Decision(self.subgoal[0], self.subgoal[1], self.sector, reason or "hold", True, "navigating", dist, self.count, new)
+
+
+def make_subgoal_policy(cfg: HighLevelConfig) -> SubgoalPolicy:
+    """The sub-goal policy named in the config."""
+    if cfg.policy == "direct":
+        return DirectPolicy(cfg.direct_range)
+    raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct)")
