@@ -1,12 +1,30 @@
-# The simulator alone, in lockstep: drive it from outside (tests, `zenav eval --graph`).
-name: sim-only
+# The navigation graph in simulation: sim -> perception -> highlevel -> lowlevel -> sim.
+# Until the safety filter lands, the sim takes the controller's cmd/raw directly.
+name: sim
 namespace: tb3
 endpoint: tcp/127.0.0.1:0        # 0: the launcher picks a free port; nodes connect to it
 zenoh: config/zenoh/local.json5
-external: [cmd/safe]             # commands come from outside this graph
+external: [goal]                 # goals come from the user (zenav demo, eval)
 nodes:
   - id: sim
     service: sim
     config: config/services/sim.yaml
     machine: robot
-    restart: {policy: on-failure, max_restarts: 3, backoff_s: 0.5, backoff_max_s: 4.0}
+    args: [--set, cmd_topic=cmd/raw, --set, cmd_msg=twist]
+  - id: perception
+    service: perception
+    config: config/services/perception.yaml
+    machine: laptop
+  - id: highlevel
+    service: highlevel
+    config: config/services/highlevel.yaml
+    machine: laptop
+  - id: lowlevel
+    service: lowlevel
+    config: config/services/lowlevel.yaml
+    machine: laptop
+  - id: oracle
+    service: oracle
+    config: config/services/oracle.yaml
+    machine: laptop
+    restart: {policy: on-failure, max_restarts: 2}

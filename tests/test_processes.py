@@ -15,6 +15,7 @@ from zenav import keys
 from zenav.bus.zenoh_bus import ZenohBus
 from zenav.msg import EpisodeReply, EpisodeRequest, Odom, ServiceStatus
 from zenav.testing import Inbox, query_one
+from zenav.worlds.scenario import load_scenario
 
 NS = "tb3"
 
@@ -31,9 +32,10 @@ def test_service_process_comes_up_answers_and_survives_garbage(
         EpisodeRequest(op="reset", scenario="home1", task=0, seed=3),
         EpisodeReply,
     )
-    assert rep.ok and rep.episode == 1 and tuple(rep.start[:2]) == (1.0, 3.0)
+    expected = tuple(load_scenario("home1").tasks[0].start[:2])  # type: ignore[index]
+    assert rep.ok and rep.episode == 1 and tuple(rep.start[:2]) == expected
     first = odom.wait_for(lambda o: o.seq == 0)
-    assert (first.x, first.y) == (1.0, 3.0)
+    assert (first.x, first.y) == expected
     # garbage on its command input: counted, dropped, the service keeps running and answering
     for payload in (b"\xff\x00junk", b"", b"\x93\x01\x02"):
         zbus.put(keys.key(NS, keys.CMD_SAFE), payload)
@@ -186,7 +188,15 @@ def test_launcher_names_the_service_that_does_not_come_up(tmp_path: Path, endpoi
     assert "did not come up: broken" in r.stdout and "no_such_scenario" in r.stdout
 
 
-@pytest.mark.parametrize("cmd", [["--help"], ["launch", "--help"], ["graph", "launch/sim.yaml"]])
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        ["--help"],
+        ["launch", "--help"],
+        ["graph", "launch/sim.yaml"],
+        ["graph", "launch/sim_only.yaml"],
+    ],
+)
 def test_cli_answers(cmd: list[str]) -> None:
     r = subprocess.run(
         [sys.executable, "-m", "zenav.cli", *cmd], capture_output=True, text=True, timeout=60

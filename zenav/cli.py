@@ -64,6 +64,66 @@ def _cmd_bench(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_demo(a: argparse.Namespace) -> int:
+    import dataclasses
+    from pathlib import Path
+
+    from zenav.demo import load_demo_config, run_demo
+
+    cfg = load_demo_config(a.config)
+    changes = {
+        k: v
+        for k, v in (
+            ("scenario", a.scenario),
+            ("seed", a.seed),
+            ("task", a.task),
+            ("backend", a.backend),
+        )
+        if v is not None
+    }
+    cfg = dataclasses.replace(cfg, **changes)
+    res = run_demo(cfg, Path(a.out), headless=a.headless)
+    return 0 if res.get("reached") else 1
+
+
+def _cmd_eval(a: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from zenav.eval.metrics import markdown_table
+    from zenav.eval.runner import PRESETS, EvalSpec, evaluate
+
+    hl, ll = PRESETS[a.policy]
+    hl = a.highlevel or hl
+    ll = a.lowlevel or ll
+    spec = EvalSpec(
+        scenario=a.scenario,
+        highlevel=hl,
+        lowlevel=ll,
+        episodes=a.episodes,
+        seed=a.seed,
+        peds=a.peds,
+        ped_speed=a.ped_speed,
+        backend=a.backend,
+        task=a.task,
+    )
+    records = (
+        Path(a.records)
+        if a.records
+        else (Path(a.json).with_suffix(".episodes.jsonl") if a.json else None)
+    )
+    summary, _ = evaluate(spec, records, progress=not a.quiet)
+    label = (
+        f"{a.scenario} {a.policy}"
+        + (f" peds={a.peds}" if a.peds is not None else "")
+        + (f" v={a.ped_speed}" if a.ped_speed is not None else "")
+    )
+    print(markdown_table({label: summary}))
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.json).write_text(json.dumps(summary, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="zenav",
@@ -121,6 +181,48 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("target", nargs="?", help="shipped scenario name or scenario file")
     s.add_argument("--out", help="PNG to write (show)")
     s.set_defaults(fn=_cmd_scenario)
+
+    s = sub.add_parser(
+        "demo",
+        help="navigate a robot through the launched graph",
+        description="Launch the navigation graph in real time on a scenario, send the goal, show progress, write DIR/trajectory.png and DIR/result.json, stop the graph. Exit 0 when the goal was reached.",
+    )
+    s.add_argument(
+        "--scenario", help="shipped name or scenario file (default from config/demo.yaml: home1)"
+    )
+    s.add_argument("--seed", type=int, help="episode seed")
+    s.add_argument("--task", type=int, help="task index of the scenario")
+    s.add_argument(
+        "--backend", choices=["pybullet", "fast"], help="simulator backend (default pybullet)"
+    )
+    s.add_argument(
+        "--headless", action="store_true", help="no window (pictures are written either way)"
+    )
+    s.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    s.add_argument("--config", default="config/demo.yaml", help="demo config (default %(default)s)")
+    s.set_defaults(fn=_cmd_demo)
+
+    s = sub.add_parser(
+        "eval",
+        help="evaluate a policy stack on seeded episodes (SR, SRN, CT, SPL, SNT)",
+        description="Run seeded episodes in one process through the same cores the services use; per-episode records are appended as JSON lines (an interrupted run resumes); prints the paper's metrics.",
+    )
+    s.add_argument("--scenario", required=True, help="shipped name or scenario file")
+    s.add_argument(
+        "--policy", default="dwa", choices=["dwa"], help="stack preset: dwa = direct sub-goal + DWA"
+    )
+    s.add_argument("--highlevel", help="sub-goal policy (overrides the preset)")
+    s.add_argument("--lowlevel", help="motion policy (overrides the preset)")
+    s.add_argument("--episodes", type=int, default=100)
+    s.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i")
+    s.add_argument("--task", type=int, help="fix the task index (default: drawn per episode)")
+    s.add_argument("--peds", type=int, help="pedestrian count (default: the scenario's)")
+    s.add_argument("--ped-speed", type=float, help="pedestrian desired speed [m/s]")
+    s.add_argument("--backend", default="fast", choices=["fast", "pybullet"])
+    s.add_argument("--json", help="write the summary here (records beside it as .episodes.jsonl)")
+    s.add_argument("--records", help="per-episode JSON lines file (default beside --json)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(fn=_cmd_eval)
 
     s = sub.add_parser(
         "bench",

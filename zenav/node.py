@@ -307,6 +307,47 @@ class Service(Generic[C]):
         self.teardown()
 
 
+class SeqJoin:
+    """Joins the latest message of several topics by lockstep tick (``seq``).
+
+    ``add(topic, msg)`` stores a message; when every topic has one with the same seq, returns
+    them as a dict (and forgets that seq and older ones). Ticks that never complete are
+    dropped once ``window`` newer ones have started (counted in ``dropped``).
+    """
+
+    def __init__(self, topics: Sequence[str], window: int = 8) -> None:
+        self.topics = list(topics)
+        self.window = window
+        self._pending: dict[int, dict[str, Any]] = {}
+        self._last = -1
+        self.dropped = 0
+
+    def add(self, topic: str, msg: Any) -> dict[str, Any] | None:
+        k = int(msg.seq)
+        if k < self._last - self.window:  # the sequence restarted (a new episode)
+            self.dropped += len(self._pending)
+            self._pending.clear()
+            self._last = -1
+        slot = self._pending.setdefault(k, {})
+        slot[topic] = msg
+        if len(slot) == len(self.topics):
+            self._last = max(self._last, k)
+            for old in [s for s in self._pending if s <= k]:
+                if old != k:
+                    self.dropped += 1
+                del self._pending[old]
+            return slot
+        stale = [s for s in self._pending if s < k - self.window]
+        for s in stale:
+            del self._pending[s]
+            self.dropped += 1
+        return None
+
+    def reset(self) -> None:
+        self._pending.clear()
+        self._last = -1
+
+
 def _parser(cls: type[Service[Any]]) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog=f"python -m services.{cls.name}",

@@ -43,7 +43,12 @@ def summarize(episodes: list[Episode]) -> dict[str, float]:
     sr = sum(e.success for e in episodes) / n
     srn = sum(e.success and e.collisions == 0 for e in episodes) / n
     ct = sum(e.collisions for e in episodes) / n
-    spl = sum(e.shortest_length / max(e.path_length, e.shortest_length) for e in episodes if e.success) / n
+    spl = (
+        sum(
+            e.shortest_length / max(e.path_length, e.shortest_length) for e in episodes if e.success
+        )
+        / n
+    )
     snt = 0.0
     for e in episodes:
         if e.success:
@@ -65,5 +70,7 @@ def markdown_table(rows: dict[str, dict[str, float]]) -> str:
     """A paper-style table: one row per label."""
     out = ["| run | SR | SRN | CT | SPL | SNT | episodes |", "|---|---|---|---|---|---|---|"]
     for label, m in rows.items():
-        out.append(f"| {label} | {m['SR']:.0f} | {m['SRN']:.0f} | {m['CT']:.2f} | {m['SPL']:.2f} | {m['SNT']:.2f} | {m['episodes']} |")
+        out.append(
+            f"| {label} | {m['SR']:.0f} | {m['SRN']:.0f} | {m['CT']:.2f} | {m['SPL']:.2f} | {m['SNT']:.2f} | {m['episodes']} |"
+        )
     return "\n".join(out)

@@ -19,9 +19,20 @@ import numpy as np
 from zenav.config import ROOT, config_hash, load, to_dict
 from zenav.eval.metrics import Episode, summarize
 from zenav.perception.core import Perception, PerceptionConfig, load_perception_config
-from zenav.planning.highlevel import HighLevel, HighLevelConfig, load_highlevel_config, make_subgoal_policy
+from zenav.planning.highlevel import (
+    HighLevel,
+    HighLevelConfig,
+    load_highlevel_config,
+    make_subgoal_policy,
+)
 from zenav.planning.oracle import Oracle, load_oracle_config
-from zenav.policy.lowlevel import LowLevelConfig, LowLevelObs, load_lowlevel_config, make_motion_policy, subgoal_in_robot_frame
+from zenav.policy.lowlevel import (
+    LowLevelConfig,
+    LowLevelObs,
+    load_lowlevel_config,
+    make_motion_policy,
+    subgoal_in_robot_frame,
+)
 from zenav.sim.world import World, load_sim_config, make_world
 from zenav.worlds.scenario import Scenario, load_scenario
 
@@ -63,7 +74,14 @@ def make_stack(highlevel: str, lowlevel: str) -> Stack:
 
     hcfg = dataclasses.replace(hcfg, policy=highlevel)
     lcfg = dataclasses.replace(lcfg, policy=lowlevel)
-    return Stack(Perception(pcfg), HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg)), make_motion_policy(lcfg, pcfg), pcfg, hcfg, lcfg)
+    return Stack(
+        Perception(pcfg),
+        HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg)),
+        make_motion_policy(lcfg, pcfg),
+        pcfg,
+        hcfg,
+        lcfg,
+    )
 
 
 @dataclass
@@ -77,10 +95,23 @@ class Trace:
     collisions: list[bool] = field(default_factory=list)
 
 
-def run_episode(world: World, stack: Stack, oracle: Oracle, cfg: EvalConfig, index: int, seed: int, task: int | None = None, peds: int | None = None, ped_speed: float | None = None, trace: Trace | None = None) -> Episode:
+def run_episode(
+    world: World,
+    stack: Stack,
+    oracle: Oracle,
+    cfg: EvalConfig,
+    index: int,
+    seed: int,
+    task: int | None = None,
+    peds: int | None = None,
+    ped_speed: float | None = None,
+    trace: Trace | None = None,
+) -> Episode:
     """One seeded episode; returns its record (and fills ``trace`` if given)."""
     start, goal = world.reset(seed, task=task, peds=peds, ped_speed=ped_speed)
-    sp = oracle.shortest(world.scenario, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1])))
+    sp = oracle.shortest(
+        world.scenario, (float(start[0]), float(start[1])), (float(goal[0]), float(goal[1]))
+    )
     shortest = sp.length if sp.reachable else float(np.hypot(*(goal - start[:2])))
     vmax = world.robot.v_max
     limit = max(cfg.min_time_s, cfg.time_limit_factor * shortest / vmax)
@@ -92,7 +123,13 @@ def run_episode(world: World, stack: Stack, oracle: Oracle, cfg: EvalConfig, ind
     prev = world.pose[:2].copy()
     success, reason = False, "time limit"
     while True:
-        perc = stack.perception.process(world.scan(), rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max)
+        perc = stack.perception.process(
+            world.scan(),
+            rb.lidar_angle_min,
+            rb.lidar_increment,
+            rb.lidar_range_min,
+            rb.lidar_range_max,
+        )
         x, y, yaw, v, w = world.odom()
         dec = hl.step(world.time, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
         if trace is not None:
@@ -114,9 +151,18 @@ def run_episode(world: World, stack: Stack, oracle: Oracle, cfg: EvalConfig, ind
         path += float(np.hypot(*(world.pose[:2] - prev)))
         prev = world.pose[:2].copy()
     return Episode(
-        index=index, seed=seed, success=success, collisions=int(world.collisions), path_length=path,
-        time=float(world.time), shortest_length=float(shortest), v_max=vmax, subgoals=hl.count,
-        start=(float(start[0]), float(start[1]), float(start[2])), goal=(float(goal[0]), float(goal[1])), reason=reason,
+        index=index,
+        seed=seed,
+        success=success,
+        collisions=int(world.collisions),
+        path_length=path,
+        time=float(world.time),
+        shortest_length=float(shortest),
+        v_max=vmax,
+        subgoals=hl.count,
+        start=(float(start[0]), float(start[1]), float(start[2])),
+        goal=(float(goal[0]), float(goal[1])),
+        reason=reason,
     )
 
 
@@ -157,7 +203,9 @@ def read_records(path: Path, key: str) -> dict[int, Episode]:
     return done
 
 
-def evaluate(spec: EvalSpec, records: Path | None = None, progress: bool = True) -> tuple[dict[str, Any], list[Episode]]:
+def evaluate(
+    spec: EvalSpec, records: Path | None = None, progress: bool = True
+) -> tuple[dict[str, Any], list[Episode]]:
     """Run (or resume) an evaluation; return the summary and the episodes."""
     from tqdm import tqdm
 
@@ -180,7 +228,9 @@ def evaluate(spec: EvalSpec, records: Path | None = None, progress: bool = True)
             if i in done:
                 episodes.append(done[i])
                 continue
-            ep = run_episode(world, stack, oracle, cfg, i, spec.seed + i, spec.task, spec.peds, spec.ped_speed)
+            ep = run_episode(
+                world, stack, oracle, cfg, i, spec.seed + i, spec.task, spec.peds, spec.ped_speed
+            )
             episodes.append(ep)
             if records is not None:
                 records.parent.mkdir(parents=True, exist_ok=True)
@@ -192,7 +242,21 @@ def evaluate(spec: EvalSpec, records: Path | None = None, progress: bool = True)
     finally:
         world.close()
     summary: dict[str, Any] = dict(summarize(episodes))
-    summary.update({"scenario": spec.scenario, "highlevel": spec.highlevel, "lowlevel": spec.lowlevel, "seed": spec.seed, "backend": cfg.backend, "peds": spec.peds, "ped_speed": spec.ped_speed})
-    if not all(math.isfinite(float(v)) for k, v in summary.items() if k in ("SR", "SRN", "CT", "SPL", "SNT")):
+    summary.update(
+        {
+            "scenario": spec.scenario,
+            "highlevel": spec.highlevel,
+            "lowlevel": spec.lowlevel,
+            "seed": spec.seed,
+            "backend": cfg.backend,
+            "peds": spec.peds,
+            "ped_speed": spec.ped_speed,
+        }
+    )
+    if not all(
+        math.isfinite(float(v))
+        for k, v in summary.items()
+        if k in ("SR", "SRN", "CT", "SPL", "SNT")
+    ):
         raise RuntimeError("non-finite metric")
     return summary, episodes

@@ -72,6 +72,7 @@ class Launcher:
         nodes: the nodes to start (default all).
         log_dir: per-service log files go here (``<id>.log``).
         console: where prefixed child output goes (None = nowhere).
+        extra_args: more command-line arguments per node id (e.g. ``--set`` overrides).
         connect: extra Zenoh endpoints every node (and the launcher) connects to, e.g. the other
             half of a split graph.
     """
@@ -84,6 +85,7 @@ class Launcher:
         console: TextIO | None = sys.stdout,
         connect: list[str] | None = None,
         endpoint: str | None = None,
+        extra_args: dict[str, list[str]] | None = None,
     ) -> None:
         self.graph = graph
         self.nodes = list(nodes if nodes is not None else graph.nodes)
@@ -92,6 +94,7 @@ class Launcher:
         self.console = console
         self.endpoint = resolve_endpoint(endpoint or graph.endpoint)
         self.connect = list(connect or [])
+        self.extra_args = dict(extra_args or {})
         self.children = {n.id: Child(n) for n in self.nodes}
         self._lock = threading.Lock()
         self._console_lock = threading.Lock()
@@ -143,7 +146,7 @@ class Launcher:
         for ep in [self.endpoint, *self.connect]:
             cmd += ["--connect", ep]
         cmd += ["--ns", self.graph.namespace, "--name", n.id, "--watch-parent", str(os.getpid())]
-        return cmd + list(n.args)
+        return cmd + list(n.args) + list(self.extra_args.get(n.id, []))
 
     def _spawn(self, c: Child) -> None:
         n = c.node
@@ -188,6 +191,7 @@ class Launcher:
                         self.console.flush()
         finally:
             logf.close()
+            stream.close()
 
     def pids(self) -> dict[str, int]:
         """Current pid of each running child."""

@@ -123,11 +123,13 @@ class Obstacles(Message):
     pooled: float32[36] min-pooled scan [m] (1080 -> 36, min of each 30 beams).
     points: float32[k, 2] obstacles within d_s as (d [m], theta [rad]) sorted by threat:
     farthest first, nearest last (ties by theta). k is at most the configured cap.
+    degraded: the scan had too many unknown beams to trust.
     """
 
     TAG = "obstacles"
     pooled: np.ndarray = array("f4", (None,), lo=0.0)
     points: np.ndarray = array("f4", (None, 2))
+    degraded: bool = boolean()
     stamp: float = real(0)
     seq: int = integer(0)
 

@@ -137,7 +137,15 @@ def finite_ranges(ranges: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
 
 
 @njit(cache=True)
-def _trace(ranges: np.ndarray, angles: np.ndarray, rmax: float, size: int, res: float, step: float, out: np.ndarray) -> None:
+def _trace(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    rmax: float,
+    size: int,
+    res: float,
+    step: float,
+    out: np.ndarray,
+) -> None:
     half = size / 2.0
     for b in range(ranges.shape[0]):
         r = ranges[b]
@@ -168,7 +176,15 @@ def _trace(ranges: np.ndarray, angles: np.ndarray, rmax: float, size: int, res: 
 def build_lomap(ranges: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
     """uint8[H, W] egocentric LOMap from policy-geometry ranges (ray tracing each beam)."""
     out = np.full((cfg.lomap_size, cfg.lomap_size), UNKNOWN, dtype=np.uint8)
-    _trace(np.asarray(ranges, np.float64), cfg.angles(), cfg.range_max, cfg.lomap_size, cfg.lomap_resolution, cfg.lomap_resolution * cfg.lomap_step, out)
+    _trace(
+        np.asarray(ranges, np.float64),
+        cfg.angles(),
+        cfg.range_max,
+        cfg.lomap_size,
+        cfg.lomap_resolution,
+        cfg.lomap_resolution * cfg.lomap_step,
+        out,
+    )
     return out
 
 
@@ -225,7 +241,9 @@ def polar_to_sector(d: float, theta: float, cfg: PerceptionConfig) -> int:
 
 
 @njit(cache=True)
-def _mask(points: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: float, out: np.ndarray) -> None:
+def _mask(
+    points: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: float, out: np.ndarray
+) -> None:
     for s in range(points.shape[0]):
         px, py = points[s, 0], points[s, 1]
         ll = px * px + py * py
@@ -245,7 +263,9 @@ def _mask(points: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: 
         out[s] = ok
 
 
-def sector_mask(ranges: np.ndarray, cfg: PerceptionConfig, polar: np.ndarray | None = None) -> np.ndarray:
+def sector_mask(
+    ranges: np.ndarray, cfg: PerceptionConfig, polar: np.ndarray | None = None
+) -> np.ndarray:
     """bool[225]: sectors whose sub-goal point is observed free, clear of every scan return by
     robot_radius + sector_margin, and reachable along a straight line clear by robot_radius.
 
@@ -260,7 +280,10 @@ def sector_mask(ranges: np.ndarray, cfg: PerceptionConfig, polar: np.ndarray | N
     out = np.zeros(len(polar), dtype=np.bool_)
     _mask(pts, hits.reshape(-1, 2), cfg.robot_radius + cfg.sector_margin, cfg.robot_radius, out)
     # the beam through the point must have seen that far (observed free, not unknown)
-    b = np.rint((np.mod(polar[:, 1] - cfg.angle_min, 2 * math.pi)) / cfg.increment).astype(int) % cfg.beams
+    b = (
+        np.rint((np.mod(polar[:, 1] - cfg.angle_min, 2 * math.pi)) / cfg.increment).astype(int)
+        % cfg.beams
+    )
     seen = np.where(np.isnan(r), -1.0, np.where(np.isinf(r), np.inf, r))[b]
     out &= seen >= polar[:, 0]
     return out
@@ -321,7 +344,9 @@ def congestion(ranges: np.ndarray, cfg: PerceptionConfig) -> float:
 
 def update_distance(c: float, cfg: PerceptionConfig) -> float:
     """d_u = clip(alpha C + beta, update_min, update_max) [m] (paper eq. 8)."""
-    return float(np.clip(cfg.congestion_alpha * c + cfg.congestion_beta, cfg.update_min, cfg.update_max))
+    return float(
+        np.clip(cfg.congestion_alpha * c + cfg.congestion_beta, cfg.update_min, cfg.update_max)
+    )
 
 
 @dataclass(frozen=True)
@@ -346,7 +371,14 @@ class Perception:
         self.cfg = cfg
         self.polar = sector_polar(cfg)
 
-    def process(self, ranges: np.ndarray, angle_min: float, angle_increment: float, range_min: float, range_max: float) -> PerceptionOutput:
+    def process(
+        self,
+        ranges: np.ndarray,
+        angle_min: float,
+        angle_increment: float,
+        range_min: float,
+        range_max: float,
+    ) -> PerceptionOutput:
         cfg = self.cfg
         r, invalid = adapt_scan(ranges, angle_min, angle_increment, range_min, range_max, cfg)
         pooled, bearings = min_pool(r, cfg)

@@ -39,7 +39,11 @@ class HighLevelConfig:
     direct_range: float = 6.0
 
     def validate(self) -> None:
-        if min(self.goal_tolerance, self.forced_update_s, self.time_limit_s, self.direct_range) <= 0 or self.history < 1:
+        if (
+            min(self.goal_tolerance, self.forced_update_s, self.time_limit_s, self.direct_range)
+            <= 0
+            or self.history < 1
+        ):
             raise ValueError("tolerances, times and direct_range must be positive, history >= 1")
 
 
@@ -135,11 +139,22 @@ class HighLevel:
         self.state = "idle"
         self._reset_goal_state()
 
-    def _choose(self, t: float, pose: tuple[float, float, float], lomap: np.ndarray, mask: np.ndarray, reason: str) -> str:
+    def _choose(
+        self,
+        t: float,
+        pose: tuple[float, float, float],
+        lomap: np.ndarray,
+        mask: np.ndarray,
+        reason: str,
+    ) -> str:
         assert self.goal is not None
         gd, gth = to_polar(pose, *self.goal)
         stack = self.history.push(lomap)
-        if self.cfg.final_leg and gd <= self.pcfg.range_max and lomap_clear_path(lomap, gd, gth, self.pcfg):
+        if (
+            self.cfg.final_leg
+            and gd <= self.pcfg.range_max
+            and lomap_clear_path(lomap, gd, gth, self.pcfg)
+        ):
             self.subgoal, self.sector, self.final = self.goal, -1, True
             reason = "final"
         else:
@@ -151,7 +166,14 @@ class HighLevel:
         self.count += 1
         return reason
 
-    def step(self, t: float, pose: tuple[float, float, float], lomap: np.ndarray, mask: np.ndarray, update_distance: float) -> Decision:
+    def step(
+        self,
+        t: float,
+        pose: tuple[float, float, float],
+        lomap: np.ndarray,
+        mask: np.ndarray,
+        update_distance: float,
+    ) -> Decision:
         """One tick at sim time ``t`` [s] with the robot's odom pose and this tick's perception."""
         if self.goal is None or self.state in ("reached", "failed"):
             x, y = self.subgoal or (pose[0], pose[1])
@@ -162,14 +184,19 @@ class HighLevel:
         dist = math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1])
         if dist < self.cfg.goal_tolerance:
             self.state = "reached"
-            return Decision(self.goal[0], self.goal[1], -1, "final", False, "reached", dist, self.count, False)
+            return Decision(
+                self.goal[0], self.goal[1], -1, "final", False, "reached", dist, self.count, False
+            )
         if t - self.goal_at > self.time_limit:
             self.state = "failed"
             return Decision(pose[0], pose[1], -1, "hold", False, "failed", dist, self.count, False)
         reason = ""
         if self.subgoal is None:
             reason = "new_goal"
-        elif not self.final and math.hypot(self.subgoal[0] - pose[0], self.subgoal[1] - pose[1]) < update_distance:
+        elif (
+            not self.final
+            and math.hypot(self.subgoal[0] - pose[0], self.subgoal[1] - pose[1]) < update_distance
+        ):
             reason = "reached"
         elif t - self.chosen_at >= self.cfg.forced_update_s:
             reason = "timeout"
@@ -178,7 +205,17 @@ class HighLevel:
         if new:
             reason = self._choose(t, pose, lomap, mask, reason)
         assert self.subgoal is not None
-        return Decision(self.subgoal[0], self.subgoal[1], self.sector, reason or "hold", True, "navigating", dist, self.count, new)
+        return Decision(
+            self.subgoal[0],
+            self.subgoal[1],
+            self.sector,
+            reason or "hold",
+            True,
+            "navigating",
+            dist,
+            self.count,
+            new,
+        )
 
 
 def make_subgoal_policy(cfg: HighLevelConfig) -> SubgoalPolicy:

@@ -42,8 +42,15 @@ class OracleConfig:
     snap_cells: int = 3
 
     def validate(self) -> None:
-        if self.resolution <= 0 or self.robot_radius < 0 or self.ompl_time_s < 0 or not 0 < self.los_step <= 1:
-            raise ValueError("need resolution > 0, robot_radius >= 0, ompl_time_s >= 0, 0 < los_step <= 1")
+        if (
+            self.resolution <= 0
+            or self.robot_radius < 0
+            or self.ompl_time_s < 0
+            or not 0 < self.los_step <= 1
+        ):
+            raise ValueError(
+                "need resolution > 0, robot_radius >= 0, ompl_time_s >= 0, 0 < los_step <= 1"
+            )
 
 
 def load_oracle_config(path: str = "config/oracle.yaml") -> OracleConfig:
@@ -78,21 +85,6 @@ def _dijkstra(free: np.ndarray, gi: int, gj: int, res: float) -> np.ndarray:
     return dist
 
 
-@njit(cache=True)
-def _los(free: np.ndarray, x0: float, y0: float, x1: float, y1: float, ox: float, oy: float, res: float, step: float) -> bool:
-    L = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2)
-    n = int(L / (res * step)) + 1
-    for k in range(n + 1):
-        t = k / n
-        x = x0 + t * (x1 - x0)
-        y = y0 + t * (y1 - y0)
-        j = int(math.floor((x - ox) / res))
-        i = int(math.floor((y - oy) / res))
-        if i < 0 or j < 0 or i >= free.shape[0] or j >= free.shape[1] or not free[i, j]:
-            return False
-    return True
-
-
 class Grid:
     """Inflated occupancy grid of a scenario (see the module docstring)."""
 
@@ -108,14 +100,18 @@ class Grid:
         ys = y0 + (np.arange(self.H) + 0.5) * res
         X, Y = np.meshgrid(xs, ys)
         pts = np.stack([X.ravel(), Y.ravel()], axis=1)
-        geo = sc.geometry()
-        clear = np.concatenate([geo.clearance(pts[k : k + 20000]) for k in range(0, len(pts), 20000)])
+        geo = self._geo = sc.geometry()
+        clear = np.concatenate(
+            [geo.clearance(pts[k : k + 20000]) for k in range(0, len(pts), 20000)]
+        )
         inside = (pts[:, 0] > x0) & (pts[:, 0] < x1) & (pts[:, 1] > y0) & (pts[:, 1] < y1)
         self.free = ((clear >= cfg.robot_radius) & inside).reshape(self.H, self.W)
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
         res = self.cfg.resolution
-        return int(math.floor((y - self.origin[1]) / res)), int(math.floor((x - self.origin[0]) / res))
+        return int(math.floor((y - self.origin[1]) / res)), int(
+            math.floor((x - self.origin[0]) / res)
+        )
 
     def center(self, i: int, j: int) -> tuple[float, float]:
         res = self.cfg.resolution
@@ -141,11 +137,30 @@ class Grid:
     def distance_field(self, gx: float, gy: float) -> DistanceField:
         """Geodesic distance [m] from every free cell to the goal (inf where unreachable)."""
         c = self.snap(gx, gy)
-        field = np.full((self.H, self.W), np.inf) if c is None else _dijkstra(self.free, c[0], c[1], self.cfg.resolution)
+        field = (
+            np.full((self.H, self.W), np.inf)
+            if c is None
+            else _dijkstra(self.free, c[0], c[1], self.cfg.resolution)
+        )
         return DistanceField(self, field, (gx, gy))
 
     def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
-        return bool(_los(self.free, a[0], a[1], b[0], b[1], self.origin[0], self.origin[1], self.cfg.resolution, self.cfg.los_step))
+        """Whether the robot can drive straight from a to b: the exact clearance of points along
+        the segment (every ``los_step`` cells) from the scenario's geometry, so taut paths are
+        not lengthened by the grid's jagged edges."""
+        res = self.cfg.resolution
+        n = int(math.hypot(b[0] - a[0], b[1] - a[1]) / (res * self.cfg.los_step)) + 2
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        pts = np.asarray(a) + t * (np.asarray(b) - np.asarray(a))
+        x0, y0, x1, y1 = self.scenario.bounds
+        if (
+            (pts[:, 0] < x0).any()
+            or (pts[:, 0] > x1).any()
+            or (pts[:, 1] < y0).any()
+            or (pts[:, 1] > y1).any()
+        ):
+            return False
+        return bool((self._geo.clearance(pts) >= self.cfg.robot_radius - 1e-9).all())
 
 
 class DistanceField:
@@ -201,8 +216,7 @@ def path_length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def pull_taut(grid: Grid, path: np.ndarray) -> np.ndarray:
-    """Shortcut a path by line of sight (greedy farthest-visible string pulling)."""
+def _pull_once(grid: Grid, path: np.ndarray) -> np.ndarray:
     out = [path[0]]
     i = 0
     n = len(path)
@@ -215,7 +229,58 @@ def pull_taut(grid: Grid, path: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def ompl_path(grid: Grid, start: tuple[float, float], goal: tuple[float, float]) -> np.ndarray | None:
+def _densify(path: np.ndarray, step: float) -> np.ndarray:
+    pts = [path[0]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, int(np.linalg.norm(b - a) / step))
+        pts.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+    return np.array(pts)
+
+
+def pull_taut(grid: Grid, path: np.ndarray, rounds: int = 6) -> np.ndarray:
+    """Shortcut a path by line of sight: greedy farthest-visible string pulling, then repeated
+    rounds of densify-and-pull (each round can only shorten it) until it stops improving."""
+    best = _pull_once(grid, path)
+    for _ in range(rounds):
+        cand = _pull_once(grid, _densify(best, grid.cfg.resolution))
+        cand_rev = _pull_once(grid, _densify(best, grid.cfg.resolution)[::-1])[::-1]
+        cand = min((cand, cand_rev), key=path_length)
+        if path_length(cand) >= path_length(best) - 1e-6:
+            break
+        best = cand
+    return _slide(grid, best)
+
+
+def _slide(grid: Grid, path: np.ndarray, sweeps: int = 60) -> np.ndarray:
+    """Elastic tightening: move each interior vertex toward its neighbours' midpoint while both
+    of its segments stay in line of sight (a taut string settles onto the obstacles' corners);
+    then pull again. Only ever shortens the path."""
+    p = _densify(path, 4 * grid.cfg.resolution)
+    if len(p) < 3:
+        return path
+    for _ in range(sweeps):
+        moved = False
+        for i in range(1, len(p) - 1):
+            mid = 0.5 * (p[i - 1] + p[i + 1])
+            for a in (1.0, 0.5, 0.25, 0.1):
+                c = p[i] + a * (mid - p[i])
+                if np.allclose(c, p[i]):
+                    break
+                if grid.line_of_sight(tuple(p[i - 1]), tuple(c)) and grid.line_of_sight(
+                    tuple(c), tuple(p[i + 1])
+                ):
+                    p[i] = c
+                    moved = True
+                    break
+        if not moved:
+            break
+    out = _pull_once(grid, p)
+    return out if path_length(out) < path_length(path) else path
+
+
+def ompl_path(
+    grid: Grid, start: tuple[float, float], goal: tuple[float, float]
+) -> np.ndarray | None:
     """An OMPL optimal-planner path (simplified), or None if none found in the budget."""
     from ompl import base as ob
     from ompl import geometric as og
@@ -286,7 +351,9 @@ class Oracle:
             g = self._grids[key] = Grid(sc, self.cfg)
         return g
 
-    def shortest(self, sc: Scenario, start: tuple[float, float], goal: tuple[float, float]) -> ShortestPath:
+    def shortest(
+        self, sc: Scenario, start: tuple[float, float], goal: tuple[float, float]
+    ) -> ShortestPath:
         grid = self.grid(sc)
         field = grid.distance_field(*goal)
         gp = field.grid_path(*start)

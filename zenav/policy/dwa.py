@@ -45,14 +45,36 @@ class DWAConfig:
     stall_speed: float = 0.05
 
 
-def calc_dynamic_window(v: float, w: float, rb: RobotProfile, cfg: DWAConfig) -> tuple[float, float, float, float]:
+def calc_dynamic_window(
+    v: float, w: float, rb: RobotProfile, cfg: DWAConfig
+) -> tuple[float, float, float, float]:
     """(v_lo, v_hi, w_lo, w_hi): the speeds reachable within window_dt, inside the limits."""
     dv, dw = rb.a_max * cfg.window_dt, rb.alpha_max * cfg.window_dt
     return max(0.0, v - dv), min(rb.v_max, v + dv), max(-rb.w_max, w - dw), min(rb.w_max, w + dw)
 
 
 @njit(cache=True)
-def _score(vs: np.ndarray, ws: np.ndarray, v0: float, w0: float, amax: float, alphamax: float, pts: np.ndarray, gx: float, gy: float, steps: int, dt: float, radius: float, margin: float, cap: float, vmax: float, wh: float, wg: float, wc: float, wv: float) -> tuple[float, float, bool]:
+def _score(
+    vs: np.ndarray,
+    ws: np.ndarray,
+    v0: float,
+    w0: float,
+    amax: float,
+    alphamax: float,
+    pts: np.ndarray,
+    gx: float,
+    gy: float,
+    steps: int,
+    dt: float,
+    radius: float,
+    margin: float,
+    cap: float,
+    vmax: float,
+    wh: float,
+    wg: float,
+    wc: float,
+    wv: float,
+) -> tuple[float, float, bool]:
     best = np.inf
     bv, bw = 0.0, 0.0
     found = False
@@ -97,7 +119,9 @@ class DWA:
         self.cfg = cfg
         self.robot = robot
 
-    def calc_control(self, ranges: np.ndarray, angles: np.ndarray, v: float, w: float, goal: tuple[float, float]) -> tuple[float, float]:
+    def calc_control(
+        self, ranges: np.ndarray, angles: np.ndarray, v: float, w: float, goal: tuple[float, float]
+    ) -> tuple[float, float]:
         cfg, rb = self.cfg, self.robot
         r = np.asarray(ranges, np.float64)[:: cfg.point_stride]
         a = np.asarray(angles, np.float64)[:: cfg.point_stride]
@@ -107,14 +131,37 @@ class DWA:
         vs = np.linspace(v_lo, v_hi, cfg.v_samples)
         ws = np.linspace(w_lo, w_hi, cfg.w_samples)
         steps = max(1, int(round(cfg.horizon_s / cfg.predict_dt)))
-        args = (v, w, rb.a_max, rb.alpha_max, pts, goal[0], goal[1], steps, cfg.predict_dt, rb.radius, cfg.safety_margin, cfg.clearance_cap, rb.v_max, cfg.heading_weight, cfg.goal_weight, cfg.clearance_weight, cfg.speed_weight)
+        args = (
+            v,
+            w,
+            rb.a_max,
+            rb.alpha_max,
+            pts,
+            goal[0],
+            goal[1],
+            steps,
+            cfg.predict_dt,
+            rb.radius,
+            cfg.safety_margin,
+            cfg.clearance_cap,
+            rb.v_max,
+            cfg.heading_weight,
+            cfg.goal_weight,
+            cfg.clearance_weight,
+            cfg.speed_weight,
+        )
         bv, bw, found = _score(vs, ws, *args)
-        if found and bv < cfg.stall_speed and abs(v) < cfg.stall_speed and math.hypot(*goal) > cfg.stall_speed * cfg.horizon_s:
+        if (
+            found
+            and bv < cfg.stall_speed
+            and abs(v) < cfg.stall_speed
+            and math.hypot(*goal) > cfg.stall_speed * cfg.horizon_s
+        ):
             # stalled short of the goal: take the best trajectory that keeps moving, if any
             moving = vs[vs >= cfg.stall_speed]
             if len(moving):
-                mv, mw, ok = _score(moving, ws, *args)
-                if ok:
+                mv, mw, moved = _score(moving, ws, *args)
+                if moved:
                     bv, bw = mv, mw
         if not found:  # nothing admissible: stop and turn toward the goal
             return 0.0, math.copysign(cfg.stuck_turn_speed, math.atan2(goal[1], goal[0]) or 1.0)

@@ -60,14 +60,18 @@ class DWAPolicy:
         return self.dwa.calc_control(obs.ranges, self.angles, obs.v, obs.w, obs.subgoal)
 
 
-def make_motion_policy(cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile | None = None) -> MotionPolicy:
+def make_motion_policy(
+    cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile | None = None
+) -> MotionPolicy:
     robot = robot or load_robot(cfg.robot)
     if cfg.policy == "dwa":
         return DWAPolicy(cfg, pcfg, robot)
     raise ValueError(f"unknown motion policy {cfg.policy!r} (available: dwa)")
 
 
-def subgoal_in_robot_frame(pose: tuple[float, float, float], x: float, y: float) -> tuple[float, float]:
+def subgoal_in_robot_frame(
+    pose: tuple[float, float, float], x: float, y: float
+) -> tuple[float, float]:
     """Odom-frame point -> robot frame (x forward, y left)."""
     dx, dy = x - pose[0], y - pose[1]
     c, s = math.cos(pose[2]), math.sin(pose[2])

@@ -1,0 +1,115 @@
+"""High-level planner service: goal in, sub-goal and navigation status out, every tick.
+
+Joins lomap, congestion and odom by seq; runs the paper's update rule with the configured
+sub-goal policy; re-emits the current sub-goal on ticks without a decision (lockstep protocol).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from zenav import keys
+from zenav.msg import Congestion, Goal, LoMap, NavStatus, Odom, Subgoal
+from zenav.node import In, Out, SeqJoin, Service, main
+from zenav.perception.core import load_perception_config
+from zenav.planning.highlevel import HighLevel, load_highlevel_config, make_subgoal_policy
+
+
+@dataclass(frozen=True)
+class HighLevelServiceConfig:
+    """highlevel / perception: core config files. policy: overrides the core's sub-goal
+    policy when not empty. goal_topic: where goals come from."""
+
+    highlevel: str = "config/highlevel.yaml"
+    perception: str = "config/perception.yaml"
+    policy: str = ""
+    goal_topic: str = keys.GOAL
+
+
+class HighLevelService(Service[HighLevelServiceConfig]):
+    """High-level planner: sub-goals by the congestion-based update rule."""
+
+    name = "highlevel"
+    config_type = HighLevelServiceConfig
+
+    @classmethod
+    def ports(cls, cfg: HighLevelServiceConfig) -> tuple[list[In], list[Out]]:
+        return (
+            [
+                In(keys.LOMAP, LoMap, "on_lomap"),
+                In(keys.CONGESTION, Congestion, "on_congestion"),
+                In(keys.ODOM, Odom, "on_odom"),
+                In(cfg.goal_topic, Goal, "on_goal"),
+            ],
+            [Out(keys.SUBGOAL, Subgoal), Out(keys.NAV_STATUS, NavStatus)],
+        )
+
+    def setup(self) -> None:
+        import dataclasses
+
+        hcfg = load_highlevel_config(self.cfg.highlevel)
+        if self.cfg.policy:
+            hcfg = dataclasses.replace(hcfg, policy=self.cfg.policy)
+        self.core = HighLevel(
+            hcfg, load_perception_config(self.cfg.perception), make_subgoal_policy(hcfg)
+        )
+        self.join = SeqJoin([keys.LOMAP, keys.CONGESTION, keys.ODOM])
+
+    def on_goal(self, g: Goal) -> None:
+        if g.id != self.core.goal_id or self.core.goal is None:
+            self.log.info("new goal %d at (%.2f, %.2f)", g.id, g.x, g.y)
+            self.core.set_goal(g.x, g.y, g.id)
+
+    def on_lomap(self, m: LoMap) -> None:
+        self._tick(self.join.add(keys.LOMAP, m))
+
+    def on_congestion(self, m: Congestion) -> None:
+        self._tick(self.join.add(keys.CONGESTION, m))
+
+    def on_odom(self, m: Odom) -> None:
+        self._tick(self.join.add(keys.ODOM, m))
+
+    def _tick(self, got: dict[str, Any] | None) -> None:
+        if got is None:
+            return
+        lomap: LoMap = got[keys.LOMAP]
+        odom: Odom = got[keys.ODOM]
+        cong: Congestion = got[keys.CONGESTION]
+        d = self.core.step(
+            odom.stamp, (odom.x, odom.y, odom.yaw), lomap.grids[0], lomap.mask, cong.update_distance
+        )
+        if d.new:
+            self.log.info(
+                "sub-goal %d (%s): (%.2f, %.2f) sector %d", d.subgoals, d.reason, d.x, d.y, d.sector
+            )
+        self.publish(
+            keys.SUBGOAL,
+            Subgoal(
+                x=d.x,
+                y=d.y,
+                sector=d.sector,
+                reason=d.reason,
+                goal_id=self.core.goal_id,
+                active=d.active,
+                stamp=odom.stamp,
+                seq=odom.seq,
+            ),
+        )
+        self.publish(
+            keys.NAV_STATUS,
+            NavStatus(
+                state=d.state,
+                goal_id=self.core.goal_id,
+                distance=d.distance,
+                subgoals=d.subgoals,
+                stamp=odom.stamp,
+                seq=odom.seq,
+            ),
+        )
+
+
+SERVICE = HighLevelService
+
+if __name__ == "__main__":
+    raise SystemExit(main(HighLevelService))

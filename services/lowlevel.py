@@ -1,0 +1,118 @@
+"""Low-level controller service: (scan or obstacles, odom, sub-goal) joined by seq -> (v, w).
+
+The motion policy is chosen by name in config (``dwa`` reads the scan; learned policies read
+the obstacle encoding). An inactive sub-goal or a degraded scan gives a stop command.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from zenav import keys
+from zenav.msg import Obstacles, Odom, Scan, Subgoal, Twist
+from zenav.node import In, Out, SeqJoin, Service, main
+from zenav.perception.core import adapt_scan, load_perception_config, min_pool, obstacle_list
+from zenav.policy.lowlevel import (
+    LowLevelObs,
+    load_lowlevel_config,
+    make_motion_policy,
+    subgoal_in_robot_frame,
+)
+
+
+@dataclass(frozen=True)
+class LowLevelServiceConfig:
+    """lowlevel / perception: core config files. policy: overrides the core's motion policy
+    when not empty. cmd_topic: output (cmd/raw, the safety filter's input)."""
+
+    lowlevel: str = "config/lowlevel.yaml"
+    perception: str = "config/perception.yaml"
+    policy: str = ""
+    cmd_topic: str = keys.CMD_RAW
+
+
+class LowLevelService(Service[LowLevelServiceConfig]):
+    """Low-level controller: a motion policy from sub-goal, obstacles and odometry."""
+
+    name = "lowlevel"
+    config_type = LowLevelServiceConfig
+
+    @classmethod
+    def _policy(cls, cfg: LowLevelServiceConfig) -> str:
+        return cfg.policy or load_lowlevel_config(cfg.lowlevel).policy
+
+    @classmethod
+    def ports(cls, cfg: LowLevelServiceConfig) -> tuple[list[In], list[Out]]:
+        sensor = (
+            In(keys.SCAN, Scan, "on_scan")
+            if cls._policy(cfg) == "dwa"
+            else In(keys.OBSTACLES, Obstacles, "on_obstacles")
+        )
+        return [sensor, In(keys.ODOM, Odom, "on_odom"), In(keys.SUBGOAL, Subgoal, "on_subgoal")], [
+            Out(cfg.cmd_topic, Twist)
+        ]
+
+    def setup(self) -> None:
+        lcfg = dataclasses.replace(
+            load_lowlevel_config(self.cfg.lowlevel), policy=self._policy(self.cfg)
+        )
+        self.pcfg = load_perception_config(self.cfg.perception)
+        self.policy = make_motion_policy(lcfg, self.pcfg)
+        self.sensor = keys.SCAN if lcfg.policy == "dwa" else keys.OBSTACLES
+        self.join = SeqJoin([self.sensor, keys.ODOM, keys.SUBGOAL])
+
+    def on_scan(self, m: Scan) -> None:
+        self._tick(self.join.add(keys.SCAN, m))
+
+    def on_obstacles(self, m: Obstacles) -> None:
+        self._tick(self.join.add(keys.OBSTACLES, m))
+
+    def on_odom(self, m: Odom) -> None:
+        self._tick(self.join.add(keys.ODOM, m))
+
+    def on_subgoal(self, m: Subgoal) -> None:
+        self._tick(self.join.add(keys.SUBGOAL, m))
+
+    def _tick(self, got: dict[str, Any] | None) -> None:
+        if got is None:
+            return
+        odom: Odom = got[keys.ODOM]
+        sub: Subgoal = got[keys.SUBGOAL]
+        v = w = 0.0
+        if self.sensor == keys.SCAN:
+            scan: Scan = got[keys.SCAN]
+            ranges, invalid = adapt_scan(
+                scan.ranges,
+                scan.angle_min,
+                scan.angle_increment,
+                scan.range_min,
+                scan.range_max,
+                self.pcfg,
+            )
+            degraded = invalid > self.pcfg.max_invalid_fraction
+            pooled, bearings = min_pool(ranges, self.pcfg)
+            points = obstacle_list(pooled, bearings, self.pcfg)
+        else:
+            obs: Obstacles = got[keys.OBSTACLES]
+            ranges, pooled, points, degraded = (
+                np.zeros(0, np.float32),
+                obs.pooled,
+                obs.points,
+                obs.degraded,
+            )
+        if degraded:
+            self.note_error(self.sensor, "degraded", f"tick {odom.seq}: degraded scan, stopping")
+        elif sub.active:
+            rel = subgoal_in_robot_frame((odom.x, odom.y, odom.yaw), sub.x, sub.y)
+            v, w = self.policy.act(LowLevelObs(ranges, pooled, points, odom.v, odom.w, rel))
+        self.publish(self.cfg.cmd_topic, Twist(v=v, w=w, stamp=odom.stamp, seq=odom.seq))
+
+
+SERVICE = LowLevelService
+
+if __name__ == "__main__":
+    raise SystemExit(main(LowLevelService))

@@ -1,0 +1,83 @@
+"""Perception service: scan -> LOMap + sector mask, obstacle encoding, congestion.
+
+One output of each kind per scan, stamped with the scan's seq. A scan that does not decode is
+counted and dropped (no output); a scan with too many unknown beams is published flagged
+``degraded``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from zenav import keys
+from zenav.msg import Congestion, LoMap, Obstacles, Scan
+from zenav.node import In, Out, Service, main
+from zenav.perception.core import Perception, load_perception_config
+
+
+@dataclass(frozen=True)
+class PerceptionServiceConfig:
+    """perception: the core's config file. scan_topic: input. keep_last: process only the
+    newest scan when behind (real time); false in lockstep so every tick gets its outputs."""
+
+    perception: str = "config/perception.yaml"
+    scan_topic: str = keys.SCAN
+    keep_last: bool = False
+
+
+class PerceptionService(Service[PerceptionServiceConfig]):
+    """Perception: LOMap, sector mask, obstacle encoding and congestion from each scan."""
+
+    name = "perception"
+    config_type = PerceptionServiceConfig
+
+    @classmethod
+    def ports(cls, cfg: PerceptionServiceConfig) -> tuple[list[In], list[Out]]:
+        return [In(cfg.scan_topic, Scan, "on_scan", keep_last=cfg.keep_last)], [
+            Out(keys.LOMAP, LoMap),
+            Out(keys.OBSTACLES, Obstacles),
+            Out(keys.CONGESTION, Congestion),
+        ]
+
+    def setup(self) -> None:
+        self.core = Perception(load_perception_config(self.cfg.perception))
+
+    def on_scan(self, scan: Scan) -> None:
+        out = self.core.process(
+            scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max
+        )
+        if out.degraded:
+            self.note_error(
+                self.cfg.scan_topic,
+                "degraded",
+                f"scan {scan.seq}: {out.invalid_fraction:.0%} of beams unknown",
+            )
+        t, k = scan.stamp, scan.seq
+        self.publish(
+            keys.LOMAP,
+            LoMap(
+                grids=out.lomap[None],
+                resolution=self.core.cfg.lomap_resolution,
+                mask=out.mask,
+                invalid_fraction=out.invalid_fraction,
+                degraded=out.degraded,
+                stamp=t,
+                seq=k,
+            ),
+        )
+        self.publish(
+            keys.OBSTACLES,
+            Obstacles(pooled=out.pooled, points=out.points, degraded=out.degraded, stamp=t, seq=k),
+        )
+        self.publish(
+            keys.CONGESTION,
+            Congestion(
+                congestion=out.congestion, update_distance=out.update_distance, stamp=t, seq=k
+            ),
+        )
+
+
+SERVICE = PerceptionService
+
+if __name__ == "__main__":
+    raise SystemExit(main(PerceptionService))

@@ -1,0 +1,87 @@
+"""End to end: the whole graph as processes, in lockstep, on home1."""
+
+from __future__ import annotations
+
+import queue
+import time
+from pathlib import Path
+
+import numpy as np
+
+from zenav import keys
+from zenav.launch.graph import load_graph
+from zenav.launch.runner import Launcher
+from zenav.msg import EpisodeReply, EpisodeRequest, Goal, NavStatus, SimTruth, decode, encode
+from zenav.testing import query_one
+
+GOAL_WAIT_S = 1.0  # the goal is not part of the lockstep join: give it time to arrive
+
+
+def _episode(
+    launcher: Launcher, goal_id: int, seed: int, timeout: float = 240.0
+) -> tuple[str, np.ndarray, int]:
+    bus = launcher.bus
+    assert bus is not None
+    ns = launcher.graph.namespace
+    query_one(bus, keys.key(ns, keys.SIM_EPISODE), EpisodeRequest(op="stop"), EpisodeReply)
+    time.sleep(GOAL_WAIT_S)  # let the last tick of the previous episode drain through the graph
+    truth: queue.SimpleQueue[SimTruth] = queue.SimpleQueue()
+    status: queue.SimpleQueue[NavStatus] = queue.SimpleQueue()
+    h1 = bus.subscribe(keys.key(ns, keys.SIM_TRUTH), lambda k, p: truth.put(decode(p, SimTruth)))
+    h2 = bus.subscribe(keys.key(ns, keys.NAV_STATUS), lambda k, p: status.put(decode(p, NavStatus)))
+    goal = (10.5, 4.5)  # home1 task 0
+    t_end = time.monotonic() + GOAL_WAIT_S
+    while time.monotonic() < t_end:
+        bus.put(keys.key(ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=goal_id)))
+        time.sleep(0.2)
+    rep = query_one(
+        bus,
+        keys.key(ns, keys.SIM_EPISODE),
+        EpisodeRequest(op="reset", scenario="home1", task=0, seed=seed),
+        EpisodeReply,
+    )
+    assert rep.ok
+    poses: list[tuple[int, float, float]] = []
+    state = "none"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and state not in ("reached", "failed"):
+        try:
+            st = status.get(timeout=1.0)
+            if st.goal_id == goal_id:
+                state = st.state
+        except queue.Empty:
+            pass
+        while True:
+            try:
+                tr = truth.get_nowait()
+            except queue.Empty:
+                break
+            if tr.episode == rep.episode:
+                poses.append((tr.seq, tr.x, tr.y))
+    h1.undeclare()
+    h2.undeclare()
+    poses.sort()
+    return state, np.array([(x, y) for _, x, y in poses]), rep.episode
+
+
+def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(tmp_path: Path) -> None:
+    g = load_graph("launch/sim.yaml")
+    sim_args = [
+        "--set",
+        "backend=fast",
+        "--set",
+        "autostart=false",
+        "--set",
+        "lockstep_timeout_s=30",
+    ]
+    with Launcher(g, log_dir=tmp_path / "logs", console=None, extra_args={"sim": sim_args}) as L:
+        L.wait_ready(timeout=180)
+        state1, traj1, _ = _episode(L, 1, seed=3)
+        state2, traj2, _ = _episode(L, 2, seed=3)
+    assert state1 == "reached", state1
+    assert state2 == "reached"
+    assert len(traj1) > 50
+    n = min(len(traj1), len(traj2))
+    assert abs(len(traj1) - len(traj2)) <= 1  # the last tick may race the status
+    assert np.allclose(traj1[:n], traj2[:n], atol=1e-9)
+    assert np.hypot(*(traj1[-1] - (10.5, 4.5))) < 0.6

@@ -1,0 +1,159 @@
+"""Perception core against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from zenav.perception.core import (
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    LoMapHistory,
+    PerceptionConfig,
+    adapt_scan,
+    build_lomap,
+    congestion,
+    min_pool,
+    obstacle_list,
+    padded_obstacles,
+    polar_to_sector,
+    sector_mask,
+    sector_polar,
+    update_distance,
+)
+
+CFG = PerceptionConfig()
+
+
+def test_congestion_and_update_distance_hand_computed() -> None:
+    # every beam at 2 m: C = 1 / log_3(3) = 1 -> d_u = 0.25 * 1 + 0.25 = 0.5
+    assert math.isclose(congestion(np.full(1080, 2.0), CFG), 1.0)
+    assert math.isclose(update_distance(1.0, CFG), 0.5)
+    # every beam at 0.5 m: C = ln 3 / ln 1.5 = 2.7095 -> d_u = 0.25 * 2.7095 + 0.25 = 0.9274
+    c = congestion(np.full(1080, 0.5), CFG)
+    assert math.isclose(c, math.log(3) / math.log(1.5), rel_tol=1e-12)
+    assert math.isclose(update_distance(c, CFG), 0.25 * c + 0.25)
+    # half the beams see nothing: they add 0
+    r = np.full(1080, 2.0)
+    r[:540] = np.inf
+    assert math.isclose(congestion(r, CFG), 0.5)
+    # very crowded: clipped to 2 m
+    assert update_distance(congestion(np.full(1080, 0.3), CFG), CFG) <= 2.0
+    assert update_distance(20.0, CFG) == 2.0 and update_distance(0.0, CFG) == 0.5
+
+
+def test_min_pool_and_threat_order() -> None:
+    r = np.full(1080, np.inf)
+    r[35] = 1.0  # block 1
+    r[95] = 2.5  # block 3
+    r[100] = 2.5  # block 3 too: same min, first index kept
+    r[400] = 2.5  # block 13, same distance as block 3
+    r[700] = 4.0  # beyond d_s = 3 m: pooled but not an obstacle
+    pooled, bearings = min_pool(r.astype(np.float32), CFG)
+    assert pooled.shape == (36,)
+    assert (
+        pooled[1] == 1.0
+        and pooled[3] == 2.5
+        and pooled[13] == 2.5
+        and pooled[23] == 4.0
+        and pooled[0] == 6.0
+    )
+    ang = CFG.angles()
+    assert math.isclose(bearings[1], ang[35])
+    obs = obstacle_list(pooled, bearings, CFG)
+    # farthest first, nearest last; the two at 2.5 m by theta descending
+    assert obs.shape == (3, 2)
+    assert list(obs[:, 0]) == [2.5, 2.5, 1.0]
+    assert obs[0, 1] > obs[1, 1]
+    assert math.isclose(obs[0, 1], ang[400], abs_tol=1e-6) and math.isclose(
+        obs[2, 1], ang[35], abs_tol=1e-6
+    )
+    padded = padded_obstacles(obs, CFG)
+    assert (
+        padded.shape == (36, 2)
+        and (padded[:33, 0] == 3.0).all()
+        and np.array_equal(padded[33:], obs)
+    )
+
+
+def test_scan_adapter_resamples_a_turtlebot_lds() -> None:
+    # 360 beams from 0 rad, 0.12-3.5 m; a wall 1 m ahead spanning +-10 deg; one NaN, one 0
+    n = 360
+    src = np.full(n, np.inf, np.float32)
+    src[:11] = 1.0
+    src[-10:] = 1.0
+    src[180] = np.nan
+    src[90] = 0.0
+    out, invalid = adapt_scan(src, 0.0, 2 * math.pi / n, 0.12, 3.5, CFG)
+    ang = CFG.angles()
+    ahead = np.abs(ang) < math.radians(9.5)
+    assert out.shape == (1080,) and np.all(out[ahead] == 1.0)
+    assert np.isinf(out[np.abs(ang - 1.0) < 0.01]).all()
+    assert 0 < invalid < 0.01  # the two bad beams, three policy beams each
+    assert np.isnan(out[np.abs(ang - math.pi / 2) < 0.004]).all()
+
+
+def test_scan_adapter_flags_a_mostly_invalid_scan() -> None:
+    src = np.full(1080, np.nan, np.float32)
+    src[:100] = 2.0
+    _, invalid = adapt_scan(src, -math.pi, 2 * math.pi / 1080, 0.3, 6.0, CFG)
+    assert invalid > CFG.max_invalid_fraction
+
+
+def test_lomap_ray_tracing() -> None:
+    r = np.full(1080, np.inf, np.float32)
+    ang = CFG.angles()
+    front = np.abs(ang) < 0.3
+    r[front] = (2.0 / np.cos(ang[front])).astype(np.float32)  # a wall 2 m ahead
+    r[np.abs(ang - math.pi / 2) < 0.3] = np.nan  # unknown to the left
+    m = build_lomap(r, CFG)
+    c = CFG.lomap_size // 2
+    res = CFG.lomap_resolution
+    assert m[c, c] == FREE
+    assert m[c + int(1.0 / res), c] == FREE  # 1 m ahead: traversed
+    assert m[c + int(2.0 / res), c] == OCCUPIED  # the hit
+    assert m[c + int(2.0 / res) + 3, c] == UNKNOWN  # behind the wall
+    assert m[c, c + int(3.0 / res)] == UNKNOWN  # the unknown beam's direction stays unknown
+    assert m[c - int(3.0 / res), c] == FREE  # behind the robot: nothing within range
+
+
+def test_sector_mapping_round_trips() -> None:
+    pol = sector_polar(CFG)
+    assert pol.shape == (225, 2)
+    for s in (0, 7, 112, 224):
+        assert polar_to_sector(pol[s, 0], pol[s, 1], CFG) == s
+
+
+def test_sector_mask_hand_made_room() -> None:
+    # a wall 2 m ahead across the whole front half; open behind
+    ang = CFG.angles()
+    r = np.full(1080, np.inf, np.float32)
+    front = np.abs(ang) < math.pi / 2 - 0.2
+    r[front] = (2.0 / np.cos(ang[front])).astype(np.float32)
+    r[r > 6] = np.inf
+    mask = sector_mask(r, CFG)
+    pol = sector_polar(CFG)
+    x = pol[:, 0] * np.cos(pol[:, 1])
+    assert not mask[
+        (x > 2.0 - CFG.robot_radius - CFG.sector_margin) & (np.abs(pol[:, 1]) < 1.0)
+    ].any()
+    assert mask[(x < 1.0) & (x > -1.0) & (pol[:, 0] < 1.5)].any()
+    assert mask[np.abs(pol[:, 1]) > 2.6].sum() > 10  # behind is free
+    # unknown beams block what lies behind them
+    r2 = np.full(1080, np.nan, np.float32)
+    assert not sector_mask(r2, CFG).any()
+
+
+def test_lomap_history_keeps_the_last_four_newest_first() -> None:
+    h = LoMapHistory(4)
+    with pytest.raises(ValueError):
+        h.stack()
+    maps = [np.full((4, 4), k, np.uint8) for k in range(6)]
+    st = h.push(maps[0])
+    assert st.shape == (4, 4, 4) and (st == 0).all()
+    for k in range(1, 6):
+        st = h.push(maps[k])
+    assert [int(st[i, 0, 0]) for i in range(4)] == [5, 4, 3, 2]

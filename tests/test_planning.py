@@ -1,0 +1,189 @@
+"""Oracle shortest paths against exact answers; the high-level update rule; the metrics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from zenav.eval.metrics import Episode, summarize
+from zenav.perception.core import PerceptionConfig
+from zenav.planning.highlevel import DirectPolicy, HighLevel, HighLevelConfig
+from zenav.planning.oracle import Oracle, OracleConfig
+from zenav.worlds.scenario import scenario_from_dict
+
+R = 0.2
+ORACLE = Oracle(OracleConfig(resolution=0.05, robot_radius=R, ompl_time_s=0.3))
+
+
+def room(walls: list, boxes: list | None = None, size: float = 10.0) -> object:
+    return scenario_from_dict(
+        {
+            "name": f"t{len(walls)}-{len(boxes or [])}",
+            "bounds": [0, 0, size, size],
+            "walls": [[[0, 0], [size, 0], [size, size], [0, size], [0, 0]], *walls],
+            "wall_thickness": 0.1,
+            "boxes": boxes or [],
+        }
+    )
+
+
+def taut_over_top(s: np.ndarray, g: np.ndarray, boundary: np.ndarray) -> float:
+    """Exact-to-discretisation shortest path from s to g over the top of one convex obstacle
+    given by a dense counter-clockwise boundary: tangent + boundary arc through the obstacle's
+    highest point + tangent (the other side is closed by walls in these tests)."""
+    top = int(np.argmax(boundary[:, 1]))
+    best = math.inf
+
+    def tangents(p: np.ndarray) -> tuple[int, int]:
+        ang = np.unwrap(np.arctan2(boundary[:, 1] - p[1], boundary[:, 0] - p[0]))
+        c = np.arctan2(*(boundary.mean(0) - p)[::-1])
+        rel = (ang - c + math.pi) % (2 * math.pi) - math.pi
+        return int(np.argmax(rel)), int(np.argmin(rel))
+
+    seg = np.linalg.norm(np.diff(np.vstack([boundary, boundary[:1]]), axis=0), axis=1)
+    cum = np.concatenate([[0], np.cumsum(seg)])
+    total = cum[-1]
+    for ts in tangents(s):
+        for tg in tangents(g):
+            ccw = (cum[tg] - cum[ts]) % total  # ts -> tg counter-clockwise
+            via_ccw = (cum[top] - cum[ts]) % total <= ccw
+            a = ccw if via_ccw else total - ccw
+            best = min(
+                best, float(np.linalg.norm(boundary[ts] - s) + a + np.linalg.norm(boundary[tg] - g))
+            )
+    return best
+
+
+def rounded_rect(cx: float, cy: float, lx: float, ly: float, r: float, k: int = 400) -> np.ndarray:
+    """The rectangle inflated by r, as a dense CCW boundary."""
+    pts = []
+    corners = [
+        (cx + lx / 2, cy - ly / 2, -math.pi / 2),
+        (cx + lx / 2, cy + ly / 2, 0.0),
+        (cx - lx / 2, cy + ly / 2, math.pi / 2),
+        (cx - lx / 2, cy - ly / 2, math.pi),
+    ]
+    for x, y, a0 in corners:
+        for t in np.linspace(a0, a0 + math.pi / 2, k):
+            pts.append((x + r * math.cos(t), y + r * math.sin(t)))
+    return np.array(pts)
+
+
+def test_straight_line_is_exact() -> None:
+    sc = room([])
+    sp = ORACLE.shortest(sc, (1.0, 1.0), (8.0, 6.0))
+    exact = math.hypot(7, 5)
+    assert abs(sp.length - exact) / exact < 0.01
+    assert sp.astar_length >= sp.length - 1e-9  # the 8-connected grid is never shorter
+
+
+def test_one_wall_within_one_percent() -> None:
+    sc = room([[[5, 0], [5, 6]]])
+    s, g = np.array([3.0, 3.0]), np.array([7.0, 3.0])
+    sp = ORACLE.shortest(sc, tuple(s), tuple(g))
+    # the wall as a rectangle (thickness 0.1, extended by half of it at each end), inflated
+    exact = taut_over_top(s, g, rounded_rect(5.0, 3.0, 0.1, 6.1, R))
+    assert abs(sp.length - exact) / exact < 0.01, (sp.length, exact)
+
+
+def test_u_trap_within_one_percent_and_unreachable_is_inf() -> None:
+    # U open to +y; start inside, goal outside to the left: the path wraps the left arm's tip
+    sc = room([[[4, 7], [4, 4], [6, 4], [6, 7]]])
+    s, g = np.array([5.0, 5.0]), np.array([3.0, 5.0])
+    sp = ORACLE.shortest(sc, tuple(s), tuple(g))
+    exact = taut_over_top(s, g, rounded_rect(4.0, 5.5, 0.1, 3.1, R))
+    assert abs(sp.length - exact) / exact < 0.01, (sp.length, exact)
+    boxed = room([[[3, 3], [7, 3], [7, 7], [3, 7], [3, 3]]])
+    assert not ORACLE.shortest(boxed, (5.0, 5.0), (1.0, 1.0)).reachable
+
+
+def test_distance_field_does_not_leak_through_walls() -> None:
+    sc = room([[[5, 0], [5, 10]]])  # a full wall: the right half is unreachable
+    grid = ORACLE.grid(sc)
+    f = grid.distance_field(2.0, 5.0)
+    assert math.isinf(f.value(8.0, 5.0))
+    assert math.isclose(f.value(2.0, 8.0), 3.0, rel_tol=0.02)
+    # a point touching the wall reads its free neighbour, not the far side
+    assert f.value(4.75, 5.0) < 3.0
+
+
+PCFG = PerceptionConfig()
+FREE_MAP = np.zeros((PCFG.lomap_size, PCFG.lomap_size), np.uint8)
+MASK = np.ones(225, bool)
+
+
+def _hl(**kw: float) -> HighLevel:
+    cfg = HighLevelConfig(final_leg=False, **kw)  # type: ignore[arg-type]
+    return HighLevel(cfg, PCFG, DirectPolicy(3.0))
+
+
+def test_update_fires_at_update_distance() -> None:
+    hl = _hl()
+    hl.set_goal(10.0, 0.0, 1)
+    d = hl.step(0.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+    assert d.new and d.reason == "new_goal" and (d.x, d.y) == (3.0, 0.0)
+    d = hl.step(1.0, (2.4, 0.0, 0.0), FREE_MAP, MASK, 0.5)  # 0.6 m away: keep
+    assert not d.new and d.reason == "hold" and d.x == 3.0
+    d = hl.step(1.1, (2.6, 0.0, 0.0), FREE_MAP, MASK, 0.5)  # 0.4 m < d_u: next one
+    assert d.new and d.reason == "reached" and math.isclose(d.x, 5.6)
+    d = hl.step(1.2, (3.7, 0.0, 0.0), FREE_MAP, MASK, 2.0)  # congestion raises d_u to 2 m
+    assert d.new and d.reason == "reached"
+
+
+def test_forced_update_after_30_s_of_sim_time() -> None:
+    hl = _hl()
+    hl.set_goal(10.0, 0.0, 1)
+    hl.step(100.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+    assert not hl.step(129.9, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5).new
+    d = hl.step(130.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+    assert d.new and d.reason == "timeout"
+
+
+def test_reached_and_failed() -> None:
+    hl = _hl(time_limit_s=50.0)
+    hl.set_goal(1.0, 0.0, 7)
+    assert hl.step(0.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5).state == "navigating"
+    d = hl.step(5.0, (0.6, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+    assert d.state == "reached" and not d.active
+    hl.set_goal(9.0, 0.0, 8)
+    hl.step(10.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+    assert hl.step(60.1, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5).state == "failed"
+
+
+def test_final_leg_drives_straight_to_a_visible_goal() -> None:
+    hl = HighLevel(HighLevelConfig(final_leg=True), PCFG, DirectPolicy(3.0))
+    hl.set_goal(4.0, 0.0, 1)
+    d = hl.step(0.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+    assert d.reason == "final" and (d.x, d.y) == (4.0, 0.0)
+
+
+def _ep(
+    success: bool, collisions: int, length: float, time: float, shortest: float = 10.0
+) -> Episode:
+    return Episode(
+        index=0,
+        seed=0,
+        success=success,
+        collisions=collisions,
+        path_length=length,
+        time=time,
+        shortest_length=shortest,
+        v_max=1.0,
+    )
+
+
+def test_metrics_on_hand_made_episodes() -> None:
+    eps = [
+        _ep(True, 0, 10.0, 10.0),
+        _ep(True, 2, 20.0, 40.0),
+        _ep(False, 1, 3.0, 60.0),
+        _ep(True, 0, 12.5, 20.0),
+    ]
+    m = summarize(eps)
+    assert m["SR"] == 75.0 and m["SRN"] == 50.0 and m["CT"] == 0.75
+    assert math.isclose(m["SPL"], 100 * (1 + 0.5 + 0 + 0.8) / 4)
+    assert math.isclose(m["SNT"], 100 * (1 + 0.25 + 0 + 0.5) / 4)
+    with pytest.raises(ValueError):
+        summarize([])

@@ -1,0 +1,216 @@
+"""Per-service integration tests over real Zenoh: perception, oracle, highlevel, lowlevel."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from zenav import keys
+from zenav.bus.zenoh_bus import ZenohBus
+from zenav.msg import (
+    Congestion,
+    Goal,
+    LoMap,
+    NavStatus,
+    Obstacles,
+    Odom,
+    OracleReply,
+    OracleRequest,
+    Scan,
+    ServiceStatus,
+    Subgoal,
+    Twist,
+    encode,
+)
+from zenav.perception.core import Perception, load_perception_config
+from zenav.planning.oracle import Oracle, load_oracle_config
+from zenav.testing import Inbox, query_one
+from zenav.worlds.scenario import load_scenario
+
+NS = "tb3"
+K = lambda topic: keys.key(NS, topic)  # noqa: E731
+
+
+def wall_scan(seq: int, dist: float = 2.0, stamp: float = 0.0) -> Scan:
+    ang = -math.pi + np.arange(1080) * 2 * math.pi / 1080
+    r = np.full(1080, np.inf, np.float32)
+    front = np.abs(ang) < 1.0
+    r[front] = (dist / np.cos(ang[front])).astype(np.float32)
+    r[r > 6.0] = np.inf
+    return Scan(
+        ranges=r,
+        angle_min=-math.pi,
+        angle_increment=2 * math.pi / 1080,
+        range_min=0.3,
+        range_max=6.0,
+        stamp=stamp,
+        seq=seq,
+    )
+
+
+def test_perception_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    lom, obs, con = (
+        Inbox(zbus, K(keys.LOMAP), LoMap),
+        Inbox(zbus, K(keys.OBSTACLES), Obstacles),
+        Inbox(zbus, K(keys.CONGESTION), Congestion),
+    )
+    status = Inbox(zbus, keys.status(NS, "perception"), ServiceStatus)
+    start_service("perception")
+    scan = wall_scan(5, stamp=0.5)
+    zbus.put(K(keys.SCAN), encode(scan))
+    m, o, c = lom.get(), obs.get(), con.get()
+    assert m.seq == o.seq == c.seq == 5 and m.stamp == 0.5
+    ref = Perception(load_perception_config()).process(
+        scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max
+    )
+    assert np.array_equal(m.grids[0], ref.lomap) and np.array_equal(m.mask, ref.mask)
+    assert math.isclose(c.congestion, ref.congestion, rel_tol=1e-9) and np.array_equal(
+        o.points, ref.points
+    )
+    assert o.points[-1, 0] == pytest.approx(2.0, abs=0.01)  # the nearest obstacle is last
+    # a garbage scan: counted, dropped, no output
+    zbus.put(K(keys.SCAN), b"\x01\x02garbage")
+    st = status.wait_for(lambda s: s.dropped >= 1, timeout=15)
+    assert st.dropped == 1
+    assert lom.drain() == [] and obs.drain() == []
+    # a mostly-unknown scan is published, flagged degraded
+    bad = np.full(1080, np.nan, np.float32)
+    zbus.put(
+        K(keys.SCAN),
+        encode(
+            Scan(
+                ranges=bad,
+                angle_min=-math.pi,
+                angle_increment=2 * math.pi / 1080,
+                range_min=0.3,
+                range_max=6.0,
+                stamp=0.6,
+                seq=6,
+            )
+        ),
+    )
+    assert lom.get().degraded and obs.get().degraded
+
+
+def test_oracle_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    start_service("oracle")
+    req = OracleRequest(scenario="home1", start=np.array([1.0, 4.5]), goal=np.array([10.5, 4.5]))
+    rep = query_one(zbus, keys.oracle(), req, OracleReply, timeout=60)
+    assert rep.ok and rep.length == pytest.approx(9.5, rel=0.01) and rep.path.shape[1] == 2
+    ref = Oracle(load_oracle_config()).shortest(load_scenario("home1"), (1.0, 4.5), (10.5, 4.5))
+    assert rep.astar_length == pytest.approx(ref.astar_length)
+    bad = query_one(
+        zbus,
+        keys.oracle(),
+        OracleRequest(scenario="nowhere", start=np.zeros(2), goal=np.ones(2)),
+        OracleReply,
+    )
+    assert not bad.ok and "nowhere" in bad.error
+
+
+def _hl_tick(zbus: ZenohBus, seq: int, t: float, x: float, d_u: float = 0.5) -> None:
+    pcfg = load_perception_config()
+    free = np.zeros((1, pcfg.lomap_size, pcfg.lomap_size), np.uint8)
+    zbus.put(
+        K(keys.LOMAP),
+        encode(
+            LoMap(
+                grids=free,
+                resolution=pcfg.lomap_resolution,
+                mask=np.ones(225, bool),
+                invalid_fraction=0.0,
+                degraded=False,
+                stamp=t,
+                seq=seq,
+            )
+        ),
+    )
+    zbus.put(
+        K(keys.CONGESTION),
+        encode(Congestion(congestion=1.0, update_distance=d_u, stamp=t, seq=seq)),
+    )
+    zbus.put(K(keys.ODOM), encode(Odom(x=x, y=0.0, yaw=0.0, v=0.0, w=0.0, stamp=t, seq=seq)))
+
+
+def test_highlevel_service_update_rule(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    sub, nav = Inbox(zbus, K(keys.SUBGOAL), Subgoal), Inbox(zbus, K(keys.NAV_STATUS), NavStatus)
+    start_service("highlevel", sets=["policy=direct"])
+    zbus.put(K(keys.GOAL), encode(Goal(x=20.0, y=0.0, id=3)))
+    time.sleep(0.5)  # the goal is not part of the lockstep join
+    _hl_tick(zbus, 0, 0.0, 0.0)
+    s = sub.get()
+    assert (
+        s.seq == 0
+        and s.reason == "new_goal"
+        and s.active
+        and s.goal_id == 3
+        and s.x == pytest.approx(6.0)
+    )
+    assert nav.get().state == "navigating"
+    _hl_tick(zbus, 1, 0.1, 5.0)  # 1 m from the sub-goal, d_u 0.5: hold
+    s = sub.get()
+    assert s.seq == 1 and s.reason == "hold" and s.x == pytest.approx(6.0)
+    _hl_tick(zbus, 2, 0.2, 5.6)  # 0.4 m < d_u: a new one
+    s = sub.get()
+    assert s.reason == "reached" and s.x == pytest.approx(11.6)
+    _hl_tick(zbus, 3, 30.1, 5.6)  # 30 s of sim time without reaching it
+    assert sub.get().reason == "hold"
+    _hl_tick(zbus, 4, 30.3, 5.6)
+    assert sub.get().reason == "timeout"
+
+
+def test_lowlevel_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
+    status = Inbox(zbus, keys.status(NS, "lowlevel"), ServiceStatus)
+    start_service("lowlevel", sets=["policy=dwa"])
+    open_scan = Scan(
+        ranges=np.full(1080, np.inf, np.float32),
+        angle_min=-math.pi,
+        angle_increment=2 * math.pi / 1080,
+        range_min=0.3,
+        range_max=6.0,
+        stamp=0.0,
+        seq=0,
+    )
+    for seq, active in ((0, True), (1, False)):
+        zbus.put(K(keys.SCAN), encode(open_scan.replace(seq=seq)))
+        zbus.put(
+            K(keys.ODOM),
+            encode(Odom(x=0.0, y=0.0, yaw=0.0, v=0.3, w=0.0, stamp=0.1 * seq, seq=seq)),
+        )
+        zbus.put(
+            K(keys.SUBGOAL),
+            encode(
+                Subgoal(
+                    x=3.0,
+                    y=0.0,
+                    sector=-1,
+                    reason="final",
+                    goal_id=1,
+                    active=active,
+                    stamp=0.1 * seq,
+                    seq=seq,
+                )
+            ),
+        )
+    a, b = cmd.get(), cmd.get()
+    assert a.seq == 0 and a.v > 0.3 and abs(a.w) < 0.2  # straight ahead, speeding up
+    assert b.seq == 1 and (b.v, b.w) == (0.0, 0.0)  # nothing to drive to: stop
+    zbus.put(K(keys.SCAN), b"not a scan")
+    assert status.wait_for(lambda s: s.dropped >= 1, timeout=15).dropped == 1
+    # a wall right ahead: no forward motion into it
+    zbus.put(K(keys.SCAN), encode(wall_scan(2, dist=0.35)))
+    zbus.put(K(keys.ODOM), encode(Odom(x=0.0, y=0.0, yaw=0.0, v=0.0, w=0.0, stamp=0.2, seq=2)))
+    zbus.put(
+        K(keys.SUBGOAL),
+        encode(
+            Subgoal(
+                x=3.0, y=0.0, sector=-1, reason="final", goal_id=1, active=True, stamp=0.2, seq=2
+            )
+        ),
+    )
+    c = cmd.get()
+    assert c.seq == 2 and c.v < 0.1 and (c.v < 0.01 or abs(c.w) > 0.3)  # creeps away or turns
