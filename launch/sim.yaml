@@ -1,5 +1,5 @@
-# The navigation graph in simulation: sim -> perception -> highlevel -> lowlevel -> sim.
-# Until the safety filter lands, the sim takes the controller's cmd/raw directly.
+# The navigation graph in simulation:
+# sim -> perception -> highlevel -> lowlevel -> safety -> sim.
 name: sim
 namespace: tb3
 endpoint: tcp/127.0.0.1:0        # 0: the launcher picks a free port; nodes connect to it
@@ -10,7 +10,10 @@ nodes:
     service: sim
     config: config/services/sim.yaml
     machine: robot
-    args: [--set, cmd_topic=cmd/raw, --set, cmd_msg=twist]
+  - id: safety
+    service: safety
+    config: config/services/safety.yaml
+    machine: robot
   - id: perception
     service: perception
     config: config/services/perception.yaml

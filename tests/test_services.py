@@ -214,3 +214,42 @@ def test_lowlevel_service(zbus: ZenohBus, start_service) -> None:  # type: ignor
     )
     c = cmd.get()
     assert c.seq == 2 and c.v < 0.1 and (c.v < 0.01 or abs(c.w) > 0.3)  # creeps away or turns
+
+
+def test_safety_service_lockstep(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    from zenav.msg import SafeTwist, SafetyEvent
+
+    out, ev = (
+        Inbox(zbus, K(keys.CMD_SAFE), SafeTwist),
+        Inbox(zbus, K(keys.SAFETY_EVENT), SafetyEvent),
+    )
+    start_service("safety")
+    odom = Odom(x=0.0, y=0.0, yaw=0.0, v=0.5, w=0.0, stamp=0.0, seq=0)
+    open_scan = Scan(
+        ranges=np.full(1080, np.inf, np.float32),
+        angle_min=-math.pi,
+        angle_increment=2 * math.pi / 1080,
+        range_min=0.3,
+        range_max=6.0,
+        stamp=0.0,
+        seq=0,
+    )
+    zbus.put(K(keys.SCAN), encode(open_scan))
+    zbus.put(K(keys.ODOM), encode(odom))
+    zbus.put(K(keys.CMD_RAW), encode(Twist(v=0.5, w=0.1, stamp=0.0, seq=0)))
+    a = out.get()
+    assert (a.seq, a.v, a.w, a.factor) == (0, 0.5, 0.1, 1.0)
+    # a wall 0.4 m ahead: stop, keep the turn, publish the event
+    zbus.put(K(keys.SCAN), encode(wall_scan(1, dist=0.4, stamp=0.1)))
+    zbus.put(K(keys.ODOM), encode(odom.replace(stamp=0.1, seq=1)))
+    zbus.put(K(keys.CMD_RAW), encode(Twist(v=0.8, w=0.3, stamp=0.1, seq=1)))
+    b = out.get()
+    assert b.seq == 1 and b.v == 0.0 and b.w == 0.3 and b.factor == 0.0 and "stop" in b.reason
+    e = ev.get()
+    assert e.kind == "stop" and e.count == 1 and 0 < e.ttc < 0.4
+    # odometry far older than the command: stale -> stop
+    zbus.put(K(keys.SCAN), encode(open_scan.replace(stamp=5.0, seq=2)))
+    zbus.put(K(keys.ODOM), encode(odom.replace(stamp=1.0, seq=2)))
+    zbus.put(K(keys.CMD_RAW), encode(Twist(v=0.5, w=0.0, stamp=5.0, seq=2)))
+    c = out.get()
+    assert (c.v, c.w) == (0.0, 0.0) and "odom" in c.reason and ev.get().kind == "stale"

@@ -174,6 +174,119 @@ def bench_sim(cfg: SimBenchConfig | None = None) -> tuple[dict[str, Any], str]:
     return res, md
 
 
+@dataclass(frozen=True)
+class SafetyBenchConfig:
+    """scenario: static world; robot_xy: where the robot stands [m]; pedestrians: crowd size;
+    crowd_inner, crowd_radius: the crowd walks between these distances [m]; speed: walking
+    speed range [m/s]; steps: timed scans; warmup: untimed ones; command: (v, w); seed."""
+
+    scenario: str = "site30"
+    robot_xy: tuple[float, float] = (15.0, 15.0)
+    pedestrians: int = 23
+    crowd_inner: float = 1.0
+    crowd_radius: float = 5.5
+    speed: tuple[float, float] = (0.5, 1.2)
+    steps: int = 300
+    warmup: int = 20
+    command: tuple[float, float] = (0.6, 0.2)
+    seed: int = 0
+
+
+def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
+    """Filter latency per scan (tracking + zones) against the pure forward simulation of the
+    same command in the same run. A crowd of ``pedestrians`` walks in straight lines (bouncing
+    to stay within ``crowd_radius``) around a robot standing in the scenario, rendered by the
+    fast ray caster, so every one of them is in view and tracked."""
+    from zenav.perception.core import adapt_scan, load_perception_config
+    from zenav.safety.core import SafetyFilter, load_safety_config
+    from zenav.sim import kernels
+    from zenav.sim.robot import load_robot
+    from zenav.worlds.scenario import load_scenario
+
+    cfg = cfg or load(SafetyBenchConfig, ROOT / "config/bench/safety.yaml")
+    sc = load_scenario(cfg.scenario)
+    g = sc.geometry()
+    rb = load_robot("sim")
+    pcfg = load_perception_config()
+    rng = np.random.default_rng(cfg.seed)
+    robot = np.array([*cfg.robot_xy, 0.0])
+    ang0 = rng.uniform(-np.pi, np.pi, cfg.pedestrians)
+    rad0 = rng.uniform(cfg.crowd_inner, cfg.crowd_radius, cfg.pedestrians)
+    peds = robot[:2] + np.stack([rad0 * np.cos(ang0), rad0 * np.sin(ang0)], axis=1)
+    heading = rng.uniform(-np.pi, np.pi, cfg.pedestrians)
+    speed = rng.uniform(*cfg.speed, cfg.pedestrians)
+    vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
+    f = SafetyFilter(load_safety_config())
+    ang = pcfg.angles()
+    v, om = cfg.command
+    dt = 0.1
+    out = np.empty(rb.lidar_beams, np.float32)
+    full, fwd, tracks = [], [], []
+    for k in range(cfg.steps + cfg.warmup):
+        peds = peds + vel * dt
+        rel = peds - robot[:2]
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        bounce = (d > cfg.crowd_radius) | (d < cfg.crowd_inner)
+        vel[bounce] *= -1
+        kernels.cast_scan(
+            robot[0],
+            robot[1],
+            robot[2],
+            rb.lidar_angle_min,
+            rb.lidar_increment,
+            rb.lidar_range_min,
+            rb.lidar_range_max,
+            g.segments,
+            len(g.segments),
+            g.circles,
+            len(g.circles),
+            peds,
+            len(peds),
+            sc.pedestrians.radius,
+            out,
+        )
+        r, _ = adapt_scan(
+            out,
+            rb.lidar_angle_min,
+            rb.lidar_increment,
+            rb.lidar_range_min,
+            rb.lidar_range_max,
+            pcfg,
+        )
+        t = k * dt
+        pose = (float(robot[0]), float(robot[1]), float(robot[2]))
+        t0 = time.perf_counter()
+        static, moving = f.observe(r, ang, pose, t)
+        f.filter(v, om, pose, static, moving)
+        t1 = time.perf_counter()
+        f.ttc(pose, v, om, static, moving)
+        t2 = time.perf_counter()
+        if k >= cfg.warmup:
+            full.append((t1 - t0) * 1e3)
+            fwd.append((t2 - t1) * 1e3)
+            tracks.append(len(f.tracker.tracks))
+    sf, sb = stats(full), stats(fwd)
+    res = {
+        "safety_ms": {"filter": sf, "forward_sim": sb},
+        "safety_ratio": sf["median"] / sb["median"],
+        "tracks_mean": float(np.mean(tracks)),
+        "pedestrians": cfg.pedestrians,
+    }
+    md = "\n".join(
+        [
+            f"{cfg.pedestrians} pedestrians walking within {cfg.crowd_radius} m of a robot in `{cfg.scenario}`, 1080 beams, {cfg.steps} scans; "
+            f"{res['tracks_mean']:.1f} tracks on average (some pedestrians hide others). Command: `zenav bench safety`.",
+            "",
+            "| per scan | min | median | p99 |",
+            "|---|---|---|---|",
+            f"| whole filter (clustering, tracking, zones, bisection) [ms] | {sf['min']:.3f} | {sf['median']:.3f} | **{sf['p99']:.3f}** (target <= 1 ms) |",
+            f"| forward simulation of the command alone [ms] | {sb['min']:.4f} | {sb['median']:.4f} | {sb['p99']:.4f} |",
+            f"| ratio filter / forward simulation (median) | | {res['safety_ratio']:.0f}x | |",
+        ]
+    )
+    return res, md
+
+
 def write_section(
     name: str, title: str, body: str, info: dict[str, Any], path: Path = BENCH_MD
 ) -> None:
@@ -196,6 +309,7 @@ def write_section(
 
 BENCHES: dict[str, tuple[str, Callable[[], tuple[dict[str, Any], str]]]] = {
     "sim": ("Simulators", bench_sim),
+    "safety": ("Safety filter", bench_safety),
 }
 
 

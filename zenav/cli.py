@@ -105,6 +105,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         ped_speed=a.ped_speed,
         backend=a.backend,
         task=a.task,
+        safety=a.safety == "on",
     )
     records = (
         Path(a.records)
@@ -114,6 +115,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
     summary, _ = evaluate(spec, records, progress=not a.quiet)
     label = (
         f"{a.scenario} {a.policy}"
+        + (" +safety" if a.safety == "on" else "")
         + (f" peds={a.peds}" if a.peds is not None else "")
         + (f" v={a.ped_speed}" if a.ped_speed is not None else "")
     )
@@ -219,6 +221,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--peds", type=int, help="pedestrian count (default: the scenario's)")
     s.add_argument("--ped-speed", type=float, help="pedestrian desired speed [m/s]")
     s.add_argument("--backend", default="fast", choices=["fast", "pybullet"])
+    s.add_argument(
+        "--safety",
+        default="off",
+        choices=["on", "off"],
+        help="the safety filter between controller and wheels (default off)",
+    )
     s.add_argument("--json", help="write the summary here (records beside it as .episodes.jsonl)")
     s.add_argument("--records", help="per-episode JSON lines file (default beside --json)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -229,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run benchmarks, write docs/benchmarks.md",
         description="Measure the real code paths; results go to docs/benchmarks.md (machine, date, commit) and optionally JSON.",
     )
-    s.add_argument("which", nargs="?", default="all", choices=["sim", "all"])
+    s.add_argument("which", nargs="?", default="all", choices=["sim", "safety", "all"])
     s.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     s.add_argument("--no-md", action="store_true", help="do not touch docs/benchmarks.md")
     s.set_defaults(fn=_cmd_bench)

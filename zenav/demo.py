@@ -77,7 +77,13 @@ def run_demo(
         "--set",
         f"speedup={cfg.speedup}",
     ]
-    launcher = Launcher(graph, log_dir=out / "logs", console=None, extra_args={"sim": sim_args})
+    extra = {"sim": sim_args, "safety": ["--set", "mode=realtime"]}
+    launcher = Launcher(
+        graph,
+        log_dir=out / "logs",
+        console=None,
+        extra_args={k: v for k, v in extra.items() if any(n.id == k for n in graph.nodes)},
+    )
     events: queue.SimpleQueue[tuple[str, bytes]] = queue.SimpleQueue()
     result: dict[str, Any] = {
         "scenario": cfg.scenario,

@@ -23,4 +23,5 @@ pedestrians:            # social force model, Helbing & Molnar (1995)
   random_waypoints: 16  # waypoints of a random-goal loop
   ped_cutoff: 3.0       # [m] pedestrian interactions ignored beyond (force < 1e-3 m/s^2)
   wall_cutoff: 2.0      # [m] wall interactions ignored beyond (force < 0.01 m/s^2)
+  robot_wall_scale: 0.05 # pedestrians also keep off the robot like off an obstacle (0: off)
   cross_half_length: [3.0, 6.0]   # [m] half length of a route across the robot's path

@@ -33,6 +33,7 @@ from zenav.policy.lowlevel import (
     make_motion_policy,
     subgoal_in_robot_frame,
 )
+from zenav.safety.core import SafetyFilter, load_safety_config
 from zenav.sim.world import World, load_sim_config, make_world
 from zenav.worlds.scenario import Scenario, load_scenario
 
@@ -56,7 +57,7 @@ def load_eval_config(path: str = "config/eval.yaml") -> EvalConfig:
 
 @dataclass
 class Stack:
-    """The three cores of one navigation stack."""
+    """The cores of one navigation stack (``safety`` None: no filter)."""
 
     perception: Perception
     highlevel: HighLevel
@@ -64,9 +65,10 @@ class Stack:
     pcfg: PerceptionConfig
     hcfg: HighLevelConfig
     lcfg: LowLevelConfig
+    safety: SafetyFilter | None = None
 
 
-def make_stack(highlevel: str, lowlevel: str) -> Stack:
+def make_stack(highlevel: str, lowlevel: str, safety: bool = False) -> Stack:
     pcfg = load_perception_config()
     hcfg = load_highlevel_config()
     lcfg = load_lowlevel_config()
@@ -81,6 +83,7 @@ def make_stack(highlevel: str, lowlevel: str) -> Stack:
         pcfg,
         hcfg,
         lcfg,
+        SafetyFilter(load_safety_config()) if safety else None,
     )
 
 
@@ -118,6 +121,9 @@ def run_episode(
     hl = stack.highlevel
     hl.set_goal(float(goal[0]), float(goal[1]), index, time_limit_s=limit)
     stack.lowlevel.reset()
+    if stack.safety is not None:
+        stack.safety.reset()
+    angles = stack.pcfg.angles()
     rb = world.robot
     path = 0.0
     prev = world.pose[:2].copy()
@@ -147,6 +153,10 @@ def run_episode(
         if dec.active:
             sub = subgoal_in_robot_frame((x, y, yaw), dec.x, dec.y)
             cmd = stack.lowlevel.act(LowLevelObs(perc.ranges, perc.pooled, perc.points, v, w, sub))
+        if stack.safety is not None:
+            t = world.time
+            verdict = stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t)
+            cmd = (verdict.v, verdict.w)
         world.step(*cmd)
         path += float(np.hypot(*(world.pose[:2] - prev)))
         prev = world.pose[:2].copy()
@@ -163,6 +173,7 @@ def run_episode(
         start=(float(start[0]), float(start[1]), float(start[2])),
         goal=(float(goal[0]), float(goal[1])),
         reason=reason,
+        interventions=stack.safety.interventions if stack.safety is not None else 0,
     )
 
 
@@ -179,6 +190,7 @@ class EvalSpec:
     ped_speed: float | None = None
     backend: str = "fast"
     task: int | None = None
+    safety: bool = False
 
     def key(self) -> str:
         """Identifies the run's records (a resumed run must match it)."""
@@ -215,7 +227,7 @@ def evaluate(
     cfg = dataclasses.replace(cfg, backend=spec.backend)
     sc: Scenario = load_scenario(spec.scenario)
     world = make_world(cfg.backend, sc, load_sim_config())
-    stack = make_stack(spec.highlevel, spec.lowlevel)
+    stack = make_stack(spec.highlevel, spec.lowlevel, spec.safety)
     oracle = Oracle(load_oracle_config())
     key = spec.key()
     done = read_records(records, key) if records else {}

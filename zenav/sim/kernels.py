@@ -269,7 +269,7 @@ def social_force_step(
     pos, vel float[P, 2]; routes float[P, W, 2] waypoint loops; route_len int[P];
     route_idx int[P] current waypoint. robot: (x, y, vx, vy, radius), repels like a pedestrian.
     params (see PedestrianParams): tau, V0, sigma, delta_t, U0, R, phi, c_fov, v_max_factor,
-    goal_tol, robot_V0_scale, substeps, ped_cutoff, wall_cutoff.
+    goal_tol, robot_V0_scale, substeps, ped_cutoff, wall_cutoff, robot_wall_scale.
     """
     tau, V0, sigma, delta_t, U0, R = (
         params[0],
@@ -287,7 +287,7 @@ def social_force_step(
         params[10],
     )
     sub = max(1, int(params[11]))
-    ped_cut, wall_cut = params[12], params[13]
+    ped_cut, wall_cut, robot_wall = params[12], params[13], params[14]
     h = dt / sub
     P = pos.shape[0]
     f = np.zeros((P, 2))
@@ -340,6 +340,15 @@ def social_force_step(
                     w = cfov
                 fx += w * px_
                 fy += w * py_
+            # the robot also repels like an obstacle: exponential in the gap to its footprint
+            if robot_wall > 0.0:
+                dx, dy = pos[a, 0] - robot[0], pos[a, 1] - robot[1]
+                dc = math.sqrt(dx * dx + dy * dy)
+                gap = dc - robot[4] - radius
+                if dc > 1e-9 and gap < wall_cut:
+                    m = robot_wall * U0 / R * math.exp(-gap / R)
+                    fx += m * dx / dc
+                    fy += m * dy / dc
             # repulsion from walls and obstacles (nearest point of each)
             nearest = np.inf
             for k2 in range(nseg):

@@ -41,7 +41,8 @@ class PedestrianParams:
     spawn_clearance: extra clearance of spawn points from obstacles [m];
     robot_keepout: no pedestrian spawns this close to the robot's start or goal [m];
     random_waypoints: waypoints of a random-goal route; ped_cutoff, wall_cutoff: interactions
-    beyond these distances are ignored [m]; cross_half_length: half length of a
+    beyond these distances are ignored [m]; robot_wall_scale: pedestrians also keep away from the
+    robot as from an obstacle (exponential in the gap, U0 and R scaled by this; 0 = off); cross_half_length: half length of a
     crossing route [m] (min, max).
     """
 
@@ -62,6 +63,7 @@ class PedestrianParams:
     random_waypoints: int = 16
     ped_cutoff: float = 3.0
     wall_cutoff: float = 2.0
+    robot_wall_scale: float = 1.0
     cross_half_length: tuple[float, float] = (3.0, 6.0)
 
     def as_array(self) -> np.ndarray:
@@ -81,6 +83,7 @@ class PedestrianParams:
                 float(self.substeps),
                 self.ped_cutoff,
                 self.wall_cutoff,
+                self.robot_wall_scale,
             ],
             dtype=np.float64,
         )

@@ -1,0 +1,151 @@
+"""Safety filter service: cmd/raw -> cmd/safe, between the controller and the wheels.
+
+Lockstep: joins the command, scan and odometry of a tick by seq. Real time: filters each command
+against the latest scan and odometry (stale ones stop the robot, with the reason), and a
+dead-man timer publishes a stop when commands stop arriving for ``cmd_timeout_s``. Every
+intervention is published on ``safety/event`` and counted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from zenav import keys
+from zenav.msg import Odom, SafeTwist, SafetyEvent, Scan, Twist
+from zenav.node import In, Out, SeqJoin, Service, main
+from zenav.perception.core import adapt_scan, load_perception_config
+from zenav.safety.core import SafetyFilter, Verdict, load_safety_config
+
+
+@dataclass(frozen=True)
+class SafetyServiceConfig:
+    """safety / perception: core config files. mode: lockstep or realtime. cmd_in / cmd_out:
+    topics. cmd_timeout_s: real-time dead-man: no command for this long (wall) -> stop [s].
+    poll_s: timer period [s]."""
+
+    safety: str = "config/safety.yaml"
+    perception: str = "config/perception.yaml"
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    cmd_in: str = keys.CMD_RAW
+    cmd_out: str = keys.CMD_SAFE
+    cmd_timeout_s: float = 0.5
+    poll_s: float = 0.05
+
+
+class SafetyService(Service[SafetyServiceConfig]):
+    """Safety filter: speed suppression against predicted contacts; stops on stale inputs."""
+
+    name = "safety"
+    config_type = SafetyServiceConfig
+
+    @classmethod
+    def ports(cls, cfg: SafetyServiceConfig) -> tuple[list[In], list[Out]]:
+        rt = cfg.mode == "realtime"
+        return (
+            [
+                In(cfg.cmd_in, Twist, "on_cmd", keep_last=rt),
+                In(keys.SCAN, Scan, "on_scan", keep_last=rt),
+                In(keys.ODOM, Odom, "on_odom", keep_last=rt),
+            ],
+            [Out(cfg.cmd_out, SafeTwist), Out(keys.SAFETY_EVENT, SafetyEvent)],
+        )
+
+    def setup(self) -> None:
+        self.core = SafetyFilter(load_safety_config(self.cfg.safety))
+        self.pcfg = load_perception_config(self.cfg.perception)
+        self.angles = self.pcfg.angles()
+        self.join = SeqJoin([self.cfg.cmd_in, keys.SCAN, keys.ODOM])
+        self.scan: Scan | None = None
+        self.odom: Odom | None = None
+        self._last_cmd_wall = time.monotonic()
+        self._deadman_sent = False
+        if self.cfg.mode == "realtime":
+            self.every(self.cfg.poll_s, self._deadman)
+
+    def on_scan(self, m: Scan) -> None:
+        self.scan = m
+        if self.cfg.mode == "lockstep":
+            self._lockstep(self.join.add(keys.SCAN, m))
+
+    def on_odom(self, m: Odom) -> None:
+        self.odom = m
+        if self.cfg.mode == "lockstep":
+            self._lockstep(self.join.add(keys.ODOM, m))
+
+    def on_cmd(self, m: Twist) -> None:
+        self._last_cmd_wall = time.monotonic()
+        self._deadman_sent = False
+        if self.cfg.mode == "lockstep":
+            self._lockstep(self.join.add(self.cfg.cmd_in, m))
+        else:
+            self._filter(m, self.scan, self.odom)
+
+    def _lockstep(self, got: dict[str, Any] | None) -> None:
+        if got is not None:
+            self._filter(got[self.cfg.cmd_in], got[keys.SCAN], got[keys.ODOM])
+
+    def _filter(self, cmd: Twist, scan: Scan | None, odom: Odom | None) -> None:
+        ranges = pose = None
+        if scan is not None:
+            ranges, _ = adapt_scan(
+                scan.ranges,
+                scan.angle_min,
+                scan.angle_increment,
+                scan.range_min,
+                scan.range_max,
+                self.pcfg,
+            )
+        if odom is not None:
+            pose = (odom.x, odom.y, odom.yaw)
+        v = self.core.step(
+            cmd.v,
+            cmd.w,
+            cmd.stamp,
+            ranges,
+            self.angles,
+            pose,
+            scan.stamp if scan else None,
+            odom.stamp if odom else None,
+        )
+        self._send(v, cmd.stamp, cmd.seq)
+
+    def _send(self, v: Verdict, stamp: float, seq: int) -> None:
+        self.publish(
+            self.cfg.cmd_out,
+            SafeTwist(v=v.v, w=v.w, factor=v.factor, reason=v.reason, stamp=stamp, seq=seq),
+        )
+        if v.intervened:
+            ttc = v.ttc if v.ttc != float("inf") else -1.0
+            self.publish(
+                keys.SAFETY_EVENT,
+                SafetyEvent(
+                    kind=v.kind,
+                    factor=v.factor,
+                    ttc=ttc,
+                    reason=v.reason,
+                    count=self.core.interventions,
+                    stamp=stamp,
+                    seq=seq,
+                ),
+            )
+
+    def _deadman(self) -> None:
+        if self._deadman_sent or time.monotonic() - self._last_cmd_wall < self.cfg.cmd_timeout_s:
+            return
+        self.core.interventions += 1
+        stamp = self.odom.stamp if self.odom else 0.0
+        seq = self.odom.seq if self.odom else 0
+        self._send(
+            Verdict(0.0, 0.0, 0.0, "stale", -1.0, f"no command for {self.cfg.cmd_timeout_s} s"),
+            stamp,
+            seq,
+        )
+        self._deadman_sent = True
+
+
+SERVICE = SafetyService
+
+if __name__ == "__main__":
+    raise SystemExit(main(SafetyService))

@@ -1,0 +1,100 @@
+"""Evaluation harness and CLI: records resume, summaries carry the paper's keys."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from zenav.eval.runner import EvalSpec, evaluate
+from zenav.sim.world import FastWorld, SimConfig
+from zenav.worlds.scenario import load_scenario
+
+
+def test_interrupted_evaluation_resumes(tmp_path: Path) -> None:
+    rec = tmp_path / "r.jsonl"
+    spec = EvalSpec("home1", "direct", "dwa", 2, seed=5, task=1)
+    _, e1 = evaluate(spec, rec, progress=False)
+    assert len(rec.read_text().splitlines()) == 2
+    with rec.open("a") as f:
+        f.write('{"run": "torn li')  # an interrupted write
+    s2, e2 = evaluate(EvalSpec("home1", "direct", "dwa", 3, seed=5, task=1), rec, progress=False)
+    lines = [
+        ln
+        for ln in rec.read_text().splitlines()
+        if ln.startswith('{"run": "') and ln.endswith("}}")
+    ]
+    assert len(lines) == 3  # two reused, one new
+    assert e2[:2] == e1 and s2["episodes"] == 3
+    other = evaluate(EvalSpec("home1", "direct", "dwa", 1, seed=6, task=1), rec, progress=False)[1]
+    assert other[0].seed == 6  # a different run does not reuse those records
+
+
+def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
+    out = tmp_path / "s.json"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "zenav.cli",
+            "eval",
+            "--scenario",
+            "home1",
+            "--policy",
+            "dwa",
+            "--episodes",
+            "2",
+            "--seed",
+            "1",
+            "--json",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    assert {"SR", "SRN", "CT", "SPL", "SNT", "episodes"} <= set(d) and d["episodes"] == 2
+    assert "| home1 dwa |" in r.stdout
+
+
+def test_scenario_cli(tmp_path: Path) -> None:
+    png = tmp_path / "h.png"
+    r = subprocess.run(
+        [sys.executable, "-m", "zenav.cli", "scenario", "show", "home2", "--out", str(png)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0 and png.stat().st_size > 1000
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nbounds: [0, 0, 5]\nwalls: []\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "zenav.cli", "scenario", "check", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and str(bad) in r.stderr and "bounds" in r.stderr
+
+
+def test_lidar_noise_and_dropout_are_configurable_and_seeded() -> None:
+    sc = load_scenario("home1")
+    clean = FastWorld(sc, SimConfig())
+    noisy = FastWorld(sc, SimConfig(lidar_noise_std=0.02, lidar_dropout=0.1))
+    for w in (clean, noisy):
+        w.reset(3, task=0)
+    a, b = clean.scan(), noisy.scan()
+    assert not np.isnan(a).any()
+    drop = np.isnan(b).mean()
+    assert 0.05 < drop < 0.15
+    both = np.isfinite(a) & np.isfinite(b)
+    assert 0.01 < np.std(a[both] - b[both]) < 0.03
+    again = FastWorld(sc, SimConfig(lidar_noise_std=0.02, lidar_dropout=0.1))
+    again.reset(3, task=0)
+    assert np.array_equal(again.scan(), b, equal_nan=True)

@@ -1,0 +1,146 @@
+"""Safety filter core on hand-built scans (robot at the origin facing +x unless stated)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from zenav.safety.core import SafetyConfig, SafetyFilter, Zone
+
+N = 1080
+ANG = -math.pi + np.arange(N) * 2 * math.pi / N
+CFG = SafetyConfig()
+
+
+def scan_with(
+    circles: list[tuple[float, float, float]] = (),
+    wall_x: float | None = None,
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> np.ndarray:
+    """Ranges from ``pose`` to circles (x, y, r) and an infinite wall x = wall_x (odom frame)."""
+    r = np.full(N, np.inf)
+    a = ANG + pose[2]
+    c, s = np.cos(a), np.sin(a)
+    for cx, cy, rad in circles:
+        dx, dy = cx - pose[0], cy - pose[1]
+        proj = dx * c + dy * s
+        perp2 = dx * dx + dy * dy - proj * proj
+        hit = (perp2 <= rad * rad) & (proj > 0)
+        r = np.where(hit, np.minimum(r, proj - np.sqrt(np.maximum(rad * rad - perp2, 0))), r)
+    if wall_x is not None:
+        with np.errstate(divide="ignore"):
+            t = (wall_x - pose[0]) / c
+        r = np.where((t > 0) & np.isfinite(t), np.minimum(r, t), r)
+    return np.where(r <= 6.0, r, np.inf)
+
+
+def run(
+    f: SafetyFilter,
+    frames: list[tuple[float, list, float | None]],
+    v: float,
+    w: float,
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+):  # type: ignore[no-untyped-def]
+    """Feed scans (stamp, circles, wall) and filter (v, w) after the last one."""
+    verdict = None
+    for stamp, circles, wall in frames:
+        verdict = f.step(v, w, stamp, scan_with(circles, wall, pose), ANG, pose, stamp, stamp)
+    return verdict
+
+
+def test_clear_path_passes_unchanged() -> None:
+    f = SafetyFilter(CFG)
+    v = run(f, [(0.0, [(0.0, 4.0, 0.3)], None)], 0.8, 0.1)
+    assert (v.v, v.w, v.factor, v.kind) == (0.8, 0.1, 1.0, "")
+    assert f.interventions == 0
+
+
+def test_head_on_pedestrian_stops_the_robot_before_contact() -> None:
+    # a pedestrian 2.0 m ahead walking at 1.2 m/s toward the robot; robot commands 0.8 m/s.
+    # closing speed 2.0 m/s, contact distance r + r_p + margin = 0.6 m -> ttc = 0.7 s at full speed
+    f = SafetyFilter(CFG)
+    frames = [(0.1 * k, [(2.0 + 1.2 * 0.1 * (4 - k), 0.0, 0.25)], None) for k in range(5)]
+    v = run(f, frames, 0.8, 0.0)
+    assert v.kind in ("slowdown", "approach", "stop") and v.factor < 0.5
+    assert 0.5 < v.ttc < 0.9  # hand value 0.7 s within the tracker's velocity estimate
+    # a moment later (pedestrian 1.2 m ahead, still closing): stop
+    frames = [(0.5 + 0.1 * k, [(1.2 + 1.2 * 0.1 * (4 - k), 0.0, 0.25)], None) for k in range(5)]
+    v = run(f, frames, 0.8, 0.0)
+    assert v.factor == 0.0 and v.v == 0.0 and v.kind == "stop"
+
+
+def test_crossing_pedestrian_slows_the_robot() -> None:
+    # a pedestrian crossing 1.6 m ahead from the right at 1.0 m/s, now 1.2 m to the side: at full
+    # speed the robot meets it about 1.35 s from now; at half speed it passes in front
+    f = SafetyFilter(CFG)
+    frames = [(0.1 * k, [(1.6, -1.2 - 0.1 * (4 - k), 0.25)], None) for k in range(5)]
+    v = run(f, frames, 0.8, 0.0)
+    # the track sits on the visible arc (the centroid of its returns), ~0.2 m nearer than the
+    # centre, so the predicted contact comes a little before the 1.35 s of the centre
+    assert 0.0 < v.factor < 1.0 and v.v < 0.8 and 0.8 < v.ttc < 1.7
+
+
+def test_wall_ahead_at_speed_stops() -> None:
+    # wall 0.45 m ahead at 0.8 m/s: contact (radius + margin 0.25 m) in 0.25 s < stop 0.4 s
+    f = SafetyFilter(CFG)
+    v = run(f, [(0.0, [], 0.45)], 0.8, 0.0)
+    assert v.kind == "stop" and v.v == 0.0
+    assert math.isclose(v.ttc, 0.3, abs_tol=0.05)  # first rollout step past contact
+
+
+def test_wall_farther_ahead_approach_slows_smoothly() -> None:
+    f = SafetyFilter(CFG)
+    v = run(f, [(0.0, [], 1.6)], 0.8, 0.0)
+    # contact after (1.6 - 0.25) m; keeping ttc >= 1.5 s allows <= 0.9 m/s: no change at 0.8
+    assert v.factor == 1.0
+    v = run(f, [(0.1, [], 1.0)], 0.8, 0.0)
+    assert 0.0 < v.factor < 1.0 and v.v * 1.5 <= 1.0 - 0.25 + 0.1
+
+
+def test_stale_odom_stops_with_the_reason() -> None:
+    f = SafetyFilter(CFG)
+    r = scan_with([], None)
+    v = f.step(0.5, 0.0, 10.0, r, ANG, (0.0, 0.0, 0.0), 10.0, 9.0)
+    assert v.kind == "stale" and (v.v, v.w) == (0.0, 0.0) and "odom" in v.reason
+    assert f.interventions == 1
+
+
+def test_robot_next_to_a_wall_can_turn_and_drive_away() -> None:
+    f = SafetyFilter(CFG)
+    frames = [(0.0, [], 0.24)]  # wall 0.24 m ahead: already inside the margin
+    back = run(f, frames, -0.2, 0.0)
+    assert back.factor == 1.0 and back.v == -0.2  # backing off increases clearance: untouched
+    turn = run(f, [(0.1, [], 0.24)], 0.0, 1.5)
+    assert turn.w == 1.5  # turning in place is always possible
+    fwd = run(f, [(0.2, [], 0.24)], 0.5, 1.0)
+    assert fwd.v == 0.0 and fwd.w == 1.0  # forward is stopped, the turn is kept
+
+
+def test_zone_order_most_restrictive_wins() -> None:
+    cfg = SafetyConfig(zones=[Zone("approach", 0.5), Zone("slowdown", 3.0, 0.3)])
+    f = SafetyFilter(cfg)
+    v = run(f, [(0.0, [], 1.5)], 0.8, 0.0)  # contact in (1.5 - 0.25) / 0.8 = 1.56 s
+    assert v.kind == "slowdown" and math.isclose(v.factor, 0.3)
+
+
+def test_tracker_estimates_velocity() -> None:
+    f = SafetyFilter(CFG)
+    for k in range(8):
+        f.observe(scan_with([(3.0 - 0.1 * k, 1.0, 0.25)]), ANG, (0.0, 0.0, 0.0), 0.1 * k)
+    t = f.tracker.tracks
+    moving = t[np.hypot(t[:, 2], t[:, 3]) > 0.2]
+    assert (
+        len(moving) == 1
+        and math.isclose(moving[0, 2], -1.0, abs_tol=0.25)
+        and abs(moving[0, 3]) < 0.2
+    )
+
+
+def test_no_sitting_duck_when_stopping_would_not_help() -> None:
+    # a pedestrian coming from behind-left straight at where the robot stands; the robot's own
+    # command (forward) leaves its path, stopping would be hit at the same time or earlier
+    f = SafetyFilter(CFG)
+    frames = [(0.1 * k, [(-1.6 + 0.12 * k, 0.0, 0.25)], None) for k in range(6)]
+    v = run(f, frames, 0.6, 0.0)
+    assert v.factor > 0.0  # keeps moving away instead of waiting to be hit
