@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import math
 import os
 import platform
 import re
@@ -287,6 +288,225 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     return res, md
 
 
+@dataclass(frozen=True)
+class LatencyBenchConfig:
+    """scenario: world whose scans are replayed; graph: the launch file (its perception,
+    highlevel, lowlevel and safety nodes are started; this process plays the sim); ticks: timed
+    ticks; warmup: untimed ones; rate_hz: publishing rate (the lidar's); goal_ahead: the goal
+    sits this far ahead of the start [m]; seed."""
+
+    scenario: str = "restaurant"
+    graph: str = "launch/sim.yaml"
+    ticks: int = 300
+    warmup: int = 30
+    rate_hz: float = 10.0
+    goal_ahead: float = 8.0
+    seed: int = 0
+
+
+def _proc_stats(pid: int) -> tuple[float, float]:
+    """(CPU seconds used, resident memory MB) of a process, from /proc."""
+    with open(f"/proc/{pid}/stat") as f:
+        parts = f.read().rsplit(")", 1)[1].split()
+    cpu = (int(parts[11]) + int(parts[12])) / os.sysconf("SC_CLK_TCK")
+    rss = 0.0
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                rss = int(line.split()[1]) / 1024
+    return cpu, rss
+
+
+def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
+    """Control-loop latency: scan published -> cmd/safe received, through the launched graph at
+    the lidar rate, per hop; the same cores called in one process as the baseline, in the same
+    run; CPU % and peak RSS of each service."""
+    import queue
+
+    from zenav import keys
+    from zenav.eval.runner import make_stack
+    from zenav.launch.graph import load_graph
+    from zenav.launch.runner import Launcher
+    from zenav.msg import Goal, Odom, Scan, encode
+    from zenav.policy.lowlevel import LowLevelObs, subgoal_in_robot_frame
+    from zenav.sim.world import FastWorld, load_sim_config
+    from zenav.worlds.scenario import load_scenario
+
+    cfg = cfg or load(LatencyBenchConfig, ROOT / "config/bench/latency.yaml")
+    # the inputs: a drive through the scenario, recorded once, replayed to both pipelines
+    w = FastWorld(load_scenario(cfg.scenario), load_sim_config())
+    w.reset(cfg.seed)
+    rb = w.robot
+    n = cfg.ticks + cfg.warmup
+    frames = []
+    rng = np.random.default_rng(cfg.seed)
+    for _ in range(n):
+        frames.append((w.scan().copy(), w.odom(), w.time))
+        w.step(*rng.uniform([0.1, -0.8], [0.6, 0.8]))
+    x0, y0, yaw0 = frames[0][1][:3]
+    goal = (x0 + cfg.goal_ahead * math.cos(yaw0), y0 + cfg.goal_ahead * math.sin(yaw0))
+
+    # in-process baseline: the same cores, one call after the other
+    stack = make_stack("direct", "dwa", safety=True)
+    stack.highlevel.set_goal(*goal, 1)
+    angles = stack.pcfg.angles()
+    inproc = []
+    for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
+        t0 = time.perf_counter()
+        perc = stack.perception.process(
+            ranges, rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max
+        )
+        dec = stack.highlevel.step(t, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
+        cmd = (0.0, 0.0)
+        if dec.active:
+            cmd = stack.lowlevel.act(
+                LowLevelObs(
+                    perc.ranges,
+                    perc.pooled,
+                    perc.points,
+                    v,
+                    om,
+                    subgoal_in_robot_frame((x, y, yaw), dec.x, dec.y),
+                )
+            )
+        assert stack.safety is not None
+        stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t)
+        if k >= cfg.warmup:
+            inproc.append((time.perf_counter() - t0) * 1e3)
+
+    # through the graph: every stage but the sim as processes; this process plays the sim
+    graph = load_graph(ROOT / cfg.graph)
+    nodes = [
+        nd for nd in graph.nodes if nd.service in ("perception", "highlevel", "lowlevel", "safety")
+    ]
+    arrivals: dict[str, dict[int, float]] = {
+        t: {} for t in (keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
+    }
+    done: queue.SimpleQueue[int] = queue.SimpleQueue()
+    import msgpack
+
+    def on(topic: str, _k: str, payload: bytes) -> None:
+        now = time.perf_counter()  # on the Zenoh thread: stamp and hand over only
+        seq = int(msgpack.unpackb(payload, raw=False)["seq"])
+        arrivals[topic][seq] = now
+        if topic == keys.CMD_SAFE:
+            done.put(seq)
+
+    sent: dict[int, float] = {}
+    stats_before: dict[str, tuple[float, float]] = {}
+    peak: dict[str, float] = {}
+    import functools
+    import tempfile
+
+    with Launcher(
+        graph, nodes, log_dir=tempfile.mkdtemp(prefix="zenav-bench-"), console=None
+    ) as launcher:
+        launcher.wait_ready()
+        bus = launcher.bus
+        assert bus is not None
+        ns = graph.namespace
+        for topic in arrivals:
+            bus.subscribe(keys.key(ns, topic), functools.partial(on, topic))
+        time.sleep(1.0)
+        for _ in range(5):
+            bus.put(keys.key(ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=1)))
+            time.sleep(0.1)
+        pids = launcher.pids()
+        period = 1.0 / cfg.rate_hz
+        t_start = time.perf_counter()
+        for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
+            if k == cfg.warmup:
+                stats_before = {nid: _proc_stats(pid) for nid, pid in pids.items()}
+                t_meas = time.perf_counter()
+            target = t_start + k * period
+            while time.perf_counter() < target:
+                time.sleep(min(0.001, max(0.0, target - time.perf_counter())))
+            odom = encode(Odom(x=x, y=y, yaw=yaw, v=v, w=om, stamp=t, seq=k))
+            scan = encode(
+                Scan(
+                    ranges=ranges,
+                    angle_min=rb.lidar_angle_min,
+                    angle_increment=rb.lidar_increment,
+                    range_min=rb.lidar_range_min,
+                    range_max=rb.lidar_range_max,
+                    stamp=t,
+                    seq=k,
+                )
+            )
+            bus.put(keys.key(ns, keys.ODOM), odom)
+            sent[k] = time.perf_counter()
+            bus.put(keys.key(ns, keys.SCAN), scan)
+            if k % 10 == 0:
+                for nid, pid in pids.items():
+                    peak[nid] = max(peak.get(nid, 0.0), _proc_stats(pid)[1])
+        deadline = time.perf_counter() + 5.0
+        while len(arrivals[keys.CMD_SAFE]) < n and time.perf_counter() < deadline:
+            time.sleep(0.05)
+        wall = time.perf_counter() - t_meas
+        after = {nid: _proc_stats(pid) for nid, pid in pids.items()}
+    cpu = {nid: 100.0 * (after[nid][0] - stats_before[nid][0]) / wall for nid in pids}
+    for nid in pids:
+        peak[nid] = max(peak.get(nid, 0.0), after[nid][1])
+    meas = [k for k in range(cfg.warmup, n) if k in arrivals[keys.CMD_SAFE]]
+    lost = (n - cfg.warmup) - len(meas)
+    a = arrivals
+    graph_ms = [(a[keys.CMD_SAFE][k] - sent[k]) * 1e3 for k in meas]
+    hops = {
+        "perception": [(a[keys.LOMAP][k] - sent[k]) * 1e3 for k in meas if k in a[keys.LOMAP]],
+        "highlevel": [
+            (a[keys.SUBGOAL][k] - a[keys.LOMAP][k]) * 1e3
+            for k in meas
+            if k in a[keys.SUBGOAL] and k in a[keys.LOMAP]
+        ],
+        "lowlevel": [
+            (a[keys.CMD_RAW][k] - a[keys.SUBGOAL][k]) * 1e3
+            for k in meas
+            if k in a[keys.CMD_RAW] and k in a[keys.SUBGOAL]
+        ],
+        "safety": [
+            (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3 for k in meas if k in a[keys.CMD_RAW]
+        ],
+    }
+    sg, si = stats(graph_ms), stats(inproc)
+    res: dict[str, Any] = {
+        "latency_ms": {
+            "graph": {"p50": sg["median"], "p99": sg["p99"], **sg},
+            "inproc": {"p50": si["median"], "p99": si["p99"], **si},
+        },
+        "hops_ms": {h: stats(v) for h, v in hops.items() if v},
+        "overhead_p50_ms": sg["median"] - si["median"],
+        "ratio_p50": sg["median"] / si["median"],
+        "rss_mb": peak,
+        "cpu_percent": cpu,
+        "lost": lost,
+        "rate_hz": cfg.rate_hz,
+    }
+    lines = [
+        f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel, lowlevel (DWA) and safety services on loopback; "
+        f"this process plays the sim. {len(meas)} ticks timed ({lost} lost). Command: `zenav bench latency`.",
+        "",
+        "| scan -> cmd/safe [ms] | min | median | p99 |",
+        "|---|---|---|---|",
+        f"| through the graph | {sg['min']:.2f} | {sg['median']:.2f} | **{sg['p99']:.2f}** (target p99 <= 5) |",
+        f"| the same cores in one process | {si['min']:.2f} | {si['median']:.2f} | {si['p99']:.2f} |",
+        f"| graph overhead at p50 | | **{res['overhead_p50_ms']:.2f}** (target <= 1.5) | |",
+        "",
+        "| hop [ms] | min | median | p99 |",
+        "|---|---|---|---|",
+        *[
+            f"| {h} | {st['min']:.2f} | {st['median']:.2f} | {st['p99']:.2f} |"
+            for h, st in res["hops_ms"].items()
+        ],
+        "",
+        "| service | CPU % | peak RSS [MB] |",
+        "|---|---|---|",
+        *[f"| {nid} | {cpu[nid]:.0f} | {peak[nid]:.0f} |" for nid in pids],
+        "",
+        "Targets: no service above 400 MB RSS, the non-torch services below 150 MB.",
+    ]
+    return res, "\n".join(lines)
+
+
 def write_section(
     name: str, title: str, body: str, info: dict[str, Any], path: Path = BENCH_MD
 ) -> None:
@@ -310,6 +530,7 @@ def write_section(
 BENCHES: dict[str, tuple[str, Callable[[], tuple[dict[str, Any], str]]]] = {
     "sim": ("Simulators", bench_sim),
     "safety": ("Safety filter", bench_safety),
+    "latency": ("Control-loop latency", bench_latency),
 }
 
 

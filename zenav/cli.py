@@ -237,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run benchmarks, write docs/benchmarks.md",
         description="Measure the real code paths; results go to docs/benchmarks.md (machine, date, commit) and optionally JSON.",
     )
-    s.add_argument("which", nargs="?", default="all", choices=["sim", "safety", "all"])
+    s.add_argument("which", nargs="?", default="all", choices=["sim", "safety", "latency", "all"])
     s.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     s.add_argument("--no-md", action="store_true", help="do not touch docs/benchmarks.md")
     s.set_defaults(fn=_cmd_bench)

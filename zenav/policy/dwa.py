@@ -92,11 +92,15 @@ def _score(
                 x += cv * math.cos(th) * dt
                 y += cv * math.sin(th) * dt
                 th += cw * dt
+                m2 = np.inf  # nearest point, squared (one sqrt per step)
                 for k in range(pts.shape[0]):
                     dx, dy = pts[k, 0] - x, pts[k, 1] - y
-                    d = math.sqrt(dx * dx + dy * dy) - radius
-                    if d < clear:
-                        clear = d
+                    d2 = dx * dx + dy * dy
+                    if d2 < m2:
+                        m2 = d2
+                d = math.sqrt(m2) - radius
+                if d < clear:
+                    clear = d
                 if clear < margin:
                     break
             if clear < margin:
@@ -128,6 +132,10 @@ class DWA:
         ok = np.isfinite(r)
         pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1).reshape(-1, 2)
         v_lo, v_hi, w_lo, w_hi = calc_dynamic_window(v, w, rb, cfg)
+        # points beyond the farthest reach plus the clearance cap cannot change any score
+        # (clearance enters only as min(clearance, cap)): drop them, exactly
+        reach = max(v_hi, abs(v)) * cfg.horizon_s + rb.radius + cfg.clearance_cap
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < reach]
         vs = np.linspace(v_lo, v_hi, cfg.v_samples)
         ws = np.linspace(w_lo, w_hi, cfg.w_samples)
         steps = max(1, int(round(cfg.horizon_s / cfg.predict_dt)))
