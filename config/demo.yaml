@@ -8,3 +8,5 @@ speedup: 1.0             # real-time factor
 max_wall_s: 240.0        # [s] give up after this
 goal_repeat_s: 1.0       # [s] re-send the goal until the planner acknowledges it
 progress_every_s: 1.0    # [s]
+gif_frames: 120          # --gif: at most this many frames ...
+gif_fps: 10              # ... played at this rate

@@ -6,8 +6,12 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from zenav.errors import ZenavError
+
+if TYPE_CHECKING:
+    from zenav.bus.zenoh_bus import ZenohBus
 
 
 def _cmd_launch(a: argparse.Namespace) -> int:
@@ -82,7 +86,7 @@ def _cmd_demo(a: argparse.Namespace) -> int:
         if v is not None
     }
     cfg = dataclasses.replace(cfg, **changes)
-    res = run_demo(cfg, Path(a.out), headless=a.headless)
+    res = run_demo(cfg, Path(a.out), headless=a.headless, gif=a.gif)
     return 0 if res.get("reached") else 1
 
 
@@ -123,6 +127,50 @@ def _cmd_eval(a: argparse.Namespace) -> int:
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+def _open_bus(a: argparse.Namespace) -> ZenohBus:
+    from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
+
+    return ZenohBus(zenoh_config(a.zenoh, connect=a.connect, listen=a.listen))
+
+
+def _cmd_record(a: argparse.Namespace) -> int:
+    import signal
+    import threading
+    import time
+
+    from zenav import keys
+    from zenav.viz.recorder import Recorder
+
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    with _open_bus(a) as bus:
+        rec = Recorder(bus, a.keys or [keys.everything(a.ns)], a.out)
+        print(f"recording {', '.join(a.keys or [keys.everything(a.ns)])} to {a.out} (Ctrl-C stops)")
+        t0 = time.monotonic()
+        while not stop.is_set() and (a.duration is None or time.monotonic() - t0 < a.duration):
+            stop.wait(0.2)
+        counts = rec.close()
+    print(f"wrote {a.out}: {sum(counts.values())} messages on {len(counts)} channels")
+    for k, n in sorted(counts.items()):
+        print(f"  {k}: {n}")
+    return 0
+
+
+def _cmd_replay(a: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from zenav.viz.recorder import replay
+
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    with _open_bus(a) as bus:
+        n = replay(bus, a.file, rate=a.rate, keys=a.keys, stop=stop)
+    print(f"replayed {n} messages from {a.file}")
     return 0
 
 
@@ -200,6 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--headless", action="store_true", help="no window (pictures are written either way)"
     )
+    s.add_argument(
+        "--gif", action="store_true", help="also write DIR/trajectory.gif, an animation of the run"
+    )
     s.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
     s.add_argument("--config", default="config/demo.yaml", help="demo config (default %(default)s)")
     s.set_defaults(fn=_cmd_demo)
@@ -231,6 +282,49 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--records", help="per-episode JSON lines file (default beside --json)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(fn=_cmd_eval)
+
+    for name, helptext in (
+        ("record", "record zenav topics of a running graph to MCAP"),
+        ("replay", "republish an MCAP recording"),
+    ):
+        s = sub.add_parser(
+            name,
+            help=helptext,
+            description=helptext + " (Zenoh peer; connect to the graph's endpoint with --connect).",
+        )
+        if name == "record":
+            s.add_argument("--out", required=True, help="MCAP file to write, e.g. run.mcap")
+            s.add_argument(
+                "--duration", type=float, help="stop after this many seconds (default: Ctrl-C)"
+            )
+        else:
+            s.add_argument("file", help="MCAP file to replay")
+            s.add_argument(
+                "--rate",
+                type=float,
+                default=1.0,
+                help="speed factor (0: as fast as possible; default 1: original timing)",
+            )
+        s.add_argument(
+            "--keys", nargs="+", help="key expressions (default: every key of the namespace)"
+        )
+        s.add_argument("--ns", default="tb3", help="robot namespace (default tb3)")
+        s.add_argument(
+            "--zenoh", default="config/zenoh/local.json5", help="Zenoh config (default %(default)s)"
+        )
+        s.add_argument(
+            "--connect",
+            action="append",
+            metavar="EP",
+            help="Zenoh endpoint to connect to (repeatable)",
+        )
+        s.add_argument(
+            "--listen",
+            action="append",
+            metavar="EP",
+            help="Zenoh endpoint to listen on (repeatable)",
+        )
+        s.set_defaults(fn=_cmd_record if name == "record" else _cmd_replay)
 
     s = sub.add_parser(
         "bench",

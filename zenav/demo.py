@@ -39,7 +39,8 @@ class DemoConfig:
     """graph: the launch file. scenario, task, seed: the default run. backend: sim backend.
     speedup: real-time factor. max_wall_s: give up after this much wall time [s].
     goal_repeat_s: re-send the goal until the planner acknowledges it [s].
-    progress_every_s: console progress period [s]."""
+    progress_every_s: console progress period [s]. gif_frames, gif_fps: the animation keeps at
+    most this many frames, played at this rate."""
 
     graph: str = "launch/sim.yaml"
     scenario: str = "home1"
@@ -50,6 +51,8 @@ class DemoConfig:
     max_wall_s: float = 240.0
     goal_repeat_s: float = 1.0
     progress_every_s: float = 1.0
+    gif_frames: int = 120
+    gif_fps: int = 10
 
 
 def load_demo_config(path: str = "config/demo.yaml") -> DemoConfig:
@@ -57,7 +60,7 @@ def load_demo_config(path: str = "config/demo.yaml") -> DemoConfig:
 
 
 def run_demo(
-    cfg: DemoConfig, out: Path, headless: bool = True, console: Any = sys.stdout
+    cfg: DemoConfig, out: Path, headless: bool = True, console: Any = sys.stdout, gif: bool = False
 ) -> dict[str, Any]:
     """Run one demo episode through the launched graph; return the result dict."""
     out.mkdir(parents=True, exist_ok=True)
@@ -188,6 +191,17 @@ def run_demo(
             out / "trajectory.png",
             title=f"{cfg.scenario}: {'reached' if reached else result['state']} in {result['time']:.1f} s",
         )
+        if gif:
+            animate_run(
+                cfg.scenario,
+                np.array(poses).reshape(-1, 2),
+                peds,
+                goal,
+                out / "trajectory.gif",
+                cfg.gif_frames,
+                cfg.gif_fps,
+            )
+            console.write(f"[demo] wrote {out / 'trajectory.gif'}\n")
         console.write(
             f"[demo] {'reached the goal' if reached else 'did not reach the goal'}: {result['time']:.1f} s, {length:.1f} m, {collisions} collisions, {len(subgoals)} sub-goals\n"
         )
@@ -238,4 +252,41 @@ def draw_run(
     if title:
         ax.set_title(title)
     ax.figure.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(ax.figure)
+
+
+def animate_run(
+    scenario: str,
+    poses: np.ndarray,
+    peds: list[np.ndarray],
+    goal: tuple[float, float],
+    path: Path,
+    max_frames: int,
+    fps: int,
+) -> None:
+    """An animated GIF of the run: the robot's path growing, pedestrians moving."""
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    from zenav.worlds.draw import draw_scenario
+    from zenav.worlds.scenario import load_scenario
+
+    ax = draw_scenario(load_scenario(scenario), tasks=False)
+    ax.plot(*goal, "*", color="gold", mec="k", ms=16)
+    n = len(poses)
+    idx = np.unique(np.linspace(0, max(n - 1, 0), min(max_frames, max(n, 1))).astype(int))
+    (line,) = ax.plot([], [], "-", color="tab:red", lw=2)
+    (dot,) = ax.plot([], [], "o", color="tab:red", ms=8)
+    crowd = ax.scatter([], [], s=60, color="tab:purple", alpha=0.6)
+
+    def frame(k: int) -> tuple[Any, ...]:
+        line.set_data(poses[: k + 1, 0], poses[: k + 1, 1])
+        dot.set_data(poses[k : k + 1, 0], poses[k : k + 1, 1])
+        if peds and k < len(peds) and len(peds[k]):
+            crowd.set_offsets(np.asarray(peds[k])[:, :2])
+        return line, dot, crowd
+
+    FuncAnimation(ax.figure, frame, frames=idx, blit=True).save(
+        path, writer=PillowWriter(fps=fps), dpi=70
+    )
     plt.close(ax.figure)
