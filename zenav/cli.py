@@ -110,6 +110,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         backend=a.backend,
         task=a.task,
         safety=a.safety == "on",
+        graph=a.graph,
     )
     records = (
         Path(a.records)
@@ -277,6 +278,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="off",
         choices=["on", "off"],
         help="the safety filter between controller and wheels (default off)",
+    )
+    s.add_argument(
+        "--graph",
+        action="store_true",
+        help="run the episodes through the launched process graph (lockstep) instead of in one process",
     )
     s.add_argument("--json", help="write the summary here (records beside it as .episodes.jsonl)")
     s.add_argument("--records", help="per-episode JSON lines file (default beside --json)")

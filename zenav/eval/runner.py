@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,7 @@ from zenav.policy.lowlevel import (
 )
 from zenav.safety.core import SafetyFilter, load_safety_config
 from zenav.sim.world import World, load_sim_config, make_world
-from zenav.worlds.scenario import Scenario, load_scenario
+from zenav.worlds.scenario import load_scenario
 
 #: Policy presets: which sub-goal policy and motion policy make a named stack.
 PRESETS: dict[str, tuple[str, str]] = {"dwa": ("direct", "dwa")}
@@ -191,6 +190,7 @@ class EvalSpec:
     backend: str = "fast"
     task: int | None = None
     safety: bool = False
+    graph: bool = False
 
     def key(self) -> str:
         """Identifies the run's records (a resumed run must match it)."""
@@ -218,31 +218,68 @@ def read_records(path: Path, key: str) -> dict[int, Episode]:
 def evaluate(
     spec: EvalSpec, records: Path | None = None, progress: bool = True
 ) -> tuple[dict[str, Any], list[Episode]]:
-    """Run (or resume) an evaluation; return the summary and the episodes."""
-    from tqdm import tqdm
-
-    cfg = load_eval_config()
+    """Run (or resume) an evaluation, in one process or through the launched graph
+    (``spec.graph``); return the summary and the episodes."""
+    import contextlib
     import dataclasses
 
-    cfg = dataclasses.replace(cfg, backend=spec.backend)
-    sc: Scenario = load_scenario(spec.scenario)
-    world = make_world(cfg.backend, sc, load_sim_config())
-    stack = make_stack(spec.highlevel, spec.lowlevel, spec.safety)
+    from tqdm import tqdm
+
+    cfg = dataclasses.replace(load_eval_config(), backend=spec.backend)
     oracle = Oracle(load_oracle_config())
     key = spec.key()
     done = read_records(records, key) if records else {}
     episodes: list[Episode] = []
-    bar: Iterator[int] | Any = range(spec.episodes)
-    if progress:
-        bar = tqdm(bar, desc=f"{spec.scenario}/{spec.highlevel}+{spec.lowlevel}", unit="ep")
-    try:
+    with contextlib.ExitStack() as stack_ctx:
+        if spec.graph:
+            from zenav.eval.graph import GraphEvaluator
+
+            ge = stack_ctx.enter_context(
+                GraphEvaluator(spec.highlevel, spec.lowlevel, spec.safety, cfg.backend)
+            )
+
+            def one(i: int) -> Episode:
+                return ge.run(
+                    spec.scenario,
+                    oracle,
+                    cfg,
+                    i,
+                    spec.seed + i,
+                    spec.task,
+                    spec.peds,
+                    spec.ped_speed,
+                )[0]
+        else:
+            world = make_world(cfg.backend, load_scenario(spec.scenario), load_sim_config())
+            stack_ctx.callback(world.close)
+            stack = make_stack(spec.highlevel, spec.lowlevel, spec.safety)
+
+            def one(i: int) -> Episode:
+                return run_episode(
+                    world,
+                    stack,
+                    oracle,
+                    cfg,
+                    i,
+                    spec.seed + i,
+                    spec.task,
+                    spec.peds,
+                    spec.ped_speed,
+                )
+
+        bar: Any = range(spec.episodes)
+        if progress:
+            bar = tqdm(
+                bar,
+                desc=f"{spec.scenario}/{spec.highlevel}+{spec.lowlevel}"
+                + (" (graph)" if spec.graph else ""),
+                unit="ep",
+            )
         for i in bar:
             if i in done:
                 episodes.append(done[i])
                 continue
-            ep = run_episode(
-                world, stack, oracle, cfg, i, spec.seed + i, spec.task, spec.peds, spec.ped_speed
-            )
+            ep = one(i)
             episodes.append(ep)
             if records is not None:
                 records.parent.mkdir(parents=True, exist_ok=True)
@@ -250,9 +287,7 @@ def evaluate(
                     f.write(json.dumps({"run": key, "episode": ep.to_dict()}) + "\n")
             if progress:
                 m = summarize(episodes)
-                bar.set_postfix(SR=f"{m['SR']:.0f}", CT=f"{m['CT']:.2f}")  # type: ignore[union-attr]
-    finally:
-        world.close()
+                bar.set_postfix(SR=f"{m['SR']:.0f}", CT=f"{m['CT']:.2f}")
     summary: dict[str, Any] = dict(summarize(episodes))
     summary.update(
         {
@@ -263,12 +298,10 @@ def evaluate(
             "backend": cfg.backend,
             "peds": spec.peds,
             "ped_speed": spec.ped_speed,
+            "safety": spec.safety,
+            "graph": spec.graph,
         }
     )
-    if not all(
-        math.isfinite(float(v))
-        for k, v in summary.items()
-        if k in ("SR", "SRN", "CT", "SPL", "SNT")
-    ):
+    if not all(math.isfinite(float(summary[k])) for k in ("SR", "SRN", "CT", "SPL", "SNT")):
         raise RuntimeError("non-finite metric")
     return summary, episodes

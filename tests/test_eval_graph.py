@@ -1,0 +1,31 @@
+"""A seeded episode through the launched graph and in one process: same trajectory, same metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from zenav.eval.graph import GraphEvaluator
+from zenav.eval.runner import Trace, load_eval_config, make_stack, run_episode
+from zenav.planning.oracle import Oracle, load_oracle_config
+from zenav.sim.world import load_sim_config, make_world
+from zenav.worlds.scenario import load_scenario
+
+
+def test_graph_and_in_process_episodes_match() -> None:
+    cfg = load_eval_config()
+    oracle = Oracle(load_oracle_config())
+    world = make_world("fast", load_scenario("restaurant"), load_sim_config())
+    trace = Trace()
+    ref = run_episode(
+        world, make_stack("direct", "dwa", safety=True), oracle, cfg, 0, 11, task=0, trace=trace
+    )
+    world.close()
+    with GraphEvaluator("direct", "dwa", safety=True) as ge:
+        ep, traj = ge.run("restaurant", oracle, cfg, 0, 11, task=0)
+    mine = np.array(trace.poses)[:, :2]
+    assert ref.success and ep.success
+    assert len(traj) == len(mine)
+    assert np.allclose(traj, mine, atol=1e-9)
+    assert (ep.collisions, ep.time) == (ref.collisions, ref.time)
+    assert abs(ep.path_length - ref.path_length) < 1e-6
+    assert ep.interventions == ref.interventions

@@ -1,0 +1,231 @@
+"""Evaluation through the launched process graph, in lockstep.
+
+The same seeded episodes as :func:`zenav.eval.runner.evaluate`, but every stage runs as its own
+process and talks over Zenoh; this process only drives the sim's episode-control queryable,
+sends goals and reads the sim's truth. A seeded episode gives the same trajectory as in one
+process (``tests/test_eval_graph.py``).
+"""
+
+from __future__ import annotations
+
+import functools
+import queue
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zenav import keys
+from zenav.config import ROOT
+from zenav.errors import ServiceError
+from zenav.eval.metrics import Episode
+from zenav.eval.runner import EvalConfig
+from zenav.launch.graph import load_graph
+from zenav.launch.runner import Launcher
+from zenav.msg import (
+    EpisodeReply,
+    EpisodeRequest,
+    Goal,
+    NavStatus,
+    SafetyEvent,
+    SimTruth,
+    decode,
+    encode,
+)
+from zenav.planning.oracle import Oracle
+from zenav.worlds.scenario import load_scenario
+
+#: Wall time for in-flight messages of a stopped episode to drain, and for a goal to arrive [s].
+DRAIN_S = 0.5
+GOAL_REPEATS = 3
+
+
+class GraphEvaluator:
+    """Launches the graph once and runs episodes through it (use as a context manager)."""
+
+    def __init__(
+        self,
+        highlevel: str,
+        lowlevel: str,
+        safety: bool,
+        backend: str = "fast",
+        graph: str = "launch/sim.yaml",
+        log_dir: str | Path | None = None,
+    ) -> None:
+        g = load_graph(ROOT / graph)
+        nodes = [
+            n
+            for n in g.nodes
+            if n.service not in ("oracle", "viewer") and (safety or n.service != "safety")
+        ]
+        sim_args = [
+            "--set",
+            f"backend={backend}",
+            "--set",
+            "autostart=false",
+            "--set",
+            "mode=lockstep",
+        ]
+        if not safety:
+            sim_args += ["--set", "cmd_topic=cmd/raw", "--set", "cmd_msg=twist"]
+        extra = {n.id: ["--set", f"policy={highlevel}"] for n in nodes if n.service == "highlevel"}
+        extra.update(
+            {n.id: ["--set", f"policy={lowlevel}"] for n in nodes if n.service == "lowlevel"}
+        )
+        extra.update({n.id: sim_args for n in nodes if n.service == "sim"})
+        self.graph = g
+        self.launcher = Launcher(
+            g,
+            nodes,
+            log_dir=log_dir or tempfile.mkdtemp(prefix="zenav-eval-"),
+            console=None,
+            extra_args=extra,
+        )
+        self.ns = g.namespace
+        self._q: queue.SimpleQueue[tuple[str, bytes]] = queue.SimpleQueue()
+        self._goal_id = 0
+
+    def __enter__(self) -> GraphEvaluator:
+        self.launcher.start()
+        self.launcher.wait_ready()
+        bus = self.launcher.bus
+        assert bus is not None
+        for topic in (keys.SIM_TRUTH, keys.NAV_STATUS, keys.SAFETY_EVENT):
+            bus.subscribe(keys.key(self.ns, topic), functools.partial(self._on, topic))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.launcher.stop()
+
+    def _on(self, topic: str, _key: str, payload: bytes) -> None:
+        self._q.put((topic, payload))  # a Zenoh thread: hand over only
+
+    def _query(self, req: EpisodeRequest) -> EpisodeReply:
+        bus = self.launcher.bus
+        assert bus is not None
+        replies = bus.query(keys.key(self.ns, keys.SIM_EPISODE), encode(req), 30.0)
+        if not replies:
+            raise ServiceError("the sim did not answer its episode queryable")
+        rep = decode(replies[0][1], EpisodeReply)
+        if not rep.ok:
+            raise ServiceError(f"the sim refused the episode: {rep.error}")
+        return rep
+
+    def run(
+        self,
+        scenario: str,
+        oracle: Oracle,
+        cfg: EvalConfig,
+        index: int,
+        seed: int,
+        task: int | None = None,
+        peds: int | None = None,
+        ped_speed: float | None = None,
+        wall_timeout_s: float = 600.0,
+    ) -> tuple[Episode, np.ndarray]:
+        """One episode; returns its record and the trajectory float[T, 2]."""
+        bus = self.launcher.bus
+        assert bus is not None
+        self._query(EpisodeRequest(op="stop"))
+        time.sleep(DRAIN_S)
+        while not self._q.empty():
+            self._q.get()
+        # the start and goal come from the sim's own draw with this seed: peek, then send
+        rep = self._query(
+            EpisodeRequest(
+                op="reset", scenario=scenario, task=task, seed=seed, peds=peds, ped_speed=ped_speed
+            )
+        )
+        self._query(EpisodeRequest(op="stop"))
+        self._goal_id += 1
+        goal = (float(rep.goal[0]), float(rep.goal[1]))
+        for _ in range(GOAL_REPEATS):
+            bus.put(
+                keys.key(self.ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=self._goal_id))
+            )
+            time.sleep(DRAIN_S / GOAL_REPEATS)
+        time.sleep(DRAIN_S)
+        while not self._q.empty():
+            self._q.get()
+        rep = self._query(
+            EpisodeRequest(
+                op="reset", scenario=scenario, task=task, seed=seed, peds=peds, ped_speed=ped_speed
+            )
+        )
+        sc = load_scenario(scenario)
+        start = rep.start
+        sp = oracle.shortest(sc, (float(start[0]), float(start[1])), goal)
+        shortest = (
+            sp.length if sp.reachable else float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
+        )
+        from zenav.sim.robot import load_robot
+
+        vmax = load_robot("sim").v_max
+        limit = max(cfg.min_time_s, cfg.time_limit_factor * shortest / vmax)
+        poses: dict[int, tuple[float, float]] = {}
+        collisions, interventions, state, t_sim = 0, 0, "navigating", 0.0
+        deadline = time.monotonic() + wall_timeout_s
+        while time.monotonic() < deadline:
+            try:
+                topic, payload = self._q.get(timeout=1.0)
+            except queue.Empty:
+                continue
+            if topic == keys.SIM_TRUTH:
+                tr = decode(payload, SimTruth)
+                if tr.episode != rep.episode:
+                    continue
+                poses[tr.seq] = (tr.x, tr.y)
+                collisions = tr.collisions
+                t_sim = tr.stamp
+                if t_sim > limit:
+                    state = "failed"
+                    break
+            elif topic == keys.SAFETY_EVENT:
+                interventions = max(interventions, decode(payload, SafetyEvent).count)
+            else:
+                st = decode(payload, NavStatus)
+                if st.goal_id == self._goal_id and st.state in ("reached", "failed"):
+                    state = st.state
+                    t_sim = st.stamp
+                    break
+        self._query(EpisodeRequest(op="stop"))
+        traj = np.array([poses[k] for k in sorted(poses) if k <= round(t_sim / rep.dt)]).reshape(
+            -1, 2
+        )
+        length = (
+            float(np.linalg.norm(np.diff(traj, axis=0), axis=1).sum()) if len(traj) > 1 else 0.0
+        )
+        ep = Episode(
+            index=index,
+            seed=seed,
+            success=state == "reached",
+            collisions=int(collisions),
+            path_length=length,
+            time=float(t_sim),
+            shortest_length=float(shortest),
+            v_max=vmax,
+            interventions=int(interventions),
+            start=(float(start[0]), float(start[1]), float(start[2])),
+            goal=goal,
+            reason="reached" if state == "reached" else "time limit",
+        )
+        return ep, traj
+
+
+def run_graph_episodes(
+    spec: Any, oracle: Oracle, cfg: EvalConfig, progress: bool = True
+) -> list[Episode]:
+    """Every episode of an EvalSpec through the graph."""
+    from tqdm import tqdm
+
+    eps = []
+    with GraphEvaluator(spec.highlevel, spec.lowlevel, spec.safety, spec.backend) as ge:
+        it = range(spec.episodes)
+        for i in tqdm(it, desc=f"graph {spec.scenario}", unit="ep", disable=not progress):
+            ep, _ = ge.run(
+                spec.scenario, oracle, cfg, i, spec.seed + i, spec.task, spec.peds, spec.ped_speed
+            )
+            eps.append(ep)
+    return eps
