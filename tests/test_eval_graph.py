@@ -29,3 +29,17 @@ def test_graph_and_in_process_episodes_match() -> None:
     assert (ep.collisions, ep.time) == (ref.collisions, ref.time)
     assert abs(ep.path_length - ref.path_length) < 1e-6
     assert ep.interventions == ref.interventions
+
+
+def test_consecutive_graph_episodes_match_in_process_ones() -> None:
+    """Services keep no state across episodes that an in-process run would not have."""
+    cfg = load_eval_config()
+    oracle = Oracle(load_oracle_config())
+    world = make_world("fast", load_scenario("restaurant"), load_sim_config())
+    stack = make_stack("direct", "dwa", safety=True)
+    refs = [run_episode(world, stack, oracle, cfg, i, 20 + i, task=i) for i in range(2)]
+    world.close()
+    with GraphEvaluator("direct", "dwa", safety=True) as ge:
+        eps = [ge.run("restaurant", oracle, cfg, i, 20 + i, task=i)[0] for i in range(2)]
+    for ref, ep in zip(refs, eps, strict=True):
+        assert (ep.success, ep.collisions, ep.time, ep.interventions) == (ref.success, ref.collisions, ref.time, ref.interventions)

@@ -144,3 +144,12 @@ def test_no_sitting_duck_when_stopping_would_not_help() -> None:
     frames = [(0.1 * k, [(-1.6 + 0.12 * k, 0.0, 0.25)], None) for k in range(6)]
     v = run(f, frames, 0.6, 0.0)
     assert v.factor > 0.0  # keeps moving away instead of waiting to be hit
+
+
+def test_time_running_backwards_starts_afresh() -> None:
+    f = SafetyFilter(CFG)
+    frames = [(10.0 + 0.1 * k, [(2.0 - 0.1 * k, 0.0, 0.25)], None) for k in range(5)]
+    run(f, frames, 0.8, 0.0)
+    assert len(f.tracker.tracks) and f.interventions > 0
+    v = run(f, [(0.0, [], None)], 0.8, 0.0)  # a new episode: the old pedestrian is gone
+    assert v.factor == 1.0 and f.interventions == 0 and len(f.tracker.tracks) == 0

@@ -412,7 +412,11 @@ class SafetyFilter:
         scan_stamp: float | None,
         odom_stamp: float | None,
     ) -> Verdict:
-        """One command through the whole filter: staleness, tracking, zones."""
+        """One command through the whole filter: staleness, tracking, zones. Time running
+        backwards (a new episode, a replay) starts afresh: no tracks, no interventions."""
+        last = self.tracker.stamp
+        if last is not None and cmd_stamp < last:
+            self.reset()
         why = self.stale(cmd_stamp, scan_stamp, odom_stamp)
         if why or ranges is None or pose is None:
             self.interventions += 1
