@@ -42,4 +42,9 @@ def test_consecutive_graph_episodes_match_in_process_ones() -> None:
     with GraphEvaluator("direct", "dwa", safety=True) as ge:
         eps = [ge.run("restaurant", oracle, cfg, i, 20 + i, task=i)[0] for i in range(2)]
     for ref, ep in zip(refs, eps, strict=True):
-        assert (ep.success, ep.collisions, ep.time, ep.interventions) == (ref.success, ref.collisions, ref.time, ref.interventions)
+        assert (ep.success, ep.collisions, ep.time, ep.interventions) == (
+            ref.success,
+            ref.collisions,
+            ref.time,
+            ref.interventions,
+        )

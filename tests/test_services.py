@@ -139,7 +139,7 @@ def test_highlevel_service_update_rule(zbus: ZenohBus, start_service) -> None:  
     sub, nav = Inbox(zbus, K(keys.SUBGOAL), Subgoal), Inbox(zbus, K(keys.NAV_STATUS), NavStatus)
     start_service("highlevel", sets=["policy=direct"])
     zbus.put(K(keys.GOAL), encode(Goal(x=20.0, y=0.0, id=3)))
-    time.sleep(0.5)  # the goal is not part of the lockstep join
+    time.sleep(1.5)  # the goal is not part of the lockstep join: give it ample time to arrive
     _hl_tick(zbus, 0, 0.0, 0.0)
     s = sub.get()
     assert (
