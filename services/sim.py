@@ -140,18 +140,7 @@ class SimService(Service[SimServiceConfig]):
             ),
         )
         self.publish(keys.ODOM, Odom(x=x, y=y, yaw=yaw, v=v, w=om, stamp=t, seq=k))
-        self.publish(
-            keys.SCAN,
-            Scan(
-                ranges=w.scan(),
-                angle_min=rb.lidar_angle_min,
-                angle_increment=rb.lidar_increment,
-                range_min=rb.lidar_range_min,
-                range_max=rb.lidar_range_max,
-                stamp=t,
-                seq=k,
-            ),
-        )
+        self.publish(keys.SCAN, rb.scan_message(w.scan(), t, k))
         self.publish(keys.CLOCK, Clock(stamp=t, seq=k, dt=w.config.dt))
         self._published_at = time.monotonic()
 

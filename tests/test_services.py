@@ -166,15 +166,7 @@ def test_lowlevel_service(zbus: ZenohBus, start_service) -> None:  # type: ignor
     cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
     status = Inbox(zbus, keys.status(NS, "lowlevel"), ServiceStatus)
     start_service("lowlevel", sets=["policy=dwa"])
-    open_scan = Scan(
-        ranges=np.full(1080, np.inf, np.float32),
-        angle_min=-math.pi,
-        angle_increment=2 * math.pi / 1080,
-        range_min=0.3,
-        range_max=6.0,
-        stamp=0.0,
-        seq=0,
-    )
+    open_scan = wall_scan(0, dist=math.inf)  # nothing in range
     for seq, active in ((0, True), (1, False)):
         zbus.put(K(keys.SCAN), encode(open_scan.replace(seq=seq)))
         zbus.put(
@@ -225,15 +217,7 @@ def test_safety_service_lockstep(zbus: ZenohBus, start_service) -> None:  # type
     )
     start_service("safety")
     odom = Odom(x=0.0, y=0.0, yaw=0.0, v=0.5, w=0.0, stamp=0.0, seq=0)
-    open_scan = Scan(
-        ranges=np.full(1080, np.inf, np.float32),
-        angle_min=-math.pi,
-        angle_increment=2 * math.pi / 1080,
-        range_min=0.3,
-        range_max=6.0,
-        stamp=0.0,
-        seq=0,
-    )
+    open_scan = wall_scan(0, dist=math.inf)  # nothing in range
     zbus.put(K(keys.SCAN), encode(open_scan))
     zbus.put(K(keys.ODOM), encode(odom))
     zbus.put(K(keys.CMD_RAW), encode(Twist(v=0.5, w=0.1, stamp=0.0, seq=0)))

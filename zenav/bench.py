@@ -200,8 +200,8 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     fast ray caster, so every one of them is in view and tracked."""
     from zenav.perception.core import adapt_scan, load_perception_config
     from zenav.safety.core import SafetyFilter, load_safety_config
-    from zenav.sim import kernels
     from zenav.sim.robot import load_robot
+    from zenav.sim.world import cast_lidar
     from zenav.worlds.scenario import load_scenario
 
     cfg = cfg or load(SafetyBenchConfig, ROOT / "config/bench/safety.yaml")
@@ -221,7 +221,6 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     ang = pcfg.angles()
     v, om = cfg.command
     dt = 0.1
-    out = np.empty(rb.lidar_beams, np.float32)
     full, fwd, tracks = [], [], []
     for k in range(cfg.steps + cfg.warmup):
         peds = peds + vel * dt
@@ -229,23 +228,7 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
         d = np.hypot(rel[:, 0], rel[:, 1])
         bounce = (d > cfg.crowd_radius) | (d < cfg.crowd_inner)
         vel[bounce] *= -1
-        kernels.cast_scan(
-            robot[0],
-            robot[1],
-            robot[2],
-            rb.lidar_angle_min,
-            rb.lidar_increment,
-            rb.lidar_range_min,
-            rb.lidar_range_max,
-            g.segments,
-            len(g.segments),
-            g.circles,
-            len(g.circles),
-            peds,
-            len(peds),
-            sc.pedestrians.radius,
-            out,
-        )
+        out = cast_lidar(rb, g, robot, peds, sc.pedestrians.radius)
         r, _ = adapt_scan(
             out,
             rb.lidar_angle_min,
@@ -327,7 +310,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     from zenav.eval.runner import make_stack
     from zenav.launch.graph import load_graph
     from zenav.launch.runner import Launcher
-    from zenav.msg import Goal, Odom, Scan, encode
+    from zenav.msg import Goal, Odom, encode
     from zenav.policy.lowlevel import LowLevelObs, subgoal_in_robot_frame
     from zenav.sim.world import FastWorld, load_sim_config
     from zenav.worlds.scenario import load_scenario
@@ -422,17 +405,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             while time.perf_counter() < target:
                 time.sleep(min(0.001, max(0.0, target - time.perf_counter())))
             odom = encode(Odom(x=x, y=y, yaw=yaw, v=v, w=om, stamp=t, seq=k))
-            scan = encode(
-                Scan(
-                    ranges=ranges,
-                    angle_min=rb.lidar_angle_min,
-                    angle_increment=rb.lidar_increment,
-                    range_min=rb.lidar_range_min,
-                    range_max=rb.lidar_range_max,
-                    stamp=t,
-                    seq=k,
-                )
-            )
+            scan = encode(rb.scan_message(ranges, t, k))
             bus.put(keys.key(ns, keys.ODOM), odom)
             sent[k] = time.perf_counter()
             bus.put(keys.key(ns, keys.SCAN), scan)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from zenav.config import ROOT, load
+from zenav.msg import Scan
 from zenav.sim import kernels
 
 ROBOT_DIR = ROOT / "config" / "robots"
@@ -49,6 +50,18 @@ class RobotProfile:
     def lidar_increment(self) -> float:
         """Angle between beams [rad] for a full 360 deg scan."""
         return 2 * math.pi / self.lidar_beams
+
+    def scan_message(self, ranges: np.ndarray, stamp: float, seq: int) -> Scan:
+        """The ``Scan`` message of this robot's lidar for ``ranges`` float32[lidar_beams]."""
+        return Scan(
+            ranges=ranges,
+            angle_min=self.lidar_angle_min,
+            angle_increment=self.lidar_increment,
+            range_min=self.lidar_range_min,
+            range_max=self.lidar_range_max,
+            stamp=stamp,
+            seq=seq,
+        )
 
     def beam_angles(self) -> np.ndarray:
         """float64[n] beam bearings in the robot frame [rad]."""

@@ -443,33 +443,39 @@ class World(abc.ABC):
         """Distance from (x, y) to the nearest static surface and pedestrian surface [m]."""
 
 
+def cast_lidar(
+    robot: RobotProfile, geo: Geometry, pose: np.ndarray, peds: np.ndarray, ped_radius: float
+) -> np.ndarray:
+    """float32[n] ranges of ``robot``'s lidar at ``pose`` (x, y, yaw) over the geometry and the
+    pedestrians float[P, >=2] (the fast backend's ray caster)."""
+    out = np.empty(robot.lidar_beams, dtype=np.float32)
+    kernels.cast_scan(
+        float(pose[0]),
+        float(pose[1]),
+        float(pose[2]),
+        robot.lidar_angle_min,
+        robot.lidar_increment,
+        robot.lidar_range_min,
+        robot.lidar_range_max,
+        geo.segments,
+        len(geo.segments),
+        geo.circles,
+        len(geo.circles),
+        peds,
+        len(peds),
+        ped_radius,
+        out,
+    )
+    return out
+
+
 class FastWorld(World):
     """The fast backend: numba ray casting and clearance over the scenario's geometry."""
 
     backend = "fast"
 
     def _cast(self, pose: np.ndarray) -> np.ndarray:
-        rb = self.robot
-        out = np.empty(rb.lidar_beams, dtype=np.float32)
-        g = self.geometry
-        kernels.cast_scan(
-            float(pose[0]),
-            float(pose[1]),
-            float(pose[2]),
-            rb.lidar_angle_min,
-            rb.lidar_increment,
-            rb.lidar_range_min,
-            rb.lidar_range_max,
-            g.segments,
-            len(g.segments),
-            g.circles,
-            len(g.circles),
-            self.peds.pos,
-            self.peds.count,
-            self.peds.radius,
-            out,
-        )
-        return out
+        return cast_lidar(self.robot, self.geometry, pose, self.peds.pos, self.peds.radius)
 
     def _clearance(self, x: float, y: float) -> tuple[float, float]:
         g = self.geometry
