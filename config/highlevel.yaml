@@ -1,8 +1,14 @@
 # High-level planner (zenav/planning/highlevel.py: HighLevelConfig).
-policy: direct          # direct: the goal clipped into lidar range (the paper's low-level-only setup)
+policy: direct          # direct: the goal clipped into lidar range (the paper's low-level-only
+                        # setup) | ddqn: the trained sub-goal policy (the paper's high level)
 goal_tolerance: 0.5     # [m] (paper)
 forced_update_s: 30.0   # [s, sim time] (paper)
 time_limit_s: 300.0     # [s, sim time] a goal not reached by then has failed
 history: 4              # LOMaps at the last 4 decisions (paper: now + previous 3)
 final_leg: true         # a goal in clear line of sight within range is its own sub-goal
 direct_range: 6.0       # [m] the direct policy clips the goal to the lidar range
+model: models/highlevel_ddqn.pt  # the ddqn policy's weights (zenav train highlevel writes them)
+hidden: 256             # what it was trained with; checked against the model's metadata
+channels: [16, 32, 32]
+goal_scale: 20.0        # [m]
+threads: 1              # torch threads for inference

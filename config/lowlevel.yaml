@@ -1,6 +1,13 @@
 # Low-level controller (zenav/policy/lowlevel.py: LowLevelConfig).
-policy: dwa             # dwa (classical baseline); cpo | ppo once trained
+policy: dwa             # dwa (classical baseline) | cpo (the paper's) | ppo (its baseline)
 robot: sim              # limits from config/robots/sim.yaml
+models:                 # the learned policies' weights (zenav train lowlevel writes them)
+  cpo: models/lowlevel_cpo.pt
+  ppo: models/lowlevel_ppo.pt
+hidden: [256, 256]      # what they were trained with; checked against each model's metadata
+history: 4              # frames: now + previous 3 (paper)
+v_min: 0.0              # [m/s] learned policies drive forward only
+threads: 1              # torch threads for inference
 dwa:                    # zenav/policy/dwa.py: DWAConfig
   v_samples: 9
   w_samples: 21

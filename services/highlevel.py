@@ -51,9 +51,8 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         hcfg = load_highlevel_config(self.cfg.highlevel)
         if self.cfg.policy:
             hcfg = dataclasses.replace(hcfg, policy=self.cfg.policy)
-        self.core = HighLevel(
-            hcfg, load_perception_config(self.cfg.perception), make_subgoal_policy(hcfg)
-        )
+        pcfg = load_perception_config(self.cfg.perception)
+        self.core = HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg, pcfg))
         self.join = SeqJoin([keys.LOMAP, keys.CONGESTION, keys.ODOM])
 
     def on_goal(self, g: Goal) -> None:

@@ -108,7 +108,11 @@ class LowLevelService(Service[LowLevelServiceConfig]):
             self.note_error(self.sensor, "degraded", f"tick {odom.seq}: degraded scan, stopping")
         elif sub.active:
             rel = subgoal_in_robot_frame((odom.x, odom.y, odom.yaw), sub.x, sub.y)
-            v, w = self.policy.act(LowLevelObs(ranges, pooled, points, odom.v, odom.w, rel))
+            try:
+                v, w = self.policy.act(LowLevelObs(ranges, pooled, points, odom.v, odom.w, rel))
+            except ValueError as e:  # garbage in: stop, say why
+                self.note_error(self.sensor, "bad_input", f"tick {odom.seq}: {e}, stopping")
+                v = w = 0.0
         self.publish(self.cfg.cmd_topic, Twist(v=v, w=w, stamp=odom.stamp, seq=odom.seq))
 
 

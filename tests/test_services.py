@@ -237,3 +237,51 @@ def test_safety_service_lockstep(zbus: ZenohBus, start_service) -> None:  # type
     zbus.put(K(keys.CMD_RAW), encode(Twist(v=0.5, w=0.0, stamp=5.0, seq=2)))
     c = out.get()
     assert (c.v, c.w) == (0.0, 0.0) and "odom" in c.reason and ev.get().kind == "stale"
+
+
+def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    """policy: cpo reads the obstacle encoding: an open field and a sub-goal 3 m ahead give a
+    forward command; the sub-goal to the left turns it left; a degraded scan stops it."""
+    cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
+    start_service("lowlevel", sets=["policy=cpo"])
+    open_field = np.full(36, 6.0, np.float32)
+
+    def tick(seq: int, sub: tuple[float, float], degraded: bool = False, v: float = 0.3) -> Twist:
+        zbus.put(
+            K(keys.OBSTACLES),
+            encode(
+                Obstacles(
+                    pooled=open_field,
+                    points=np.zeros((0, 2), np.float32),
+                    degraded=degraded,
+                    stamp=0.1 * seq,
+                    seq=seq,
+                )
+            ),
+        )
+        zbus.put(
+            K(keys.ODOM), encode(Odom(x=0.0, y=0.0, yaw=0.0, v=v, w=0.0, stamp=0.1 * seq, seq=seq))
+        )
+        zbus.put(
+            K(keys.SUBGOAL),
+            encode(
+                Subgoal(
+                    x=sub[0],
+                    y=sub[1],
+                    sector=-1,
+                    reason="final",
+                    goal_id=1,
+                    active=True,
+                    stamp=0.1 * seq,
+                    seq=seq,
+                )
+            ),
+        )
+        return cmd.get()
+
+    a = tick(0, (3.0, 0.0))
+    assert a.seq == 0 and a.v > 0.2 and abs(a.w) < 0.5
+    b = tick(1, (0.0, 3.0), v=0.0)
+    assert b.w > 0.3  # turn toward the sub-goal on the left
+    c = tick(2, (3.0, 0.0), degraded=True)
+    assert (c.v, c.w) == (0.0, 0.0)

@@ -9,6 +9,7 @@ distribution, with the machine, the date and the commit.
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import json
 import math
 import os
@@ -480,6 +481,155 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     return res, "\n".join(lines)
 
 
+@dataclass(frozen=True)
+class PolicyBenchConfig:
+    """scenario, seed: where the observations come from; steps: timed decisions per level;
+    warmup: untimed calls."""
+
+    scenario: str = "home2"
+    seed: int = 0
+    steps: int = 300
+    warmup: int = 20
+
+
+def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
+    """Inference per step of both learned levels, observation assembly included, on the
+    single thread the services use: the low level from perception outputs (pooling and
+    obstacle encoding done, as the service receives them) to (v, w); the high level from a
+    LOMap and mask to a sector."""
+    import dataclasses
+
+    from zenav.perception.core import LoMapHistory, Perception, load_perception_config
+    from zenav.planning.highlevel import HighLevelObs, load_highlevel_config, make_subgoal_policy
+    from zenav.policy.lowlevel import LowLevelObs, load_lowlevel_config, make_motion_policy
+    from zenav.sim.world import make_world
+    from zenav.worlds.scenario import load_scenario
+
+    cfg = cfg or load(PolicyBenchConfig, ROOT / "config/bench/policy.yaml")
+    pcfg = load_perception_config()
+    world = make_world("fast", load_scenario(cfg.scenario))
+    world.reset(cfg.seed)
+    rb = world.robot
+    out = Perception(pcfg).process(
+        world.scan(), rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max
+    )
+    res: dict[str, Any] = {"policy_ms": {}}
+    rows = []
+    for name in ("cpo", "ppo"):
+        pol = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=name), pcfg)
+        obs = LowLevelObs(out.ranges, out.pooled, out.points, 0.3, 0.1, (3.0, 1.0))
+        act: Callable[[], Any] = functools.partial(pol.act, obs)
+        st = stats(timed(act, cfg.steps, cfg.warmup))
+        res["policy_ms"][f"lowlevel_{name}"] = st
+        rows.append((f"low level ({name}): obstacles + odom + sub-goal -> (v, w)", st))
+    hl = make_subgoal_policy(dataclasses.replace(load_highlevel_config(), policy="ddqn"), pcfg)
+    hist = LoMapHistory(4)
+
+    def decide() -> None:
+        stack = hist.push(out.lomap)
+        hl.choose(HighLevelObs(stack, out.mask, (8.0, 0.5)))
+
+    st = stats(timed(decide, cfg.steps, cfg.warmup))
+    res["policy_ms"]["highlevel_ddqn"] = st
+    rows.append(("high level (ddqn): LOMap stack + mask + goal -> sector", st))
+    md = [
+        f"Scenario {cfg.scenario}, one torch thread (as the services run); target p99 <= 1 ms "
+        "for the low level including history assembly.",
+        "",
+        "| step | min [ms] | median [ms] | p99 [ms] |",
+        "|---|---|---|---|",
+    ]
+    md += [f"| {n} | {v['min']:.3f} | {v['median']:.3f} | {v['p99']:.3f} |" for n, v in rows]
+    return res, "\n".join(md) + "\n"
+
+
+@dataclass(frozen=True)
+class TrainBenchConfig:
+    """lowlevel_iterations: timed iterations of each low-level trainer (after one untimed);
+    highlevel_steps: timed agent decisions of the high-level trainer (one update each);
+    highlevel_demos: demonstrations collected first."""
+
+    lowlevel_iterations: int = 3
+    highlevel_steps: int = 100
+    highlevel_demos: int = 10
+
+
+def bench_train(cfg: TrainBenchConfig | None = None) -> tuple[dict[str, Any], str]:
+    """Env-steps/s and updates/s of each trainer on its real configs (collection, update and
+    critic fitting as in training; evaluation excluded)."""
+    import dataclasses
+
+    import torch
+
+    from zenav.train import highlevel as hl
+    from zenav.train.lowlevel import Trainer, load_train_config
+    from zenav.train.lowlevel_env import load_env_config
+
+    cfg = cfg or load(TrainBenchConfig, ROOT / "config/bench/train.yaml")
+    res: dict[str, Any] = {"train": {}}
+    md = [
+        "| trainer | env steps/s | updates/s | what one update is |",
+        "|---|---|---|---|",
+    ]
+    for algo in ("cpo", "ppo"):
+        tcfg = load_train_config(f"config/train/lowlevel_{algo}.yaml")
+        tr = Trainer(tcfg, load_env_config(tcfg.env))
+        tr.collect()
+        t_env = t_upd = 0.0
+        n = 0
+        for _ in range(cfg.lowlevel_iterations):
+            t0 = time.perf_counter()
+            batch, _ = tr.collect()
+            t1 = time.perf_counter()
+            tr.update_cpo(batch) if algo == "cpo" else tr.update_ppo(batch)
+            tr.update_critics(batch)
+            t_upd += time.perf_counter() - t1
+            t_env += t1 - t0
+            n += len(batch.obs)
+        r = {
+            "env_steps_per_s": n / t_env,
+            "updates_per_s": cfg.lowlevel_iterations / t_upd,
+            "steps_per_s_overall": n / (t_env + t_upd),
+            "batch": len(batch.obs),
+            "threads": torch.get_num_threads(),
+        }
+        res["train"][f"lowlevel_{algo}"] = r
+        md.append(
+            f"| low level {algo} | {r['env_steps_per_s']:.0f} (with updates: "
+            f"{r['steps_per_s_overall']:.0f}) | {r['updates_per_s']:.2f} | one "
+            f"{'CPO step + critics' if algo == 'cpo' else 'PPO epochs + critics'} on "
+            f"{r['batch']} steps |"
+        )
+    dcfg = dataclasses.replace(hl.load_dqn_config(), demo_episodes=cfg.highlevel_demos)
+    htr = hl.Trainer(dcfg, hl.load_hl_env_config(dcfg.env))
+    htr.collect_demos(progress=False)
+    t_env = t_upd = 0.0
+    steps = 0
+    obs, _ = htr.env.reset(seed=0)
+    while steps < cfg.highlevel_steps:
+        t0 = time.perf_counter()
+        obs, _, term, trunc, _ = htr.env.step(hl.explore(htr.learner, obs, 0.1, htr.rng))
+        if term or trunc:
+            obs, _ = htr.env.reset(seed=steps)
+        t1 = time.perf_counter()
+        htr.learner.update(htr.sample(dcfg.batch))
+        t_upd += time.perf_counter() - t1
+        t_env += t1 - t0
+        steps += 1
+    r = {"env_steps_per_s": steps / t_env, "updates_per_s": steps / t_upd, "batch": dcfg.batch}
+    res["train"]["highlevel_ddqn"] = r
+    md.append(
+        f"| high level ddqn | {r['env_steps_per_s']:.1f} decisions | {r['updates_per_s']:.1f} | "
+        f"one double-DQN + margin step on {dcfg.batch} transitions (with relabelling) |"
+    )
+    md.append("")
+    md.append(
+        "Env steps of the low level are control ticks summed over the 32 batched envs; the "
+        "high level's are decisions (each drives the robot to a sub-goal and rebuilds the LOMap)."
+    )
+    return res, "\n".join(md) + "\n"
+
+
 def write_section(
     name: str, title: str, body: str, info: dict[str, Any], path: Path = BENCH_MD
 ) -> None:
@@ -504,6 +654,8 @@ BENCHES: dict[str, tuple[str, Callable[[], tuple[dict[str, Any], str]]]] = {
     "sim": ("Simulators", bench_sim),
     "safety": ("Safety filter", bench_safety),
     "latency": ("Control-loop latency", bench_latency),
+    "policy": ("Policy inference", bench_policy),
+    "train": ("Training throughput", bench_train),
 }
 
 
@@ -520,7 +672,7 @@ def run(which: str, json_out: str | None, write_md: bool = True) -> dict[str, An
                 {
                     k: v
                     for k, v in res.items()
-                    if k in ("scan_ms", "steps_per_s", "latency_ms", "rss_mb")
+                    if k in ("scan_ms", "steps_per_s", "latency_ms", "rss_mb", "policy_ms", "train")
                 }
             )
         if write_md:

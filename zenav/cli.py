@@ -10,6 +10,13 @@ from typing import TYPE_CHECKING
 
 from zenav.errors import ZenavError
 
+#: ``zenav eval --policy`` presets (zenav/eval/runner.py: PRESETS holds the stages).
+PRESET_HELP = {
+    "dwa": "direct sub-goal + DWA",
+    "cpo": "direct sub-goal + the CPO policy (low level alone)",
+    "ppo": "direct sub-goal + the PPO policy (low level alone)",
+}
+
 if TYPE_CHECKING:
     from zenav.bus.zenoh_bus import ZenohBus
 
@@ -128,6 +135,51 @@ def _cmd_eval(a: argparse.Namespace) -> int:
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+def _cmd_train(a: argparse.Namespace) -> int:
+    import dataclasses
+
+    over: dict[str, object] = {}
+    if a.level == "highlevel":
+        from zenav.train import highlevel
+
+        hcfg = highlevel.load_dqn_config(a.config or "config/train/highlevel.yaml")
+        if a.steps:
+            over["total_steps"] = a.steps
+        if a.out:
+            over["model"] = a.out
+        if a.run_dir:
+            over["run_dir"] = a.run_dir
+        hcfg = dataclasses.replace(hcfg, **over)  # type: ignore[arg-type]
+        path = highlevel.train(hcfg, resume=a.resume, progress=not a.quiet)
+        meta = json.loads(path.with_suffix(".json").read_text())
+        print(
+            f"{path}: {meta['steps']} decisions, {meta['updates']} updates in "
+            f"{meta['wall_time_s']:.0f} s; held-out {meta['eval']}; references "
+            f"{meta['references']}"
+        )
+        return 0
+    from zenav.train.lowlevel import load_train_config, train
+
+    cfg = load_train_config(a.config or f"config/train/lowlevel_{a.algo}.yaml")
+    if cfg.algo != a.algo:
+        print(f"zenav train: {a.config} is a {cfg.algo} config, not {a.algo}", file=sys.stderr)
+        return 2
+    if a.steps:
+        over["total_steps"] = a.steps
+    if a.out:
+        over["model"] = a.out
+    if a.run_dir:
+        over["run_dir"] = a.run_dir
+    cfg = dataclasses.replace(cfg, **over)  # type: ignore[arg-type]
+    path = train(cfg, resume=a.resume, progress=not a.quiet)
+    meta = json.loads(path.with_suffix(".json").read_text())
+    print(
+        f"{path}: {meta['steps']} steps in {meta['wall_time_s']:.0f} s "
+        f"({meta['steps_per_s']:.0f} steps/s); held-out evaluation {meta['eval']}"
+    )
     return 0
 
 
@@ -263,7 +315,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--scenario", required=True, help="shipped name or scenario file")
     s.add_argument(
-        "--policy", default="dwa", choices=["dwa"], help="stack preset: dwa = direct sub-goal + DWA"
+        "--policy",
+        default="dwa",
+        choices=list(PRESET_HELP),
+        help="stack preset: " + "; ".join(f"{k} = {v}" for k, v in PRESET_HELP.items()),
     )
     s.add_argument("--highlevel", help="sub-goal policy (overrides the preset)")
     s.add_argument("--lowlevel", help="motion policy (overrides the preset)")
@@ -333,11 +388,39 @@ def build_parser() -> argparse.ArgumentParser:
         s.set_defaults(fn=_cmd_record if name == "record" else _cmd_replay)
 
     s = sub.add_parser(
+        "train",
+        help="train a learned policy (low level: CPO or PPO)",
+        description="Train on the fast backend with seeded procedural maps; logs a CSV and a curve, checkpoints, evaluates on held-out maps, and exports the best model with its metadata to models/.",
+    )
+    s.add_argument("level", choices=["lowlevel", "highlevel"], help="which policy")
+    s.add_argument(
+        "--algo",
+        default="cpo",
+        choices=["cpo", "ppo"],
+        help="low level: cpo (the paper's, default) or ppo; the high level is always ddqn",
+    )
+    s.add_argument(
+        "--config",
+        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel.yaml)",
+    )
+    s.add_argument("--resume", action="store_true", help="continue from the run's checkpoint")
+    s.add_argument("--steps", type=int, help="override total_steps")
+    s.add_argument("--out", help="override the exported model path")
+    s.add_argument("--run-dir", help="override the run folder (logs, checkpoints)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(fn=_cmd_train)
+
+    s = sub.add_parser(
         "bench",
         help="run benchmarks, write docs/benchmarks.md",
         description="Measure the real code paths; results go to docs/benchmarks.md (machine, date, commit) and optionally JSON.",
     )
-    s.add_argument("which", nargs="?", default="all", choices=["sim", "safety", "latency", "all"])
+    s.add_argument(
+        "which",
+        nargs="?",
+        default="all",
+        choices=["sim", "safety", "latency", "policy", "train", "all"],
+    )
     s.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     s.add_argument("--no-md", action="store_true", help="do not touch docs/benchmarks.md")
     s.set_defaults(fn=_cmd_bench)

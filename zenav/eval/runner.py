@@ -37,7 +37,13 @@ from zenav.sim.world import World, load_sim_config, make_world
 from zenav.worlds.scenario import load_scenario
 
 #: Policy presets: which sub-goal policy and motion policy make a named stack.
-PRESETS: dict[str, tuple[str, str]] = {"dwa": ("direct", "dwa")}
+PRESETS: dict[str, tuple[str, str]] = {
+    "dwa": ("direct", "dwa"),
+    "cpo": ("direct", "cpo"),
+    "ppo": ("direct", "ppo"),
+    "hrl": ("ddqn", "cpo"),
+    "hrl-ppo": ("ddqn", "ppo"),
+}
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,7 @@ def make_stack(highlevel: str, lowlevel: str, safety: bool = False) -> Stack:
     lcfg = dataclasses.replace(lcfg, policy=lowlevel)
     return Stack(
         Perception(pcfg),
-        HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg)),
+        HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg, pcfg)),
         make_motion_policy(lcfg, pcfg),
         pcfg,
         hcfg,

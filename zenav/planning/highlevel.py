@@ -12,7 +12,7 @@ Times are message stamps (sim time), never the wall clock.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -28,7 +28,9 @@ class HighLevelConfig:
     without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. direct_range: the direct policy clips the goal to this
-    distance along its bearing [m] (the lidar range)."""
+    distance along its bearing [m] (the lidar range). model, hidden, channels, goal_scale:
+    the ddqn policy's weights and what they were trained with (checked on load); threads:
+    torch threads for inference."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -37,6 +39,11 @@ class HighLevelConfig:
     history: int = 4
     final_leg: bool = True
     direct_range: float = 6.0
+    model: str = "models/highlevel_ddqn.pt"
+    hidden: int = 256
+    channels: list[int] = field(default_factory=lambda: [16, 32, 32])
+    goal_scale: float = 20.0
+    threads: int = 1
 
     def validate(self) -> None:
         if (
@@ -77,6 +84,12 @@ class DirectPolicy:
     def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
         d, th = obs.goal_polar
         return min(d, self.max_range), th, -1
+
+
+def goal_features(d: float, theta: float, goal_scale: float) -> np.ndarray:
+    """The learned sub-goal policy's goal input: float32[3] (d / goal_scale clipped to 1,
+    cos theta, sin theta)."""
+    return np.array([min(d / goal_scale, 1.0), math.cos(theta), math.sin(theta)], np.float32)
 
 
 @dataclass(frozen=True)
@@ -218,8 +231,18 @@ class HighLevel:
         )
 
 
-def make_subgoal_policy(cfg: HighLevelConfig) -> SubgoalPolicy:
+def make_subgoal_policy(
+    cfg: HighLevelConfig, pcfg: PerceptionConfig | None = None
+) -> SubgoalPolicy:
     """The sub-goal policy named in the config."""
     if cfg.policy == "direct":
         return DirectPolicy(cfg.direct_range)
-    raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct)")
+    if cfg.policy == "ddqn":
+        from zenav.config import project_path
+        from zenav.perception.core import load_perception_config
+        from zenav.planning.ddqn import DDQNPolicy, HighLevelSpec
+
+        pcfg = pcfg or load_perception_config()
+        spec = HighLevelSpec.make(pcfg, cfg.history, cfg.goal_scale, cfg.channels)
+        return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads)
+    raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn)")

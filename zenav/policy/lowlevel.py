@@ -9,20 +9,30 @@ from typing import Protocol
 
 import numpy as np
 
-from zenav.config import ROOT, load
-from zenav.perception.core import PerceptionConfig
+from zenav.config import ROOT, load, project_path
+from zenav.perception.core import PerceptionConfig, padded_obstacles
 from zenav.policy.dwa import DWA, DWAConfig
+from zenav.policy.features import FeatureHistory, FeatureSpec, frame_features, to_command
 from zenav.sim.robot import RobotProfile, load_robot
 
 
 @dataclass(frozen=True)
 class LowLevelConfig:
-    """policy: motion policy ("dwa"; "cpo" / "ppo" once trained). robot: profile whose limits
-    bound the commands. dwa: DWA parameters."""
+    """policy: motion policy ("dwa", "cpo" or "ppo"). robot: profile whose limits bound the
+    commands. dwa: DWA parameters. models: model file of each learned policy. hidden,
+    history, v_min: what the learned policies were trained with (checked against the model's
+    metadata on load). threads: torch threads for inference."""
 
     policy: str = "dwa"
     robot: str = "sim"
     dwa: DWAConfig = field(default_factory=DWAConfig)
+    models: dict[str, str] = field(
+        default_factory=lambda: {"cpo": "models/lowlevel_cpo.pt", "ppo": "models/lowlevel_ppo.pt"}
+    )
+    hidden: list[int] = field(default_factory=lambda: [256, 256])
+    history: int = 4
+    v_min: float = 0.0
+    threads: int = 1
 
 
 def load_lowlevel_config(path: str = "config/lowlevel.yaml") -> LowLevelConfig:
@@ -60,13 +70,71 @@ class DWAPolicy:
         return self.dwa.calc_control(obs.ranges, self.angles, obs.v, obs.w, obs.subgoal)
 
 
+class LearnedPolicy:
+    """A trained actor (CPO or PPO) behind the paper's observation, with its own frame history
+    (reset on every new goal). Deterministic: the Gaussian's mean."""
+
+    def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
+        import torch
+
+        from zenav.policy.nets import load_actor
+
+        self._torch = torch
+        torch.set_num_threads(cfg.threads)
+        self.pcfg = pcfg
+        self.spec = FeatureSpec.make(pcfg, cfg.v_min, robot.v_max, robot.w_max, cfg.history)
+        self.path = project_path(cfg.models[cfg.policy])
+        self.actor = load_actor(self.path, self.spec, cfg.hidden, algo=cfg.policy)
+        self.history = FeatureHistory(1, self.spec)
+        self._fresh = True
+
+    def reset(self) -> None:
+        self._fresh = True
+
+    def features(self, obs: LowLevelObs) -> np.ndarray:
+        """float32[1, frame_dim]: this tick's frame, as the training env builds it."""
+        pooled = np.asarray(obs.pooled, np.float32).reshape(1, -1)
+        obst = padded_obstacles(np.asarray(obs.points, np.float32).reshape(-1, 2), self.pcfg)
+        sx, sy = obs.subgoal
+        return frame_features(
+            pooled,
+            obst[None],
+            np.array([obs.v]),
+            np.array([obs.w]),
+            np.array([math.hypot(sx, sy)]),
+            np.array([math.atan2(sy, sx)]),
+            self.spec,
+        )
+
+    def act(self, obs: LowLevelObs) -> tuple[float, float]:
+        frame = self.features(obs)
+        if not np.isfinite(frame).all():
+            raise ValueError("learned policy: non-finite observation (scan, odometry or sub-goal)")
+        if self._fresh:
+            self.history.fill(np.array([0]), frame)
+            self._fresh = False
+        else:
+            self.history.push(frame)
+        with self._torch.no_grad():
+            a = self.actor(self._torch.from_numpy(self.history.obs())).numpy()
+        v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
+        return float(v), float(w)
+
+
+MOTION_POLICIES = ("dwa", "cpo", "ppo")
+
+
 def make_motion_policy(
     cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile | None = None
 ) -> MotionPolicy:
     robot = robot or load_robot(cfg.robot)
     if cfg.policy == "dwa":
         return DWAPolicy(cfg, pcfg, robot)
-    raise ValueError(f"unknown motion policy {cfg.policy!r} (available: dwa)")
+    if cfg.policy in cfg.models:
+        return LearnedPolicy(cfg, pcfg, robot)
+    raise ValueError(
+        f"unknown motion policy {cfg.policy!r} (available: dwa, {', '.join(cfg.models)})"
+    )
 
 
 def subgoal_in_robot_frame(

@@ -153,10 +153,19 @@ def _free_point(
     avoid: np.ndarray,
     keepout: float,
 ) -> np.ndarray:
-    for _ in range(500):
-        p = rng.uniform(region[:2], region[2:])
-        if geo.clearance(p[None])[0] >= need and np.all(np.hypot(*(avoid - p).T) >= keepout):
-            return p
+    # Candidates are checked in chunks, then the generator is advanced by exactly the draws a
+    # one-at-a-time search would have made: the same seed gives the same point either way.
+    chunk = 32
+    for _ in range(-(-500 // chunk)):
+        state = rng.bit_generator.state
+        p = rng.uniform(region[:2], region[2:], size=(chunk, 2))
+        ok = geo.clearance(p) >= need
+        far = np.hypot(p[:, None, 0] - avoid[None, :, 0], p[:, None, 1] - avoid[None, :, 1])
+        ok &= (far >= keepout).all(1)
+        if ok.any():
+            j = int(np.argmax(ok))
+            rng.bit_generator.state = state
+            return rng.uniform(region[:2], region[2:], size=(j + 1, 2))[j]
     raise RuntimeError("no free point for a pedestrian")
 
 

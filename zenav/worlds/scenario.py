@@ -193,8 +193,8 @@ class Geometry:
         """Whether each point lies inside a wall rectangle, box or cylinder."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         inside = np.zeros(len(pts), dtype=bool)
-        for quad in self.quads:
-            inside |= _in_convex(pts, quad)
+        if len(self.segments):
+            inside |= _in_convex(pts, self.quads).any(1)
         if len(self.circles):
             dc = np.linalg.norm(pts[:, None, :] - self.circles[None, :, :2], axis=-1)
             inside |= (dc < self.circles[None, :, 2]).any(1)
@@ -206,13 +206,14 @@ class Geometry:
         return self.segments.reshape(-1, 4, 4)[:, :, :2]
 
 
-def _in_convex(pts: np.ndarray, quad: np.ndarray) -> np.ndarray:
-    """Points strictly inside a convex polygon (corners in order, either orientation)."""
-    nxt = np.roll(quad, -1, axis=0)
-    cross = (nxt[:, 0] - quad[:, 0])[None] * (pts[:, None, 1] - quad[None, :, 1]) - (
-        nxt[:, 1] - quad[:, 1]
-    )[None] * (pts[:, None, 0] - quad[None, :, 0])
-    return (cross > 0).all(1) | (cross < 0).all(1)
+def _in_convex(pts: np.ndarray, quads: np.ndarray) -> np.ndarray:
+    """bool[k, Q]: points float[k, 2] strictly inside each convex polygon float[Q, m, 2]
+    (corners in order, either orientation)."""
+    nxt = np.roll(quads, -1, axis=1)
+    e = (nxt - quads)[None]  # [1, Q, m, 2]
+    rel = pts[:, None, None, :] - quads[None]  # [k, Q, m, 2]
+    cross = e[..., 0] * rel[..., 1] - e[..., 1] * rel[..., 0]
+    return (cross > 0).all(-1) | (cross < 0).all(-1)
 
 
 def _rect(cx: float, cy: float, lx: float, ly: float, yaw: float) -> list[tuple[float, float]]:

@@ -1,0 +1,4 @@
+# zenav bench train (zenav/bench.py: TrainBenchConfig)
+lowlevel_iterations: 3  # timed iterations per low-level trainer (8192 / 4096 steps each)
+highlevel_steps: 100    # timed decisions of the high-level trainer, one update each
+highlevel_demos: 10     # demonstrations collected before (untimed)

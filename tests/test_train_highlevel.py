@@ -1,0 +1,292 @@
+"""The learned high-level policy: the sub-goal env and its oracle check, masks in acting and
+in the double-DQN target, hindsight relabelling, the DQfD margin, a tiny trainer run, model
+files, and the shipped model inside the hierarchy."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+
+from zenav.errors import ModelError
+from zenav.eval.runner import load_eval_config, make_stack, run_episode
+from zenav.perception.core import load_perception_config
+from zenav.planning.ddqn import MASKED_Q, DDQNPolicy, HighLevelSpec, QNet, load_qnet, masked
+from zenav.planning.highlevel import HighLevelObs, load_highlevel_config, make_subgoal_policy
+from zenav.planning.oracle import Oracle, load_oracle_config
+from zenav.policy.nets import save_model
+from zenav.sim.world import make_world
+from zenav.train.highlevel import (
+    Learner,
+    Recorder,
+    Replay,
+    Trainer,
+    explore,
+    load_dqn_config,
+    make_batch,
+    oracle_chooser,
+    random_chooser,
+    train,
+)
+from zenav.train.highlevel import run_episode as hl_episode
+from zenav.train.highlevel_env import HighLevelEnv, load_hl_env_config
+from zenav.worlds.scenario import load_scenario
+
+PCFG = load_perception_config()
+ENV_CFG = dataclasses.replace(load_hl_env_config(), maps=16)
+
+
+def spec() -> HighLevelSpec:
+    cfg = load_dqn_config()
+    return HighLevelSpec.make(PCFG, ENV_CFG.history, ENV_CFG.goal_scale, cfg.channels)
+
+
+def oracle_episode(env: HighLevelEnv, seed: int, demo: bool = True):
+    obs, _ = env.reset(seed=seed)
+    rec = Recorder(env, obs, demo=demo)
+    choose = oracle_chooser(env)
+    while True:
+        a = choose(obs)
+        obs, r, term, trunc, info = env.step(a)
+        rec.add(a, obs, r, term, info)
+        if term or trunc:
+            return rec, term
+
+
+# -- env --------------------------------------------------------------------------------------
+
+
+def test_gymnasium_env_checker_passes():
+    check_env(HighLevelEnv(ENV_CFG), skip_render_check=True)
+
+
+def test_env_is_seeded():
+    a, b = HighLevelEnv(ENV_CFG), HighLevelEnv(ENV_CFG)
+    oa, _ = a.reset(seed=4)
+    ob, _ = b.reset(seed=4)
+    for k in oa:
+        np.testing.assert_array_equal(oa[k], ob[k])
+    act = int(np.flatnonzero(oa["mask"])[0])
+    ra, rb_ = a.step(act), b.step(act)
+    assert ra[1] == rb_[1] and np.array_equal(ra[0]["lomaps"], rb_[0]["lomaps"])
+
+
+def test_oracle_solves_generated_episodes_and_random_does_not():
+    """DESIGN's env check: the greedy A* oracle over allowed sectors must succeed >= 95 %."""
+    env = HighLevelEnv(ENV_CFG)
+    res = [hl_episode(env, oracle_chooser(env), s) for s in range(40)]
+    sr = np.mean([r[0] for r in res])
+    assert sr >= 0.95, f"oracle SR {sr:.2f}: env, mask or reward broken"
+    rand = [hl_episode(env, random_chooser(env), s) for s in range(20)]
+    assert np.mean([r[1] for r in rand]) > np.mean([r[1] for r in res])  # more sub-goals
+
+
+def test_step_reward_terms():
+    env = HighLevelEnv(ENV_CFG)
+    obs, _ = env.reset(seed=1)
+    assert env.field is not None and env.world is not None
+    d0 = env.field.value(*env.world.pose[:2])
+    a = env.oracle_action()
+    _, r, term, _, info = env.step(a)
+    d1 = env.field.value(*info["pose"][:2])
+    cfg = env.cfg
+    expect = cfg.step_reward + cfg.progress_weight * (d0 - d1) + (cfg.arrival_reward if term else 0)
+    assert not info["bad"] and r == pytest.approx(expect)
+    # a masked (disallowed) sector is a bad sub-goal
+    obs, _ = env.reset(seed=2)
+    blocked = np.flatnonzero(obs["mask"] == 0)
+    assert len(blocked)
+    _, r, *_, info = env.step(int(blocked[0]))
+    assert info["bad"] and r <= cfg.bad_reward + 10
+
+
+# -- masks ------------------------------------------------------------------------------------
+
+
+def test_acting_respects_the_mask():
+    learner = Learner(load_dqn_config(), ENV_CFG, spec())
+    env = HighLevelEnv(ENV_CFG)
+    rng = np.random.default_rng(0)
+    for s in range(4):
+        obs, _ = env.reset(seed=s)
+        for eps in (0.0, 1.0):
+            for _ in range(5):
+                a = explore(learner, obs, eps, rng)
+                assert obs["mask"][a], f"chose masked sector {a}"
+        obs["mask"][:] = 0
+        obs["mask"][7] = 1
+        assert learner.act(obs) == 7
+
+
+def test_masked_fill_is_finite_and_empty_masks_keep_all():
+    q = torch.tensor([[1.0, 5.0, 2.0], [3.0, 1.0, 0.0]])
+    m = masked(q, torch.tensor([[True, False, True], [False, False, False]]))
+    assert m[0].tolist() == [1.0, MASKED_Q, 2.0] and m[1].tolist() == q[1].tolist()
+    assert torch.isfinite(m).all() and int(m[0].argmax()) == 2
+
+
+def test_double_dqn_target_uses_the_next_states_mask():
+    learner = Learner(load_dqn_config(), ENV_CFG, spec())
+    env = HighLevelEnv(ENV_CFG)
+    rec, _ = oracle_episode(env, 3, demo=False)
+    ep = rec.finish(np.random.default_rng(0), 0)
+    b = make_batch([(ep, 0)], ENV_CFG, 0.0, np.random.default_rng(0))
+    with torch.no_grad():
+        q_next = learner.q(b.next_maps, b.next_goal)[0]
+        allowed = np.flatnonzero(b.next_mask[0].numpy())
+        best = int(allowed[int(np.argmax(q_next.numpy()[allowed]))])
+        expect = (
+            b.reward[0]
+            + learner.cfg.gamma
+            * (1 - b.done[0])
+            * learner.target(b.next_maps, b.next_goal)[0, best]
+        )
+        # recompute the learner's TD target through its loss: TD error of the taken action
+        qa = learner.q(b.maps, b.goal)[0, b.action[0]]
+        _, td, _ = learner.losses(b)
+    assert float(td) == pytest.approx(
+        float(torch.nn.functional.smooth_l1_loss(qa, expect)), rel=1e-5
+    )
+
+
+# -- hindsight ----------------------------------------------------------------------------------
+
+
+def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal():
+    env = HighLevelEnv(ENV_CFG)
+    for seed in range(10):
+        rec, _ = oracle_episode(env, seed)
+        if len(rec.actions) >= 3:
+            break
+    ep = rec.finish(np.random.default_rng(0), her_goals=8)
+    grid = env.map(env.map_index).grid
+    rng = np.random.default_rng(1)
+    for t in range(ep.length):
+        future = np.flatnonzero(ep.her_index > t)
+        if not len(future):
+            continue
+        b = make_batch([(ep, t)] * 20, ENV_CFG, 1.0, rng)
+        for g in future:
+            goal = ep.poses[ep.her_index[g], :2]
+            f = grid.distance_field(*goal)
+            d0, d1 = f.value(*ep.poses[t, :2]), f.value(*ep.poses[t + 1, :2])
+            done = env.reached(ep.poses[t + 1], goal, ep.lomaps[t + 1])
+            r = ENV_CFG.step_reward + ENV_CFG.progress_weight * (d0 - d1)
+            r += ENV_CFG.bad_reward * ep.bad[t] + ENV_CFG.arrival_reward * done
+            dx, dy = goal - ep.poses[t, :2]
+            feat = [min(math.hypot(dx, dy) / ENV_CFG.goal_scale, 1.0)]
+            rows = [
+                i
+                for i in range(20)
+                if abs(float(b.goal[i, 0]) - feat[0]) < 1e-6 and not bool(b.expert[i])
+            ]
+            for i in rows:
+                assert float(b.reward[i]) == pytest.approx(r, abs=1e-4)
+                assert bool(b.done[i]) == done
+        if ep.her_index[future[0]] == t + 1:  # the goal is where the robot got: reached
+            assert ep.her_reached[future[0], t + 1]
+
+
+def test_margin_pretraining_ranks_the_experts_sector_first():
+    cfg = dataclasses.replace(load_dqn_config(), demo_episodes=8, her_p=0.0, threads=1)
+    tr = Trainer(cfg, ENV_CFG)
+    tr.collect_demos(progress=False)
+    items = [(ep, t) for ep in tr.demos.episodes for t in range(ep.length)]
+    b = make_batch(items, ENV_CFG, 0.0, np.random.default_rng(0))
+
+    def agreement() -> float:
+        with torch.no_grad():
+            q = masked(tr.learner.q(b.maps, b.goal), b.mask)
+        return float((q.argmax(1) == b.action).float().mean())
+
+    before = agreement()
+    for _ in range(300):
+        tr.learner.update(tr.sample(32))
+    after = agreement()
+    assert before < 0.3 and after >= 0.9, f"expert's sector first: {before:.0%} -> {after:.0%}"
+
+
+def test_replay_drops_oldest_episodes_past_capacity():
+    env = HighLevelEnv(ENV_CFG)
+    rep = Replay(capacity=6)
+    for s in range(5):
+        rec, _ = oracle_episode(env, s)
+        rep.add(rec.finish(np.random.default_rng(s), 0))
+    assert rep.size <= 6 + max(e.length for e in rep.episodes)
+    assert all(0 <= t < e.length for e, t in rep.sample(50, np.random.default_rng(0)))
+
+
+# -- trainer and model files -------------------------------------------------------------------
+
+
+def test_tiny_training_run_exports_and_resumes(tmp_path: Path):
+    cfg = dataclasses.replace(
+        load_dqn_config(),
+        total_steps=40,
+        demo_episodes=4,
+        pretrain_updates=10,
+        learning_starts=10,
+        eval_every=20,
+        eval_episodes=3,
+        checkpoint_every=20,
+        threads=1,
+        run_dir=str(tmp_path / "run"),
+        model=str(tmp_path / "m.pt"),
+    )
+    path = train(cfg, ENV_CFG, progress=False, references=False)
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["algo"] == "ddqn" and meta["steps"] == 40 and meta["updates"] > 10
+    for k in ("config_hash", "wall_time_s", "seed", "eval", "date", "spec"):
+        assert k in meta
+    net = load_qnet(path, spec(), cfg.hidden)
+    assert isinstance(net, QNet)
+    longer = dataclasses.replace(cfg, total_steps=60)
+    meta2 = json.loads(
+        train(longer, ENV_CFG, resume=True, progress=False, references=False)
+        .with_suffix(".json")
+        .read_text()
+    )
+    assert meta2["steps"] == 60
+
+
+def test_model_that_does_not_match_is_refused(tmp_path: Path):
+    s = spec()
+    other = dataclasses.replace(s, history=2)
+    net = QNet(other, 256)
+    p = tmp_path / "m.pt"
+    save_model(p, net, {"algo": "ddqn", "spec": dataclasses.asdict(other), "net": {"hidden": 256}})
+    with pytest.raises(ModelError, match="history: model 2, config 4"):
+        load_qnet(p, s, 256)
+
+
+# -- the shipped model -------------------------------------------------------------------------
+
+
+def test_shipped_policy_picks_allowed_sectors():
+    pol = make_subgoal_policy(dataclasses.replace(load_highlevel_config(), policy="ddqn"), PCFG)
+    assert isinstance(pol, DDQNPolicy)
+    env = HighLevelEnv(ENV_CFG)
+    for s in range(3):
+        obs, _ = env.reset(seed=s)
+        d, _, k = pol.choose(
+            HighLevelObs(
+                obs["lomaps"], obs["mask"].astype(bool), env.goal_polar(env.world.pose, env.goal)
+            )
+        )  # type: ignore[arg-type]
+        assert obs["mask"][k] and 0 < d <= PCFG.range_max
+
+
+def test_hierarchy_escapes_the_home2_trap():
+    """The headline: DDQN sub-goals + the CPO controller reach a goal inside the U-shaped
+    bedroom whose door faces away (the low level alone drives into the back wall)."""
+    sc = load_scenario("home2")
+    world = make_world("fast", sc)
+    oracle = Oracle(load_oracle_config())
+    ep = run_episode(world, make_stack("ddqn", "cpo"), oracle, load_eval_config(), 0, 5, task=0)
+    assert ep.success, ep

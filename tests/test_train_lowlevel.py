@@ -1,0 +1,392 @@
+"""The learned low-level policy: observation parity, the training env, CPO's solver, the
+trainers on a tiny budget, model files, and the shipped models driving."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+from scipy.optimize import minimize
+
+from zenav.errors import ConfigError, ModelError
+from zenav.perception.core import (
+    Perception,
+    load_perception_config,
+    min_pool,
+    obstacle_list,
+    padded_obstacles,
+)
+from zenav.policy.features import FeatureSpec, obstacles_batch, pool_batch, to_command
+from zenav.policy.lowlevel import (
+    LearnedPolicy,
+    LowLevelObs,
+    load_lowlevel_config,
+    make_motion_policy,
+    subgoal_in_robot_frame,
+)
+from zenav.policy.nets import Actor, load_actor, save_model
+from zenav.sim.robot import load_robot
+from zenav.sim.world import make_world
+from zenav.train import cpo
+from zenav.train.lowlevel import Trainer, load_train_config, train
+from zenav.train.lowlevel_env import SubgoalEnv, SubgoalVecEnv, load_env_config
+from zenav.worlds.scenario import scenario_from_dict
+
+PCFG = load_perception_config()
+
+
+def small_env_cfg(n: int = 4):
+    return dataclasses.replace(load_env_config(), num_envs=n, maps=8, max_steps=60)
+
+
+# -- observation parity ------------------------------------------------------------------------
+
+
+def test_batched_features_equal_the_deployed_perception_path():
+    rng = np.random.default_rng(0)
+    scans = rng.uniform(0.3, 8.0, (6, PCFG.beams)).astype(np.float32)
+    scans[scans > 6.0] = np.inf
+    scans[0, :40] = np.nan  # an unknown block
+    scans[1, :] = np.inf  # nothing in range
+    scans[2, ::30] = 1.5  # ties: equal distances, sorted by bearing
+    pooled, bearings = pool_batch(scans, PCFG)
+    obst = obstacles_batch(pooled, bearings, PCFG.safe_distance)
+    for i in range(len(scans)):
+        p1, b1 = min_pool(scans[i], PCFG)
+        np.testing.assert_array_equal(pooled[i], p1)
+        np.testing.assert_array_equal(bearings[i], b1)
+        ref = padded_obstacles(obstacle_list(p1, b1, PCFG), PCFG)
+        np.testing.assert_allclose(obst[i], ref, atol=1e-6)
+
+
+def test_env_observation_equals_what_the_controller_builds():
+    """The env's newest frame for a world state equals the deployed policy's features for the
+    same scan, odometry and sub-goal (the perception service's outputs)."""
+    env = SubgoalVecEnv(small_env_cfg(2), seed=3)
+    env.reset(seed=3)
+    for _ in range(5):
+        obs, *_ = env.step(np.array([[0.5, 0.2], [0.0, -0.3]], np.float32))
+    spec = env.feature_spec
+    scans = env.world.scans()
+    perc = Perception(PCFG)
+    fake = LearnedPolicy.__new__(LearnedPolicy)
+    fake.pcfg, fake.spec = PCFG, spec
+    rb = env.robot
+    for e in range(2):
+        out = perc.process(
+            scans[e], rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max
+        )
+        x, y, yaw = env.world.pose[e]
+        sub = subgoal_in_robot_frame((x, y, yaw), *env.subgoal[e])
+        v, w = env.world.twist[e]
+        frame = fake.features(LowLevelObs(out.ranges, out.pooled, out.points, v, w, sub))
+        np.testing.assert_allclose(obs[e, : spec.frame_dim], frame[0], atol=1e-5)
+
+
+# -- env --------------------------------------------------------------------------------------
+
+
+def test_gymnasium_env_checker_passes():
+    env = SubgoalEnv(small_env_cfg(1))
+    check_env(env, skip_render_check=True)
+
+
+def test_seeded_env_is_deterministic():
+    def run(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        env = SubgoalVecEnv(small_env_cfg(3), seed=seed)
+        env.set_max_pedestrians(6)
+        o, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(1)
+        rs, cs = [], []
+        for _ in range(80):
+            o, r, _, _, info = env.step(rng.uniform(-1, 1, (3, 2)).astype(np.float32))
+            rs.append(r)
+            cs.append(info["cost"])
+        return o, np.array(rs), np.array(cs)
+
+    a, b, c = run(5), run(5), run(6)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_reward_progress_arrival_and_collisions_do_not_end_episodes():
+    cfg = dataclasses.replace(small_env_cfg(1), pedestrians=(0, 0), max_steps=400)
+    env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+    env.reset(seed=0)
+    # place the robot 2 m from its sub-goal, facing it, in the open
+    env.world.pose[0] = [env.subgoal[0, 0] - 2.0, env.subgoal[0, 1], 0.0]
+    geo = env.pool.get(int(env.map_index[0]))[1]
+    line = env.subgoal[0] + np.linspace(-2.2, 0, 12)[:, None] * np.array([[1.0, 0.0]])
+    if geo.clearance(line).min() < 0.35:
+        pytest.skip("drawn map has clutter on the test line")
+    env.prev_dist = env._polar()[0]
+    full = np.array([[1.0, 0.0]], np.float32)  # v_max straight ahead
+    _, r, term, _, info = env.step(full)
+    assert r[0] > cfg.step_reward  # progress outweighs the step penalty
+    for _ in range(60):
+        _, r, term, _, info = env.step(full)
+        if term[0]:
+            break
+    assert term[0] and r[0] > cfg.arrival_reward * 0.9
+    # now drive into the nearest wall: contact costs 1 per tick and ends nothing
+    env._next_subgoal(0)
+    costs, terms = [], []
+    for _ in range(300):
+        _, _, term, trunc, info = env.step(full)
+        costs.append(info["cost"][0])
+        terms.append(term[0] or trunc[0])
+        if sum(costs) >= 3:
+            break
+    assert sum(costs) >= 3, "never touched anything"
+    first = costs.index(1.0)
+    assert not any(terms[first:])
+
+
+# -- CPO solver -------------------------------------------------------------------------------
+
+
+def test_conjugate_gradient_solves_spd_systems():
+    rng = np.random.default_rng(0)
+    M = rng.normal(size=(8, 8))
+    H = torch.tensor(M @ M.T + np.eye(8))
+    b = torch.tensor(rng.normal(size=8))
+    x = cpo.conjugate_gradient(lambda v: H @ v, b, 20)
+    np.testing.assert_allclose((H @ x).numpy(), b.numpy(), atol=1e-4)
+
+
+@pytest.mark.parametrize("trial", range(40))
+def test_cpo_step_matches_scipy_on_the_same_problem(trial: int):
+    rng = np.random.default_rng(trial)
+    n = 5
+    M = rng.normal(size=(n, n))
+    H = M @ M.T + 0.5 * np.eye(n)
+    g, b = rng.normal(size=n), rng.normal(size=n)
+    c, delta = float(rng.normal() * 0.5), 0.05
+    Hi = np.linalg.inv(H)
+    v, w = Hi @ g, Hi @ b
+    dual = cpo.solve_dual(float(g @ v), float(b @ v), float(b @ w), c, delta)
+    x = cpo.step_direction(torch.tensor(v), torch.tensor(w), dual).numpy()
+    trust = {"type": "ineq", "fun": lambda x: delta - 0.5 * x @ H @ x}
+    if dual.case == 0:  # infeasible: the steepest cost decrease within the trust region
+        ref = minimize(lambda x: b @ x, np.zeros(n), constraints=[trust], method="SLSQP")
+        assert c + b @ ref.x > 0, "scipy finds a feasible point where CPO says none exists"
+    else:
+        cons = [{"type": "ineq", "fun": lambda x: -(c + b @ x)}, trust]
+        ref = minimize(
+            lambda x: -g @ x,
+            np.zeros(n),
+            constraints=cons,
+            method="SLSQP",
+            options={"ftol": 1e-12, "maxiter": 500},
+        )
+        assert c + b @ x <= 1e-6 and 0.5 * x @ H @ x <= delta * (1 + 1e-6)
+    assert ref.success
+    np.testing.assert_allclose(x, ref.x, atol=2e-3)
+
+
+def test_cpo_dual_covers_every_case():
+    assert cpo.solve_dual(1.0, 0.1, 1.0, -10.0, 0.01).case == 3  # far from the constraint
+    assert cpo.solve_dual(1.0, 0.1, 1.0, -0.05, 0.01).case == 2
+    assert cpo.solve_dual(1.0, 0.1, 1.0, 0.05, 0.01).case == 1
+    assert cpo.solve_dual(1.0, 0.1, 1.0, 10.0, 0.01).case == 0  # infeasible: recover
+    assert cpo.solve_dual(1.0, 0.0, 0.0, -1.0, 0.01).case == 4  # no cost gradient
+
+
+# -- trainers ---------------------------------------------------------------------------------
+
+
+def tiny_cfg(algo: str, tmp: Path):
+    cfg = load_train_config(f"config/train/lowlevel_{algo}.yaml")
+    return dataclasses.replace(
+        cfg,
+        total_steps=4 * 32 * 3,
+        rollout_steps=32,
+        eval_every=3,
+        eval_episodes=4,
+        checkpoint_every=1,
+        critic_epochs=2,
+        threads=1,
+        run_dir=str(tmp / "run"),
+        model=str(tmp / "model.pt"),
+    )
+
+
+def test_cpo_update_respects_trust_region_and_constraint(tmp_path: Path):
+    tr = Trainer(tiny_cfg("cpo", tmp_path), small_env_cfg())
+    batch, stats = tr.collect()
+    assert batch.cost_rate == pytest.approx(stats["cost_rate"])
+    before = [p.detach().clone() for p in tr.actor.parameters()]
+
+    def surrogates() -> tuple[float, float]:
+        with torch.no_grad():
+            lp = tr.actor.dist(batch.obs).log_prob(batch.act).sum(-1)
+            ratio = torch.exp(lp - batch.logp)
+            adv = (batch.adv - batch.adv.mean()) / (batch.adv.std() + 1e-8)
+            return float((ratio * adv).mean()), float(
+                (ratio * (batch.cadv - batch.cadv.mean())).mean()
+            )
+
+    s0, c0 = surrogates()
+    info = tr.update_cpo(batch)
+    s1, c1 = surrogates()
+    assert info["c"] == pytest.approx(batch.cost_rate - tr.cfg.cpo.cost_limit)
+    moved = any(not torch.equal(a, b) for a, b in zip(before, tr.actor.parameters(), strict=True))
+    if info["backtracks"] >= 0:
+        assert moved and info["kl"] <= tr.cfg.cpo.delta + 1e-9
+        assert c1 - c0 <= max(-info["c"], 0.0) + 1e-6
+        if info["case"] > 0:
+            assert s1 >= s0
+    else:
+        assert not moved  # rejected: the old parameters stay
+
+
+def test_ppo_update_improves_its_objective(tmp_path: Path):
+    tr = Trainer(tiny_cfg("ppo", tmp_path), small_env_cfg())
+    batch, _ = tr.collect()
+    adv = (batch.adv - batch.adv.mean()) / (batch.adv.std() + 1e-8)
+
+    def surrogate() -> float:
+        with torch.no_grad():
+            lp = tr.actor.dist(batch.obs).log_prob(batch.act).sum(-1)
+            return float((torch.exp(lp - batch.logp) * adv).mean())
+
+    s0 = surrogate()
+    info = tr.update_ppo(batch)
+    assert surrogate() > s0 and info["kl"] > 0
+    losses = [tr.update_critics(batch)["critic_loss"] for _ in range(3)]
+    assert losses[-1] < losses[0]  # the critics fit the returns
+
+
+@pytest.mark.parametrize("algo", ["cpo", "ppo"])
+def test_tiny_training_run_exports_logs_and_resumes(algo: str, tmp_path: Path):
+    cfg = tiny_cfg(algo, tmp_path)
+    env_cfg = small_env_cfg()
+    path = train(cfg, env_cfg, progress=False)
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["algo"] == algo and meta["steps"] == cfg.total_steps
+    for k in ("config_hash", "wall_time_s", "seed", "eval", "date", "spec"):
+        assert k in meta
+    assert 0 <= meta["eval"]["eval_success"] <= 1
+    with (tmp_path / "run" / "log.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["steps"]) for r in rows] == [128, 256, 384]
+    assert (tmp_path / "model_curve.png").stat().st_size > 0
+    if algo == "cpo":
+        assert all(r["case"] != "" for r in rows)
+    # resume to a larger budget: continues from the checkpoint, appends to the log
+    longer = dataclasses.replace(cfg, total_steps=cfg.total_steps + 128)
+    meta2 = json.loads(
+        train(longer, env_cfg, resume=True, progress=False).with_suffix(".json").read_text()
+    )
+    assert meta2["steps"] == cfg.total_steps + 128
+    with (tmp_path / "run" / "log.csv").open() as f:
+        assert [int(r["steps"]) for r in csv.DictReader(f)][-2:] == [384, 512]
+    # a different learning setup must not resume this run
+    with pytest.raises(ConfigError, match="another config"):
+        train(dataclasses.replace(longer, seed=9), env_cfg, resume=True, progress=False)
+
+
+# -- model files ------------------------------------------------------------------------------
+
+
+def spec_for(history: int = 4) -> FeatureSpec:
+    rb = load_robot("sim")
+    return FeatureSpec.make(PCFG, 0.0, rb.v_max, rb.w_max, history)
+
+
+def write_model(path: Path, spec: FeatureSpec, hidden: list[int]) -> None:
+    actor = Actor(spec.obs_dim, hidden, 0.0)
+    save_model(
+        path, actor, {"algo": "cpo", "spec": dataclasses.asdict(spec), "net": {"hidden": hidden}}
+    )
+
+
+def test_model_that_does_not_match_the_config_is_refused(tmp_path: Path):
+    p = tmp_path / "m.pt"
+    write_model(p, spec_for(history=3), [256, 256])
+    with pytest.raises(ModelError, match="history: model 3, config 4"):
+        load_actor(p, spec_for(), [256, 256])
+    write_model(p, spec_for(), [64, 64])
+    with pytest.raises(ModelError, match="hidden"):
+        load_actor(p, spec_for(), [256, 256])
+    with pytest.raises(ModelError, match="trained with 'cpo'"):
+        write_model(p, spec_for(), [256, 256])
+        load_actor(p, spec_for(), [256, 256], algo="ppo")
+    p.write_bytes(b"not a model")
+    with pytest.raises(ModelError, match="not a readable model"):
+        load_actor(p, spec_for(), [256, 256])
+    with pytest.raises(ModelError, match="no such model"):
+        load_actor(tmp_path / "missing.pt", spec_for(), [256, 256])
+
+
+def test_model_with_nan_weights_is_refused(tmp_path: Path):
+    p = tmp_path / "m.pt"
+    spec = spec_for()
+    actor = Actor(spec.obs_dim, [256, 256], 0.0)
+    with torch.no_grad():
+        actor.net[0].weight[0, 0] = float("nan")
+    save_model(
+        p, actor, {"algo": "cpo", "spec": dataclasses.asdict(spec), "net": {"hidden": [256, 256]}}
+    )
+    with pytest.raises(ModelError, match="NaN"):
+        load_actor(p, spec, [256, 256])
+
+
+def test_action_mapping_covers_the_command_range():
+    cmd = to_command(np.array([[-1, -1], [1, 1], [3, -3], [0, 0]]), 0.0, 0.8, 2.0)
+    np.testing.assert_allclose(cmd, [[0, -2], [0.8, 2], [0.8, -2], [0.4, 0]])
+
+
+# -- the shipped models -----------------------------------------------------------------------
+
+EMPTY_ROOM = {
+    "name": "empty",
+    "bounds": [0, 0, 10, 10],
+    "walls": [[[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]],
+    "tasks": [{"start": [3, 5, 0.0], "goal": [7, 5]}],
+}
+
+
+@pytest.mark.parametrize("algo", ["cpo", "ppo"])
+def test_shipped_model_reaches_a_subgoal_4m_away_in_an_empty_room(algo: str):
+    lcfg = dataclasses.replace(load_lowlevel_config(), policy=algo)
+    policy = make_motion_policy(lcfg, PCFG)
+    world = make_world("fast", scenario_from_dict(EMPTY_ROOM, "test"))
+    world.reset(0, task=0)
+    perc = Perception(PCFG)
+    rb = world.robot
+    policy.reset()
+    for _ in range(200):
+        out = perc.process(
+            world.scan(),
+            rb.lidar_angle_min,
+            rb.lidar_increment,
+            rb.lidar_range_min,
+            rb.lidar_range_max,
+        )
+        x, y, yaw, v, w = world.odom()
+        if math.hypot(7 - x, 5 - y) < 0.4:
+            break
+        sub = subgoal_in_robot_frame((x, y, yaw), 7.0, 5.0)
+        world.step(*policy.act(LowLevelObs(out.ranges, out.pooled, out.points, v, w, sub)))
+    x, y, *_ = world.odom()
+    assert math.hypot(7 - x, 5 - y) < 0.4, f"ended at ({x:.2f}, {y:.2f})"
+    assert world.collisions == 0
+
+
+def test_learned_policy_refuses_a_nan_observation():
+    policy = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy="cpo"), PCFG)
+    pooled = np.full(36, 6.0, np.float32)
+    obs = LowLevelObs(
+        np.zeros(0, np.float32), pooled, np.zeros((0, 2), np.float32), math.nan, 0.0, (1.0, 0.0)
+    )
+    with pytest.raises(ValueError, match="non-finite"):
+        policy.act(obs)

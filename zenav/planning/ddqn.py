@@ -1,0 +1,144 @@
+"""The learned sub-goal policy: a dueling Q-network over the LOMap stack and the goal.
+
+Input: the LOMaps of this and the previous decisions (uint8, 0 free / 1 occupied / 2 unknown,
+newest first) as two binary channels each (occupied, unknown), and the goal as (d / goal_scale
+clipped to 1, cos theta, sin theta). Encoder: three strided convolutions; the goal joins
+after them; a hidden layer; dueling heads V(s) and A(s, a) over the 225 sectors, combined as
+Q = V + A - mean(A). Acting is greedy over the allowed sectors only.
+
+Model files follow :mod:`zenav.policy.nets` (``.pt`` with metadata, JSON twin); loading
+checks the observation layout (``meta["spec"]``) against the config.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from zenav.errors import ModelError
+from zenav.perception.core import PerceptionConfig, sector_polar
+from zenav.planning.highlevel import DirectPolicy, HighLevelObs, goal_features
+from zenav.policy.nets import check_meta, read_model
+
+#: Q-value given to masked sectors (large and finite: -inf turns into NaN in the dueling mean).
+MASKED_Q = -1e9
+
+
+@dataclass(frozen=True)
+class HighLevelSpec:
+    """What fixes the network's input and output: stored in each model's metadata."""
+
+    history: int
+    lomap_size: int
+    lomap_resolution: float
+    sectors: int
+    range_min: float
+    range_max: float
+    goal_scale: float
+    channels: list[int]
+
+    @classmethod
+    def make(
+        cls, pcfg: PerceptionConfig, history: int, goal_scale: float, channels: list[int]
+    ) -> HighLevelSpec:
+        return cls(
+            int(history),
+            pcfg.lomap_size,
+            float(pcfg.lomap_resolution),
+            pcfg.sectors,
+            float(pcfg.range_min),
+            float(pcfg.range_max),
+            float(goal_scale),
+            list(channels),
+        )
+
+
+def encode_lomaps(stacks: np.ndarray) -> np.ndarray:
+    """uint8[..., k, H, W] LOMap stacks -> float32[..., 2k, H, W] (occupied, unknown) planes."""
+    occ = (stacks == 1).astype(np.float32)
+    unk = (stacks == 2).astype(np.float32)
+    out = np.stack([occ, unk], axis=-3)  # [..., k, 2, H, W]
+    return out.reshape(*stacks.shape[:-3], 2 * stacks.shape[-3], *stacks.shape[-2:])
+
+
+class QNet(nn.Module):
+    def __init__(self, spec: HighLevelSpec, hidden: int) -> None:
+        super().__init__()
+        c1, c2, c3 = spec.channels
+        self.conv = nn.Sequential(
+            nn.Conv2d(2 * spec.history, c1, 5, stride=2, padding=2),
+            nn.ReLU(),
+            nn.Conv2d(c1, c2, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(c2, c3, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with torch.no_grad():
+            n = self.conv(torch.zeros(1, 2 * spec.history, spec.lomap_size, spec.lomap_size)).shape[
+                1
+            ]
+        self.body = nn.Sequential(nn.Linear(n + 3, hidden), nn.ReLU())
+        self.value = nn.Linear(hidden, 1)
+        self.advantage = nn.Linear(hidden, spec.sectors)
+
+    def forward(self, maps: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        h = self.body(torch.cat([self.conv(maps), goal], dim=1))
+        a = self.advantage(h)
+        return self.value(h) + a - a.mean(dim=1, keepdim=True)
+
+
+def masked(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Q with disallowed sectors set to :data:`MASKED_Q` (rows with no allowed sector keep all)."""
+    none = ~mask.any(dim=1, keepdim=True)
+    return torch.where(mask | none, q, torch.full_like(q, MASKED_Q))
+
+
+def load_qnet(path: Path, spec: HighLevelSpec, hidden: int) -> QNet:
+    state, meta = read_model(path)
+    check_meta(path, meta, "spec", dataclasses.asdict(spec))
+    check_meta(path, meta, "net", {"hidden": hidden})
+    net = QNet(spec, hidden)
+    try:
+        net.load_state_dict(state)
+    except RuntimeError as e:
+        raise ModelError(f"{path}: weights do not fit the network: {e}") from e
+    for name, p in net.state_dict().items():
+        if not torch.isfinite(p).all():
+            raise ModelError(f"{path}: parameter {name} holds NaN or inf")
+    net.eval()
+    return net
+
+
+class DDQNPolicy:
+    """The trained sub-goal policy for :class:`~zenav.planning.highlevel.HighLevel`: the
+    allowed sector of highest Q. With no sector allowed it falls back to the direct policy."""
+
+    def __init__(
+        self, path: Path, pcfg: PerceptionConfig, spec: HighLevelSpec, hidden: int, threads: int
+    ) -> None:
+        torch.set_num_threads(threads)
+        self.spec = spec
+        self.net = load_qnet(path, spec, hidden)
+        self.polar = sector_polar(pcfg)
+        self.fallback = DirectPolicy(pcfg.range_max)
+
+    def q_values(self, obs: HighLevelObs) -> np.ndarray:
+        maps = torch.from_numpy(encode_lomaps(np.asarray(obs.lomaps))[None])
+        g = torch.from_numpy(goal_features(*obs.goal_polar, self.spec.goal_scale)[None])
+        with torch.no_grad():
+            return self.net(maps, g)[0].numpy()
+
+    def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+        mask = np.asarray(obs.mask, bool)
+        if not mask.any():
+            return self.fallback.choose(obs)
+        q = np.where(mask, self.q_values(obs), MASKED_Q)
+        k = int(np.argmax(q))
+        d, th = self.polar[k]
+        return float(d), float(th), k
