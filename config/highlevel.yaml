@@ -7,6 +7,7 @@ time_limit_s: 300.0     # [s, sim time] a goal not reached by then has failed
 history: 4              # LOMaps at the last 4 decisions (paper: now + previous 3)
 final_leg: true         # a goal in clear line of sight within range is its own sub-goal
 direct_range: 6.0       # [m] the direct policy clips the goal to the lidar range
+oracle_step: 0.1        # [m] path sampling of the map-based reference policy (evaluation only)
 model: models/highlevel_ddqn.pt  # the ddqn policy's weights (zenav train highlevel writes them)
 hidden: 256             # what it was trained with; checked against the model's metadata
 channels: [16, 32, 32]

@@ -24,3 +24,13 @@ dwa:                    # zenav/policy/dwa.py: DWAConfig
   point_stride: 2       # every 2nd beam
   stuck_turn_speed: 1.0 # [rad/s] when nothing is admissible
   stall_speed: 0.05     # [m/s] below this short of the goal, keep moving if that is safe
+recovery:               # learned policies pinned against an obstacle (zenav/policy/recovery.py)
+  enabled: true
+  stall_ticks: 5        # ticks of commanded motion with the wheels stalled in contact ...
+  min_command: 0.1      # [m/s] ... commanding at least this ...
+  stall_speed: 0.02     # [m/s] ... while odometry reads below this ...
+  contact_range: 0.35   # [m] ... with a return this close (robot radius 0.2 + 0.15)
+  clear_range: 0.45     # [m] then turn in place until nothing is this close ...
+  clear_half_angle: 1.65  # [rad] ... within this of the heading (a little over 90 deg)
+  turn_speed: 1.0       # [rad/s]
+  max_ticks: 40         # give control back after this many ticks in any case

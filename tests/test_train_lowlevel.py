@@ -390,3 +390,41 @@ def test_learned_policy_refuses_a_nan_observation():
     )
     with pytest.raises(ValueError, match="non-finite"):
         policy.act(obs)
+
+
+# -- recovery -----------------------------------------------------------------------------------
+
+
+def test_recovery_turns_a_pinned_robot_free():
+    """A policy that always pushes straight ahead, touching a crate: the recovery notices the
+    stall, turns in place toward the free side, and the robot drives away."""
+    from zenav.policy.recovery import Recovery, RecoveryConfig
+
+    room = {
+        "name": "crate",
+        "bounds": [0, 0, 10, 10],
+        "walls": [[[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]],
+        "cylinders": [{"center": [5.5, 5.0], "radius": 0.3}],
+        "tasks": [{"start": [5.0, 5.0, 0.3], "goal": [9, 5]}],  # touching, facing it
+    }
+    world = make_world("fast", scenario_from_dict(room, "test"))
+    world.reset(0, task=0)
+    perc = Perception(PCFG)
+    k = PCFG.pool
+    rec = Recovery(RecoveryConfig(), PCFG.angles()[k // 2 :: k])
+    rb = world.robot
+    start = world.pose[:2].copy()
+    for _ in range(120):
+        out = perc.process(
+            world.scan(),
+            rb.lidar_angle_min,
+            rb.lidar_increment,
+            rb.lidar_range_min,
+            rb.lidar_range_max,
+        )
+        world.step(*rec.filter((0.6, 0.0), world.odom()[3], out.pooled))
+    assert rec.count >= 1
+    assert np.hypot(*(world.pose[:2] - start)) > 1.0, "still pinned"
+    assert not RecoveryConfig(enabled=False).enabled or Recovery(
+        RecoveryConfig(enabled=False), PCFG.angles()[k // 2 :: k]
+    ).filter((0.6, 0.0), 0.0, np.full(36, 0.3)) == (0.6, 0.0)

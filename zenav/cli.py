@@ -183,6 +183,27 @@ def _cmd_train(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(a: argparse.Namespace) -> int:
+    from zenav.eval.metrics import markdown_table
+    from zenav.eval.report import load_report_config, report
+
+    cfg = load_report_config(a.config)
+    cmd = "zenav report" + (f" --episodes {a.episodes}" if a.episodes else "")
+    res = report(
+        cfg,
+        episodes=a.episodes,
+        workers=a.workers,
+        scenario=a.scenario,
+        ray_address=a.ray,
+        figures=not a.no_figures,
+        progress=not a.quiet,
+        write=not a.no_write,
+        cmd=cmd,
+    )
+    print(markdown_table(res))
+    return 0
+
+
 def _open_bus(a: argparse.Namespace) -> ZenohBus:
     from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
 
@@ -409,6 +430,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--run-dir", help="override the run folder (logs, checkpoints)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(fn=_cmd_train)
+
+    s = sub.add_parser(
+        "report",
+        help="regenerate the paper's tables and path figures (docs/results.md)",
+        description="Run the evaluation matrix of config/report.yaml (static scenes x stacks, the test site x pedestrian counts, the restaurant x speeds with and without the safety filter), resumably, and rewrite the report region of docs/results.md and the figures.",
+    )
+    s.add_argument("--episodes", type=int, help="episodes per cell (default: the config's, 100)")
+    s.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
+    s.add_argument("--scenario", help="a scenario file: run the static stacks on it only")
+    s.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        nargs="?",
+        const="local",
+        help="distribute cells as Ray tasks (an address; no value: a local Ray)",
+    )
+    s.add_argument("--config", default="config/report.yaml")
+    s.add_argument("--no-figures", action="store_true", help="tables only")
+    s.add_argument("--no-write", action="store_true", help="print, do not touch docs/results.md")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(fn=_cmd_report)
 
     s = sub.add_parser(
         "bench",

@@ -1,7 +1,7 @@
 # High-level DDQN training (zenav/train/highlevel.py: DQNConfig). `zenav train highlevel`.
 env: config/train/highlevel_env.yaml
 seed: 0
-total_steps: 30000          # agent decisions (one high-level step each)
+total_steps: 20000          # agent decisions (one high-level step each)
 hidden: 256                 # width of the layer after the encoder
 channels: [16, 32, 32]      # conv widths (5x5/2, 3x3/2, 3x3/2)
 lr: 0.0003
@@ -13,12 +13,12 @@ updates_per_step: 1
 learning_starts: 500        # agent decisions before updates start
 eps_start: 0.3              # masked epsilon-greedy (Q is pretrained: little random play needed)
 eps_end: 0.02
-eps_decay: 15000            # decisions
+eps_decay: 10000            # decisions
 her_p: 0.5                  # share of relabelled transitions (hindsight, future strategy)
 her_goals: 4                # future positions kept per episode as relabelled goals
-demo_episodes: 600          # A* oracle episodes (a documented addition: DQfD, Hester et al. 2018)
+demo_episodes: 3000         # A* oracle episodes (a documented addition: DQfD, Hester et al. 2018)
 demo_fraction: 0.25         # share of each batch drawn from demonstrations
-pretrain_updates: 3000      # updates on demonstrations before acting
+pretrain_updates: 8000      # updates on demonstrations before acting
 margin: 0.8                 # DQfD large-margin loss: expert sector ahead by this much
 margin_weight: 1.0
 grad_clip: 10.0

@@ -3,7 +3,7 @@
 algo: cpo
 env: config/train/lowlevel_env.yaml
 seed: 0
-total_steps: 3000000        # env steps (control ticks x envs)
+total_steps: 2400000        # env steps (control ticks x envs)
 rollout_steps: 256          # ticks per env per iteration: 8192 steps a batch
 gamma: 0.99
 lam: 0.95

@@ -3,7 +3,7 @@
 algo: ppo
 env: config/train/lowlevel_env.yaml
 seed: 0
-total_steps: 3000000        # env steps (control ticks x envs)
+total_steps: 2400000        # env steps (control ticks x envs)
 rollout_steps: 128          # ticks per env per iteration: 4096 steps a batch
 gamma: 0.99
 lam: 0.95

@@ -9,6 +9,7 @@ process (``tests/test_eval_graph.py``).
 from __future__ import annotations
 
 import functools
+import math
 import queue
 import tempfile
 import time
@@ -34,7 +35,9 @@ from zenav.msg import (
     decode,
     encode,
 )
+from zenav.planning.highlevel import load_highlevel_config
 from zenav.planning.oracle import Oracle
+from zenav.sim.robot import load_robot
 from zenav.worlds.scenario import load_scenario
 
 #: Wall time for in-flight messages of a stopped episode to drain, and for a goal to arrive [s].
@@ -160,11 +163,12 @@ class GraphEvaluator:
         shortest = (
             sp.length if sp.reachable else float(np.hypot(goal[0] - start[0], goal[1] - start[1]))
         )
-        from zenav.sim.robot import load_robot
-
         vmax = load_robot("sim").v_max
         limit = max(cfg.min_time_s, cfg.time_limit_factor * shortest / vmax)
         poses: dict[int, tuple[float, float]] = {}
+        gaps: dict[int, float] = {}
+        rb = load_robot("sim")
+        ped_r = sc.pedestrians.radius
         collisions, interventions, state, t_sim = 0, 0, "navigating", 0.0
         deadline = time.monotonic() + wall_timeout_s
         while time.monotonic() < deadline:
@@ -177,6 +181,11 @@ class GraphEvaluator:
                 if tr.episode != rep.episode:
                     continue
                 poses[tr.seq] = (tr.x, tr.y)
+                if len(tr.pedestrians):
+                    p = tr.pedestrians
+                    gaps[tr.seq] = float(
+                        np.hypot(p[:, 0] - tr.x, p[:, 1] - tr.y).min() - rb.radius - ped_r
+                    )
                 collisions = tr.collisions
                 t_sim = tr.stamp
                 if t_sim > limit:
@@ -194,9 +203,15 @@ class GraphEvaluator:
         traj = np.array([poses[k] for k in sorted(poses) if k <= round(t_sim / rep.dt)]).reshape(
             -1, 2
         )
-        length = (
-            float(np.linalg.norm(np.diff(traj, axis=0), axis=1).sum()) if len(traj) > 1 else 0.0
+        steps = np.linalg.norm(np.diff(traj, axis=0), axis=1) if len(traj) > 1 else np.zeros(0)
+        length = float(steps.sum())
+        away = (
+            np.hypot(traj[1:, 0] - goal[0], traj[1:, 1] - goal[1])
+            > load_highlevel_config().goal_tolerance
         )
+        stuck = float(((steps / rep.dt < cfg.stuck_speed) & away).sum() * rep.dt)
+        last = round(t_sim / rep.dt)
+        min_gap = min((g for k, g in gaps.items() if k <= last), default=math.inf)
         ep = Episode(
             index=index,
             seed=seed,
@@ -210,6 +225,8 @@ class GraphEvaluator:
             start=(float(start[0]), float(start[1]), float(start[2])),
             goal=goal,
             reason="reached" if state == "reached" else "time limit",
+            min_ped_distance=min_gap,
+            stuck_time=stuck,
         )
         return ep, traj
 

@@ -15,7 +15,9 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Episode:
-    """One evaluated episode. Lengths [m], times [s]."""
+    """One evaluated episode. Lengths [m], times [s]. min_ped_distance: closest approach of the
+    robot's surface to a pedestrian's [m] (inf without pedestrians); stuck_time: sim time spent
+    nearly still (speed below the evaluation's stuck speed) away from the goal [s]."""
 
     index: int
     seed: int
@@ -30,6 +32,8 @@ class Episode:
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
     goal: tuple[float, float] = (0.0, 0.0)
     reason: str = ""
+    min_ped_distance: float = float("inf")
+    stuck_time: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -63,6 +67,8 @@ def summarize(episodes: list[Episode]) -> dict[str, float]:
         "episodes": n,
         "interventions": sum(e.interventions for e in episodes) / n,
         "subgoals": sum(e.subgoals for e in episodes) / n,
+        "min_ped_distance": min((e.min_ped_distance for e in episodes), default=float("inf")),
+        "stuck_time": sum(e.stuck_time for e in episodes) / n,
     }
 
 

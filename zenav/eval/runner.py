@@ -21,6 +21,7 @@ from zenav.perception.core import Perception, PerceptionConfig, load_perception_
 from zenav.planning.highlevel import (
     HighLevel,
     HighLevelConfig,
+    OraclePathPolicy,
     load_highlevel_config,
     make_subgoal_policy,
 )
@@ -43,17 +44,20 @@ PRESETS: dict[str, tuple[str, str]] = {
     "ppo": ("direct", "ppo"),
     "hrl": ("ddqn", "cpo"),
     "hrl-ppo": ("ddqn", "ppo"),
+    "oracle-cpo": ("oracle", "cpo"),
 }
 
 
 @dataclass(frozen=True)
 class EvalConfig:
     """time_limit_factor, min_time_s: an episode's time limit is max(min_time_s, factor x
-    shortest path / max speed) [s of sim time]. backend: "fast" or "pybullet"."""
+    shortest path / max speed) [s of sim time]. backend: "fast" or "pybullet". stuck_speed:
+    below this speed [m/s] away from the goal the robot counts as stuck."""
 
     backend: str = "fast"
     time_limit_factor: float = 4.0
     min_time_s: float = 60.0
+    stuck_speed: float = 0.05
 
 
 def load_eval_config(path: str = "config/eval.yaml") -> EvalConfig:
@@ -124,6 +128,9 @@ def run_episode(
     vmax = world.robot.v_max
     limit = max(cfg.min_time_s, cfg.time_limit_factor * shortest / vmax)
     hl = stack.highlevel
+    if isinstance(hl.policy, OraclePathPolicy):  # the map-based upper bound knows the path
+        grid = oracle.grid(world.scenario)
+        hl.policy.set_path(sp.path, grid.line_of_sight)
     hl.set_goal(float(goal[0]), float(goal[1]), index, time_limit_s=limit)
     stack.lowlevel.reset()
     if stack.safety is not None:
@@ -133,6 +140,7 @@ def run_episode(
     path = 0.0
     prev = world.pose[:2].copy()
     success, reason = False, "time limit"
+    min_ped, stuck = math.inf, 0.0
     while True:
         perc = stack.perception.process(
             world.scan(),
@@ -165,6 +173,12 @@ def run_episode(
         world.step(*cmd)
         path += float(np.hypot(*(world.pose[:2] - prev)))
         prev = world.pose[:2].copy()
+        crowd = world.truth().pedestrians
+        if len(crowd):
+            gap = np.hypot(crowd[:, 0] - world.pose[0], crowd[:, 1] - world.pose[1]).min()
+            min_ped = min(min_ped, float(gap) - rb.radius - world.peds.radius)
+        if abs(world.twist[0]) < cfg.stuck_speed and dec.distance > hl.cfg.goal_tolerance:
+            stuck += world.config.dt
     return Episode(
         index=index,
         seed=seed,
@@ -179,6 +193,8 @@ def run_episode(
         goal=(float(goal[0]), float(goal[1])),
         reason=reason,
         interventions=stack.safety.interventions if stack.safety is not None else 0,
+        min_ped_distance=min_ped,
+        stuck_time=stuck,
     )
 
 

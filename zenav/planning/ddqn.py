@@ -41,10 +41,17 @@ class HighLevelSpec:
     range_max: float
     goal_scale: float
     channels: list[int]
+    input: str = "lomap"
+    beams: int = 1080
 
     @classmethod
     def make(
-        cls, pcfg: PerceptionConfig, history: int, goal_scale: float, channels: list[int]
+        cls,
+        pcfg: PerceptionConfig,
+        history: int,
+        goal_scale: float,
+        channels: list[int],
+        input: str = "lomap",
     ) -> HighLevelSpec:
         return cls(
             int(history),
@@ -55,6 +62,8 @@ class HighLevelSpec:
             float(pcfg.range_max),
             float(goal_scale),
             list(channels),
+            input,
+            pcfg.beams,
         )
 
 
@@ -70,19 +79,30 @@ class QNet(nn.Module):
     def __init__(self, spec: HighLevelSpec, hidden: int) -> None:
         super().__init__()
         c1, c2, c3 = spec.channels
-        self.conv = nn.Sequential(
-            nn.Conv2d(2 * spec.history, c1, 5, stride=2, padding=2),
-            nn.ReLU(),
-            nn.Conv2d(c1, c2, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Conv2d(c2, c3, 3, stride=2, padding=1),
-            nn.ReLU(),
-            nn.Flatten(),
-        )
+        if spec.input == "lidar":  # the ablation: raw scans, 1D convolutions over the beams
+            self.conv = nn.Sequential(
+                nn.Conv1d(spec.history, c1, 7, stride=3, padding=3),
+                nn.ReLU(),
+                nn.Conv1d(c1, c2, 5, stride=3, padding=2),
+                nn.ReLU(),
+                nn.Conv1d(c2, c3, 3, stride=3, padding=1),
+                nn.ReLU(),
+                nn.Flatten(),
+            )
+            probe = torch.zeros(1, spec.history, spec.beams)
+        else:
+            self.conv = nn.Sequential(
+                nn.Conv2d(2 * spec.history, c1, 5, stride=2, padding=2),
+                nn.ReLU(),
+                nn.Conv2d(c1, c2, 3, stride=2, padding=1),
+                nn.ReLU(),
+                nn.Conv2d(c2, c3, 3, stride=2, padding=1),
+                nn.ReLU(),
+                nn.Flatten(),
+            )
+            probe = torch.zeros(1, 2 * spec.history, spec.lomap_size, spec.lomap_size)
         with torch.no_grad():
-            n = self.conv(torch.zeros(1, 2 * spec.history, spec.lomap_size, spec.lomap_size)).shape[
-                1
-            ]
+            n = self.conv(probe).shape[1]
         self.body = nn.Sequential(nn.Linear(n + 3, hidden), nn.ReLU())
         self.value = nn.Linear(hidden, 1)
         self.advantage = nn.Linear(hidden, spec.sectors)

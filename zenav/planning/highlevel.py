@@ -12,6 +12,7 @@ Times are message stamps (sim time), never the wall clock.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -19,6 +20,9 @@ import numpy as np
 
 from zenav.config import ROOT, load
 from zenav.perception.core import LoMapHistory, PerceptionConfig, lomap_clear_path, sector_polar
+from zenav.planning.oracle import densify
+
+Point = tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -28,7 +32,8 @@ class HighLevelConfig:
     without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. direct_range: the direct policy clips the goal to this
-    distance along its bearing [m] (the lidar range). model, hidden, channels, goal_scale:
+    distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
+    map-based reference policy [m]. model, hidden, channels, goal_scale:
     the ddqn policy's weights and what they were trained with (checked on load); threads:
     torch threads for inference."""
 
@@ -39,6 +44,7 @@ class HighLevelConfig:
     history: int = 4
     final_leg: bool = True
     direct_range: float = 6.0
+    oracle_step: float = 0.1
     model: str = "models/highlevel_ddqn.pt"
     hidden: int = 256
     channels: list[int] = field(default_factory=lambda: [16, 32, 32])
@@ -61,11 +67,13 @@ def load_highlevel_config(path: str = "config/highlevel.yaml") -> HighLevelConfi
 @dataclass(frozen=True)
 class HighLevelObs:
     """What a sub-goal policy sees: LOMap stack uint8[k, H, W] (newest first), sector mask
-    bool[225], goal polar (d [m], theta [rad]) in the robot frame."""
+    bool[225], goal polar (d [m], theta [rad]) in the robot frame, and the odom pose (used only
+    by the map-based reference policy of evaluation)."""
 
     lomaps: np.ndarray
     mask: np.ndarray
     goal_polar: tuple[float, float]
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class SubgoalPolicy(Protocol):
@@ -90,6 +98,40 @@ def goal_features(d: float, theta: float, goal_scale: float) -> np.ndarray:
     """The learned sub-goal policy's goal input: float32[3] (d / goal_scale clipped to 1,
     cos theta, sin theta)."""
     return np.array([min(d / goal_scale, 1.0), math.cos(theta), math.sin(theta)], np.float32)
+
+
+class OraclePathPolicy:
+    """The map-based upper bound of evaluation (it knows the map; deployment never has it):
+    the farthest point of the shortest path within ``max_range`` that the robot can drive to
+    in a straight line. ``set_path`` gives it the episode's path (odom frame)."""
+
+    def __init__(
+        self, max_range: float, line_of_sight: Callable[[Point, Point], bool], step: float
+    ) -> None:
+        self.max_range = max_range
+        self.step = step
+        self.los = line_of_sight
+        self.path = np.zeros((0, 2))
+
+    def set_path(self, path: np.ndarray, line_of_sight: Callable[[Point, Point], bool]) -> None:
+        self.path = np.asarray(path, np.float64).reshape(-1, 2)
+        self.los = line_of_sight
+
+    def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+        x, y, _ = obs.pose
+        if len(self.path) == 0:
+            return min(obs.goal_polar[0], self.max_range), obs.goal_polar[1], -1
+        dense = densify(self.path, self.step)
+        d = np.hypot(dense[:, 0] - x, dense[:, 1] - y)
+        k0 = int(np.argmin(d))  # where on the path the robot is
+        best = dense[min(k0 + 1, len(dense) - 1)]
+        for k in range(k0, len(dense)):
+            if d[k] > self.max_range:
+                break
+            if self.los((x, y), (float(dense[k, 0]), float(dense[k, 1]))):
+                best = dense[k]
+        dist, th = to_polar(obs.pose, float(best[0]), float(best[1]))
+        return dist, th, -1
 
 
 @dataclass(frozen=True)
@@ -171,7 +213,7 @@ class HighLevel:
             self.subgoal, self.sector, self.final = self.goal, -1, True
             reason = "final"
         else:
-            d, th, sector = self.policy.choose(HighLevelObs(stack, mask, (gd, gth)))
+            d, th, sector = self.policy.choose(HighLevelObs(stack, mask, (gd, gth), pose))
             a = pose[2] + th
             self.subgoal = (pose[0] + d * math.cos(a), pose[1] + d * math.sin(a))
             self.sector = sector
@@ -237,6 +279,8 @@ def make_subgoal_policy(
     """The sub-goal policy named in the config."""
     if cfg.policy == "direct":
         return DirectPolicy(cfg.direct_range)
+    if cfg.policy == "oracle":
+        return OraclePathPolicy(cfg.direct_range, lambda a, b: True, cfg.oracle_step)
     if cfg.policy == "ddqn":
         from zenav.config import project_path
         from zenav.perception.core import load_perception_config
@@ -245,4 +289,4 @@ def make_subgoal_policy(
         pcfg = pcfg or load_perception_config()
         spec = HighLevelSpec.make(pcfg, cfg.history, cfg.goal_scale, cfg.channels)
         return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads)
-    raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn)")
+    raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, oracle)")

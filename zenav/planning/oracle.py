@@ -229,7 +229,7 @@ def _pull_once(grid: Grid, path: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _densify(path: np.ndarray, step: float) -> np.ndarray:
+def densify(path: np.ndarray, step: float) -> np.ndarray:
     pts = [path[0]]
     for a, b in zip(path[:-1], path[1:], strict=True):
         n = max(1, int(np.linalg.norm(b - a) / step))
@@ -242,8 +242,8 @@ def pull_taut(grid: Grid, path: np.ndarray, rounds: int = 6) -> np.ndarray:
     rounds of densify-and-pull (each round can only shorten it) until it stops improving."""
     best = _pull_once(grid, path)
     for _ in range(rounds):
-        cand = _pull_once(grid, _densify(best, grid.cfg.resolution))
-        cand_rev = _pull_once(grid, _densify(best, grid.cfg.resolution)[::-1])[::-1]
+        cand = _pull_once(grid, densify(best, grid.cfg.resolution))
+        cand_rev = _pull_once(grid, densify(best, grid.cfg.resolution)[::-1])[::-1]
         cand = min((cand, cand_rev), key=path_length)
         if path_length(cand) >= path_length(best) - 1e-6:
             break
@@ -255,7 +255,7 @@ def _slide(grid: Grid, path: np.ndarray, sweeps: int = 60) -> np.ndarray:
     """Elastic tightening: move each interior vertex toward its neighbours' midpoint while both
     of its segments stay in line of sight (a taut string settles onto the obstacles' corners);
     then pull again. Only ever shortens the path."""
-    p = _densify(path, 4 * grid.cfg.resolution)
+    p = densify(path, 4 * grid.cfg.resolution)
     if len(p) < 3:
         return path
     for _ in range(sweeps):

@@ -13,6 +13,7 @@ from zenav.config import ROOT, load, project_path
 from zenav.perception.core import PerceptionConfig, padded_obstacles
 from zenav.policy.dwa import DWA, DWAConfig
 from zenav.policy.features import FeatureHistory, FeatureSpec, frame_features, to_command
+from zenav.policy.recovery import Recovery, RecoveryConfig
 from zenav.sim.robot import RobotProfile, load_robot
 
 
@@ -21,7 +22,8 @@ class LowLevelConfig:
     """policy: motion policy ("dwa", "cpo" or "ppo"). robot: profile whose limits bound the
     commands. dwa: DWA parameters. models: model file of each learned policy. hidden,
     history, v_min: what the learned policies were trained with (checked against the model's
-    metadata on load). threads: torch threads for inference."""
+    metadata on load). threads: torch threads for inference. recovery: what the learned
+    policies do when pinned against an obstacle (zenav/policy/recovery.py)."""
 
     policy: str = "dwa"
     robot: str = "sim"
@@ -33,6 +35,7 @@ class LowLevelConfig:
     history: int = 4
     v_min: float = 0.0
     threads: int = 1
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
 
 
 def load_lowlevel_config(path: str = "config/lowlevel.yaml") -> LowLevelConfig:
@@ -86,10 +89,13 @@ class LearnedPolicy:
         self.path = project_path(cfg.models[cfg.policy])
         self.actor = load_actor(self.path, self.spec, cfg.hidden, algo=cfg.policy)
         self.history = FeatureHistory(1, self.spec)
+        k = pcfg.pool
+        self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
         self._fresh = True
 
     def reset(self) -> None:
         self._fresh = True
+        self.recovery.reset()
 
     def features(self, obs: LowLevelObs) -> np.ndarray:
         """float32[1, frame_dim]: this tick's frame, as the training env builds it."""
@@ -118,7 +124,7 @@ class LearnedPolicy:
         with self._torch.no_grad():
             a = self.actor(self._torch.from_numpy(self.history.obs())).numpy()
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
-        return float(v), float(w)
+        return self.recovery.filter((float(v), float(w)), obs.v, obs.pooled)
 
 
 MOTION_POLICIES = ("dwa", "cpo", "ppo")

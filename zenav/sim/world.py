@@ -169,6 +169,18 @@ def _free_point(
     raise RuntimeError("no free point for a pedestrian")
 
 
+def _shifted_crossing(
+    c: np.ndarray, n: np.ndarray, h: float, bounds: np.ndarray, need: float, geo: Geometry
+) -> tuple[np.ndarray, np.ndarray]:
+    for shift in sorted(np.arange(-h + 0.25, h - 0.24, 0.25), key=abs):
+        a, b = c + n * (h + shift), c - n * (h - shift)
+        pts = np.array([a, b])
+        inside = np.all((pts >= bounds[:2] + need) & (pts <= bounds[2:] - need))
+        if inside and np.all(geo.clearance(pts) >= need):
+            return a, b
+    raise RuntimeError("no crossing route fits the scenario")
+
+
 def init_pedestrians(
     sc: Scenario,
     geo: Geometry,
@@ -211,7 +223,12 @@ def init_pedestrians(
                 if inside and np.all(geo.clearance(pts) >= need):
                     break
             else:
-                raise RuntimeError("no crossing route fits the scenario")
+                # The start-goal line runs along the boundary: no centred crossing fits.
+                # Slide a shortest crossing along its own direction until it fits; it still
+                # crosses the line while the shift is below its half length.
+                a, b = _shifted_crossing(
+                    start[:2] + 0.5 * d, n, params.cross_half_length[0], bounds, need, geo
+                )
             u = rng.uniform()
             starts.append(a + u * (b - a))
             routes_l.append(np.array([b, a]))

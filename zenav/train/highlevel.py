@@ -108,6 +108,7 @@ class Episode:
     """One episode's states 0..T (T decisions) and what HER needs to relabel it."""
 
     lomaps: np.ndarray  # uint8[T+1, H, W]
+    scans: np.ndarray  # float32[T+1, beams] (raw-lidar ablation only, else empty)
     masks: np.ndarray  # bool[T+1, S]
     poses: np.ndarray  # float64[T+1, 3]
     actions: np.ndarray  # int64[T]
@@ -124,11 +125,11 @@ class Episode:
     def length(self) -> int:
         return len(self.actions)
 
-    def stack(self, t: int, history: int) -> np.ndarray:
-        """uint8[history, H, W]: LOMaps of states t, t-1, ... (the oldest repeats at the start),
-        as :class:`~zenav.perception.core.LoMapHistory` stacks them."""
+    def stack(self, t: int, history: int, lidar: bool = False) -> np.ndarray:
+        """[history, ...]: LOMaps (or scans) of states t, t-1, ... (the oldest repeats at the
+        start), as :class:`~zenav.perception.core.LoMapHistory` stacks them."""
         idx = [max(0, t - i) for i in range(history)]
-        return self.lomaps[idx]
+        return (self.scans if lidar else self.lomaps)[idx]
 
 
 class Recorder:
@@ -139,6 +140,7 @@ class Recorder:
         self.demo = demo
         assert env.world is not None
         self.lomaps = [obs["lomaps"][0].copy()]
+        self.scans = [obs["scans"][0].copy()] if "scans" in obs else []
         self.masks = [obs["mask"].astype(bool)]
         self.poses = [env.world.pose.copy()]
         self.actions: list[int] = []
@@ -154,6 +156,8 @@ class Recorder:
         self.dones.append(done)
         self.bad.append(bool(info["bad"]))
         self.lomaps.append(obs["lomaps"][0].copy())
+        if "scans" in obs:
+            self.scans.append(obs["scans"][0].copy())
         self.masks.append(obs["mask"].astype(bool))
         self.poses.append(info["pose"].copy())
 
@@ -161,6 +165,7 @@ class Recorder:
         env = self.env
         ep = Episode(
             lomaps=np.array(self.lomaps),
+            scans=np.array(self.scans, np.float32),
             masks=np.array(self.masks),
             poses=np.array(self.poses),
             actions=np.array(self.actions, np.int64),
@@ -230,6 +235,11 @@ def make_batch(
 ) -> TorchBatch:
     """Transitions (relabelled with probability ``her_p``) as tensors."""
     h, scale = env_cfg.history, env_cfg.goal_scale
+    lidar = env_cfg.input == "lidar"
+
+    def encode(stacks: np.ndarray) -> np.ndarray:
+        return stacks.astype(np.float32) if lidar else encode_lomaps(stacks)
+
     maps: list[np.ndarray] = []
     nmaps: list[np.ndarray] = []
     goals: list[np.ndarray] = []
@@ -257,8 +267,8 @@ def make_batch(
             dx, dy = goal[0] - pose[0], goal[1] - pose[1]
             th = math.atan2(dy, dx) - pose[2]
             store.append(goal_features(math.hypot(dx, dy), th, scale))
-        maps.append(ep.stack(t, h))
-        nmaps.append(ep.stack(t + 1, h))
+        maps.append(ep.stack(t, h, lidar))
+        nmaps.append(ep.stack(t + 1, h, lidar))
         acts.append(int(ep.actions[t]))
         rews.append(r)
         dones.append(done)
@@ -266,12 +276,12 @@ def make_batch(
         nmasks.append(ep.masks[t + 1])
         expert.append(ep.demo and own)
     return TorchBatch(
-        maps=torch.from_numpy(encode_lomaps(np.array(maps))),
+        maps=torch.from_numpy(encode(np.array(maps))),
         goal=torch.from_numpy(np.array(goals)),
         action=torch.tensor(acts),
         reward=torch.tensor(rews, dtype=torch.float32),
         done=torch.tensor(dones, dtype=torch.float32),
-        next_maps=torch.from_numpy(encode_lomaps(np.array(nmaps))),
+        next_maps=torch.from_numpy(encode(np.array(nmaps))),
         next_goal=torch.from_numpy(np.array(ngoals)),
         next_mask=torch.from_numpy(np.array(nmasks)),
         mask=torch.from_numpy(np.array(masks)),
@@ -325,7 +335,10 @@ class Learner:
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> int:
-        maps = torch.from_numpy(encode_lomaps(obs["lomaps"])[None])
+        lidar = self.env_cfg.input == "lidar"
+        maps = torch.from_numpy(
+            (obs["scans"] if lidar else encode_lomaps(obs["lomaps"]))[None].astype(np.float32)
+        )
         g = torch.from_numpy(obs["goal"][None])
         q = self.q(maps, g)
         return int(masked(q, torch.from_numpy(obs["mask"].astype(bool))[None]).argmax(1)[0])
@@ -420,7 +433,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.env = HighLevelEnv(env_cfg)
         self.spec = HighLevelSpec.make(
-            self.env.pcfg, env_cfg.history, env_cfg.goal_scale, cfg.channels
+            self.env.pcfg, env_cfg.history, env_cfg.goal_scale, cfg.channels, env_cfg.input
         )
         self.learner = Learner(cfg, env_cfg, self.spec)
         self.rng = np.random.default_rng(cfg.seed)

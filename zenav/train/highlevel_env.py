@@ -38,6 +38,7 @@ from zenav.perception.core import (
     LoMapHistory,
     Perception,
     PerceptionOutput,
+    finite_ranges,
     load_perception_config,
     lomap_clear_path,
     sector_polar,
@@ -111,7 +112,8 @@ class MapData:
 class HighLevelEnv(gym.Env):
     """The sub-goal selection env (Gymnasium API). Observation: a dict of ``lomaps``
     uint8[history, H, W], ``goal`` float32[3] (d / goal_scale clipped to 1, cos, sin) and
-    ``mask`` int8[225]; ``info["action_mask"]`` repeats the mask. Action: a sector index."""
+    ``mask`` int8[225] (plus ``scans`` float32[history, beams], ranges / range_max, for the
+    raw-lidar ablation); ``info["action_mask"]`` repeats the mask. Action: a sector index."""
 
     metadata = {"render_modes": []}  # noqa: RUF012 (gymnasium API)
 
@@ -139,8 +141,15 @@ class HighLevelEnv(gym.Env):
                 "lomaps": gym.spaces.Box(0, 2, (cfg.history, H, H), np.uint8),
                 "goal": gym.spaces.Box(-1.0, 1.0, (3,), np.float32),
                 "mask": gym.spaces.MultiBinary(n),
+                **(
+                    {"scans": gym.spaces.Box(0.0, 1.0, (cfg.history, self.pcfg.beams), np.float32)}
+                    if cfg.input == "lidar"
+                    else {}
+                ),
             }
         )
+        self.scan_history = LoMapHistory(cfg.history)
+        self.scans = np.zeros((cfg.history, self.pcfg.beams), np.float32)
         self._low: Any = None
         self.map_index = 0
         self.goal = np.zeros(2)
@@ -195,11 +204,21 @@ class HighLevelEnv(gym.Env):
 
     def _obs(self) -> dict[str, np.ndarray]:
         assert self.world is not None and self.out is not None
-        return {
+        obs = {
             "lomaps": self.lomaps.copy(),
             "goal": self.goal_features(self.world.pose, self.goal),
             "mask": self.out.mask.astype(np.int8),
         }
+        if self.cfg.input == "lidar":
+            obs["scans"] = self.scans.copy()
+        return obs
+
+    def _push(self) -> None:
+        assert self.out is not None
+        self.lomaps = self.history.push(self.out.lomap)
+        if self.cfg.input == "lidar":
+            scaled = finite_ranges(self.out.ranges, self.pcfg) / self.pcfg.range_max
+            self.scans = self.scan_history.push(scaled.astype(np.float32))
 
     # -- gymnasium API --
 
@@ -236,7 +255,8 @@ class HighLevelEnv(gym.Env):
         self.field = field  # the oracle needs it whatever the reward
         self.count = 0
         self.history.reset()
-        self.lomaps = self.history.push(self.out.lomap)
+        self.scan_history.reset()
+        self._push()
         return self._obs(), {"action_mask": self.out.mask.copy()}
 
     def subgoal_point(self, action: int, pose: np.ndarray) -> np.ndarray:
@@ -301,7 +321,7 @@ class HighLevelEnv(gym.Env):
         )
         self.count += 1
         self.out = self._perceive()
-        self.lomaps = self.history.push(self.out.lomap)
+        self._push()
         d1 = self.distance(self.field, w.pose, self.goal)
         bad = near or blocked or not allowed
         done = self.reached(w.pose, self.goal, self.out.lomap)

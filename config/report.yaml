@@ -1,0 +1,16 @@
+# zenav report (zenav/eval/report.py: ReportConfig): the paper's simulation tables on our scenes.
+episodes: 100                 # per cell (the paper's count)
+static_scenarios: [office1, office2, home1, home2]
+static_policies: [ppo, cpo, hrl, dwa, oracle-cpo]   # zenav eval --policy presets
+static_seed: 1000             # episode i uses seed static_seed + i
+dynamic_scenario: site30
+dynamic_peds: [0, 5, 10, 15]
+dynamic_policies: [cpo, ppo, dwa]
+dynamic_seed: 2000
+restaurant_scenario: restaurant
+restaurant_speeds: [0.5, 0.8, 1.2]   # [m/s] pedestrians' desired speed
+restaurant_policy: hrl        # with and without the safety filter
+restaurant_seed: 3000
+records: runs/report          # per-cell JSON lines: an interrupted report resumes
+figures: docs/figures
+results: docs/results.md      # the region between <!-- report --> markers is rewritten

@@ -1,0 +1,349 @@
+"""``zenav report``: the paper's simulation tables and path figures, regenerated on our scenes.
+
+The matrix (config/report.yaml): static scenes x {PPO, CPO, HRL, DWA, the map-based upper
+bound}; the test site x pedestrian counts x the low-level policies; the restaurant x pedestrian
+speeds x HRL with and without the safety filter. Each cell is one :func:`evaluate` run with its
+own JSON-lines records under ``records`` (an interrupted report resumes where it stopped).
+Cells run in ``workers`` parallel processes (spawned: Zenoh and numba must not be forked) or as
+Ray tasks (``ray``: an address, or "local"). The tables, with the paper's numbers beside ours,
+the command, machine and date, replace the region between ``<!-- report -->`` markers of
+docs/results.md; path figures go to ``figures``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import datetime as dt
+import multiprocessing as mp
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zenav.config import ROOT, load, project_path
+from zenav.errors import ZenavError
+from zenav.eval.runner import PRESETS, EvalSpec, Trace, evaluate
+
+PAPER_STATIC = {
+    ("office2", "hrl"): "100 / 83 / 3.37 / 91.77 / 73.19",
+    ("office2", "cpo"): "98 / 42 / 15.34 / – / –",
+    ("home2", "hrl"): "97 / 92 / 0.43 / 91.16 / 84.95",
+    ("home2", "cpo"): "0 / – / – / – / –",
+    ("home2", "ppo"): "0 / – / – / – / –",
+}
+PAPER_DYNAMIC = {0: "100 / 100 / 0", 5: "100 / 100 / 0", 10: "100 / 98 / 2", 15: "100 / 96 / 7"}
+PAPER_RESTAURANT = {0.5: "100 / 100 / 0", 0.8: "97 / 90 / 0.15", 1.2: "95 / 78 / 0.75"}
+
+
+@dataclass(frozen=True)
+class ReportConfig:
+    """episodes: per cell. static_*: scenes, presets, seed. dynamic_*: the test site, its
+    pedestrian counts, presets, seed. restaurant_*: pedestrian speeds, preset, seed (with and
+    without the safety filter). records: per-cell JSON lines. figures: path pictures. results:
+    the markdown file whose report region is rewritten."""
+
+    episodes: int = 100
+    static_scenarios: list[str] = field(
+        default_factory=lambda: ["office1", "office2", "home1", "home2"]
+    )
+    static_policies: list[str] = field(
+        default_factory=lambda: ["ppo", "cpo", "hrl", "dwa", "oracle-cpo"]
+    )
+    static_seed: int = 1000
+    dynamic_scenario: str = "site30"
+    dynamic_peds: list[int] = field(default_factory=lambda: [0, 5, 10, 15])
+    dynamic_policies: list[str] = field(default_factory=lambda: ["cpo", "ppo", "dwa"])
+    dynamic_seed: int = 2000
+    restaurant_scenario: str = "restaurant"
+    restaurant_speeds: list[float] = field(default_factory=lambda: [0.5, 0.8, 1.2])
+    restaurant_policy: str = "hrl"
+    restaurant_seed: int = 3000
+    records: str = "runs/report"
+    figures: str = "docs/figures"
+    results: str = "docs/results.md"
+
+
+def load_report_config(path: str = "config/report.yaml") -> ReportConfig:
+    return load(ReportConfig, ROOT / path)
+
+
+@dataclass(frozen=True)
+class Cell:
+    section: str
+    label: str
+    policy: str
+    spec: EvalSpec
+
+
+def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list[Cell]:
+    """Every run of the report (``scenario``: a user's scene, run like the static ones)."""
+    out: list[Cell] = []
+
+    def spec(policy: str, sc: str, seed: int, **kw: Any) -> EvalSpec:
+        hl, ll = PRESETS[policy]
+        return EvalSpec(sc, hl, ll, episodes, seed, **kw)
+
+    statics = [scenario] if scenario else cfg.static_scenarios
+    for sc in statics:
+        for p in cfg.static_policies:
+            out.append(Cell("static", f"{Path(sc).stem} {p}", p, spec(p, sc, cfg.static_seed)))
+    if scenario:
+        return out
+    for n in cfg.dynamic_peds:
+        for p in cfg.dynamic_policies:
+            out.append(
+                Cell(
+                    "dynamic",
+                    f"{cfg.dynamic_scenario} peds={n} {p}",
+                    p,
+                    spec(p, cfg.dynamic_scenario, cfg.dynamic_seed, peds=n),
+                )
+            )
+    for v in cfg.restaurant_speeds:
+        for safety in (False, True):
+            p = cfg.restaurant_policy
+            out.append(
+                Cell(
+                    "restaurant",
+                    f"{cfg.restaurant_scenario} v={v} {p}{' +safety' if safety else ''}",
+                    p,
+                    spec(
+                        p, cfg.restaurant_scenario, cfg.restaurant_seed, ped_speed=v, safety=safety
+                    ),
+                )
+            )
+    return out
+
+
+def records_path(cfg: ReportConfig, cell: Cell) -> Path:
+    name = cell.label.replace(" ", "_").replace("=", "").replace("+", "")
+    return project_path(cfg.records) / f"{name}.jsonl"
+
+
+def run_cell(spec: EvalSpec, records: str) -> dict[str, Any]:
+    """One cell (in a worker process or a Ray task)."""
+    summary, _ = evaluate(spec, Path(records), progress=False)
+    return summary
+
+
+def run_cells(
+    cfg: ReportConfig, todo: list[Cell], workers: int, ray_address: str | None, progress: bool
+) -> dict[str, dict[str, Any]]:
+    from tqdm import tqdm
+
+    results: dict[str, dict[str, Any]] = {}
+    bar = tqdm(total=len(todo), desc="report", unit="cell", disable=not progress)
+    if ray_address is not None:
+        try:
+            import ray
+        except ImportError as e:
+            raise ZenavError("--ray needs Ray: pip install 'zenav[scale]'") from e
+
+        local = ray_address == "local"
+        started = not ray.is_initialized()
+        if started:
+            ray.init(
+                address=None if local else ray_address,
+                num_cpus=max(workers, 1) if local else None,
+                include_dashboard=False,
+                log_to_driver=False,
+            )
+        try:
+            task = ray.remote(run_cell)
+            refs = {c.label: task.remote(c.spec, str(records_path(cfg, c))) for c in todo}
+            for label, ref in refs.items():
+                results[label] = ray.get(ref)
+                bar.update(1)
+        finally:
+            if started:
+                ray.shutdown()
+    elif workers <= 1:
+        for c in todo:
+            results[c.label] = run_cell(c.spec, str(records_path(cfg, c)))
+            bar.update(1)
+            bar.set_postfix_str(c.label)
+    else:
+        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            futs = {pool.submit(run_cell, c.spec, str(records_path(cfg, c))): c for c in todo}
+            for f in cf.as_completed(futs):
+                results[futs[f].label] = f.result()
+                bar.update(1)
+                bar.set_postfix_str(futs[f].label)
+    bar.close()
+    return results
+
+
+def _row(label: str, m: dict[str, Any], paper: str = "") -> str:
+    mpd = m.get("min_ped_distance", float("inf"))
+    mpd_s = "–" if mpd is None or not np.isfinite(mpd) else f"{mpd:.2f}"
+    return (
+        f"| {label} | {m['SR']:.0f} | {m['SRN']:.0f} | {m['CT']:.2f} | {m['SPL']:.2f} | "
+        f"{m['SNT']:.2f} | {m.get('interventions', 0):.1f} | {mpd_s} | "
+        f"{m.get('stuck_time', 0):.1f} | {paper or '–'} |"
+    )
+
+
+HEADER = (
+    "| run | SR | SRN | CT | SPL | SNT | interventions / ep | min. distance to pedestrians [m] "
+    "| time stuck / ep [s] | paper (SR / SRN / CT / SPL / SNT) |\n"
+    "|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]], cmd: str) -> str:
+    from zenav.bench import machine
+
+    info = machine()
+    out = [
+        f"Generated by `{cmd}` on {info['cpu']}, {info['cores']} cores; {dt.date.today()}; "
+        f"commit {info['commit']}. In one process, fast backend; episode i of a cell uses seed "
+        f"(section seed) + i. Extra columns beyond the paper: safety interventions per episode, "
+        f"the closest the robot's surface came to a pedestrian's over the cell, and time spent "
+        f"nearly still away from the goal.",
+        "",
+    ]
+    titles = {
+        "static": f"### Static scenes (`--seed {cfg.static_seed}`)",
+        "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone "
+        f"(`--seed {cfg.dynamic_seed}`)",
+        "restaurant": f"### {cfg.restaurant_scenario}: 23 pedestrians, HRL with and without the "
+        f"safety filter (`--seed {cfg.restaurant_seed}`)",
+    }
+    for section in ("static", "dynamic", "restaurant"):
+        rows = [c for c in todo if c.section == section]
+        if not rows:
+            continue
+        out += [titles[section], "", HEADER]
+        for c in rows:
+            sc = Path(c.spec.scenario).stem
+            paper = ""
+            if section == "static":
+                paper = PAPER_STATIC.get((sc, c.policy), "")
+            elif section == "dynamic" and c.policy == "cpo":
+                paper = PAPER_DYNAMIC.get(c.spec.peds or 0, "")
+            elif section == "restaurant" and not c.spec.safety:
+                paper = PAPER_RESTAURANT.get(c.spec.ped_speed or 0.0, "")
+            out.append(_row(c.label, res[c.label], paper))
+        out.append("")
+    return "\n".join(out)
+
+
+def write_region(path: Path, body: str) -> None:
+    text = path.read_text() if path.exists() else "# Results\n"
+    start, end = "<!-- report -->", "<!-- /report -->"
+    block = f"{start}\n{body}\n{end}"
+    if start in text and end in text:
+        text = text[: text.index(start)] + block + text[text.index(end) + len(end) :]
+    else:
+        text = text.rstrip() + "\n\n## The paper's tables, regenerated\n\n" + block + "\n"
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+# -- figures ------------------------------------------------------------------------------
+
+
+COLORS = {
+    "hrl": "#d62728",
+    "cpo": "#1f77b4",
+    "ppo": "#2ca02c",
+    "dwa": "#9467bd",
+    "oracle-cpo": "#7f7f7f",
+    "hrl-ppo": "#ff7f0e",
+}
+
+
+def path_figure(
+    scenario: str, policies: list[str], seed: int, out: Path, peds: int | None = None
+) -> Path:
+    """All policies' paths of one seeded episode on one map (the paper's path figures);
+    pedestrians' tracks coloured by time when there are any."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from zenav.eval.runner import load_eval_config, make_stack, run_episode
+    from zenav.planning.oracle import Oracle, load_oracle_config
+    from zenav.sim.world import make_world
+    from zenav.worlds.draw import draw_scenario
+    from zenav.worlds.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    ax = draw_scenario(sc, tasks=False, routes=False)
+    oracle = Oracle(load_oracle_config())
+    cfg = load_eval_config()
+    ped_trace: np.ndarray | None = None
+    for p in policies:
+        hl, ll = PRESETS[p]
+        world = make_world("fast", sc)
+        tr = Trace()
+        ep = run_episode(world, make_stack(hl, ll), oracle, cfg, 0, seed, peds=peds, trace=tr)
+        xy = np.array(tr.poses)[:, :2]
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            color=COLORS.get(p, "k"),
+            lw=2,
+            label=f"{p}: {'reached' if ep.success else ep.reason}, {ep.collisions} coll.",
+        )
+        if ped_trace is None and tr.pedestrians and len(tr.pedestrians[0]):
+            ped_trace = np.array(tr.pedestrians)
+        ax.plot(*ep.start[:2], "ko", ms=7)
+        ax.plot(*ep.goal, "k*", ms=14)
+    if ped_trace is not None:
+        T = len(ped_trace)
+        for k in range(ped_trace.shape[1]):
+            ax.scatter(
+                ped_trace[:, k, 0],
+                ped_trace[:, k, 1],
+                c=np.arange(T) * 0.1,
+                cmap="viridis",
+                s=2,
+                alpha=0.5,
+            )
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(
+        f"{scenario}, seed {seed}"
+        + (f", {peds} pedestrians (tracks coloured by time)" if peds else "")
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ax.figure.savefig(out, dpi=100, bbox_inches="tight")
+    plt.close(ax.figure)
+    return out
+
+
+def report(
+    cfg: ReportConfig,
+    episodes: int | None = None,
+    workers: int = 1,
+    scenario: str | None = None,
+    ray_address: str | None = None,
+    figures: bool = True,
+    progress: bool = True,
+    write: bool = True,
+    cmd: str = "zenav report",
+) -> dict[str, dict[str, Any]]:
+    n = episodes or cfg.episodes
+    todo = cells(cfg, n, scenario)
+    res = run_cells(cfg, todo, workers, ray_address, progress)
+    if write:
+        write_region(project_path(cfg.results), markdown(cfg, todo, res, cmd))
+    if figures:
+        fig_dir = project_path(cfg.figures)
+        scenes = [scenario] if scenario else cfg.static_scenarios
+        for sc in scenes:
+            path_figure(
+                sc, cfg.static_policies, cfg.static_seed, fig_dir / f"paths_{Path(sc).stem}.png"
+            )
+        if not scenario:
+            path_figure(
+                cfg.dynamic_scenario,
+                cfg.dynamic_policies,
+                cfg.dynamic_seed,
+                fig_dir / f"paths_{cfg.dynamic_scenario}.png",
+                peds=max(cfg.dynamic_peds),
+            )
+    return res
