@@ -1,5 +1,5 @@
 # Low-level controller (zenav/policy/lowlevel.py: LowLevelConfig).
-policy: dwa             # dwa (classical baseline) | cpo (the paper's) | ppo (its baseline)
+policy: cpo             # cpo (the paper's, default) | ppo (its baseline) | dwa (classical)
 robot: sim              # limits from config/robots/sim.yaml
 models:                 # the learned policies' weights (zenav train lowlevel writes them)
   cpo: models/lowlevel_cpo.pt

@@ -331,7 +331,11 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     goal = (x0 + cfg.goal_ahead * math.cos(yaw0), y0 + cfg.goal_ahead * math.sin(yaw0))
 
     # in-process baseline: the same cores, one call after the other
-    stack = make_stack("direct", "dwa", safety=True)
+    from zenav.planning.highlevel import load_highlevel_config
+    from zenav.policy.lowlevel import load_lowlevel_config
+
+    # the policies the graph's services run by default (config/highlevel.yaml, lowlevel.yaml)
+    stack = make_stack(load_highlevel_config().policy, load_lowlevel_config().policy, safety=True)
     stack.highlevel.set_goal(*goal, 1)
     angles = stack.pcfg.angles()
     inproc = []

@@ -141,17 +141,13 @@ def _cmd_eval(a: argparse.Namespace) -> int:
 def _cmd_train(a: argparse.Namespace) -> int:
     import dataclasses
 
-    over: dict[str, object] = {}
+    over: dict[str, object] = {
+        k: v for k, v in (("total_steps", a.steps), ("model", a.out), ("run_dir", a.run_dir)) if v
+    }
     if a.level == "highlevel":
         from zenav.train import highlevel
 
         hcfg = highlevel.load_dqn_config(a.config or "config/train/highlevel.yaml")
-        if a.steps:
-            over["total_steps"] = a.steps
-        if a.out:
-            over["model"] = a.out
-        if a.run_dir:
-            over["run_dir"] = a.run_dir
         hcfg = dataclasses.replace(hcfg, **over)  # type: ignore[arg-type]
         path = highlevel.train(hcfg, resume=a.resume, progress=not a.quiet)
         meta = json.loads(path.with_suffix(".json").read_text())
@@ -167,12 +163,6 @@ def _cmd_train(a: argparse.Namespace) -> int:
     if cfg.algo != a.algo:
         print(f"zenav train: {a.config} is a {cfg.algo} config, not {a.algo}", file=sys.stderr)
         return 2
-    if a.steps:
-        over["total_steps"] = a.steps
-    if a.out:
-        over["model"] = a.out
-    if a.run_dir:
-        over["run_dir"] = a.run_dir
     cfg = dataclasses.replace(cfg, **over)  # type: ignore[arg-type]
     path = train(cfg, resume=a.resume, progress=not a.quiet)
     meta = json.loads(path.with_suffix(".json").read_text())

@@ -28,10 +28,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import datetime
 import json
 import math
-import platform
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,13 +38,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from zenav.config import config_hash, load, project_path, to_dict
-from zenav.errors import ConfigError
+from zenav.config import load, project_path, to_dict
 from zenav.planning.ddqn import HighLevelSpec, QNet, encode_lomaps, masked
 from zenav.planning.highlevel import goal_features
 from zenav.policy.nets import save_model
+from zenav.train.common import load_checkpoint, log_columns, resume_hash, save_checkpoint, stamp
 from zenav.train.highlevel_env import HighLevelEnv, HighLevelEnvConfig, load_hl_env_config
-from zenav.train.lowlevel import git_commit
 
 
 @dataclass(frozen=True)
@@ -446,11 +443,8 @@ class Trainer:
         self.run_dir = project_path(cfg.run_dir)
         self.pretrained = False
 
-    RESUMABLE = ("total_steps", "run_dir", "model", "checkpoint_every", "threads")
-
     def config_hash(self) -> str:
-        tr = {k: v for k, v in to_dict(self.cfg).items() if k not in self.RESUMABLE}
-        return config_hash({"train": tr, "env": to_dict(self.env_cfg)})
+        return resume_hash(self.cfg, self.env_cfg)
 
     def eps(self) -> float:
         c = self.cfg
@@ -504,32 +498,24 @@ class Trainer:
         }
 
     def save_checkpoint(self) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        st = {
-            "q": self.learner.q.state_dict(),
-            "target": self.learner.target.state_dict(),
-            "opt": self.learner.opt.state_dict(),
-            "updates": self.learner.updates,
-            "steps": self.steps,
-            "episodes": self.episodes,
-            "wall": self.wall,
-            "best": self.best,
-            "pretrained": self.pretrained,
-            "config_hash": self.config_hash(),
-        }
-        tmp = self.run_dir / "checkpoint.pt.tmp"
-        torch.save(st, tmp)
-        tmp.replace(self.run_dir / "checkpoint.pt")
+        save_checkpoint(
+            {
+                "q": self.learner.q.state_dict(),
+                "target": self.learner.target.state_dict(),
+                "opt": self.learner.opt.state_dict(),
+                "updates": self.learner.updates,
+                "steps": self.steps,
+                "episodes": self.episodes,
+                "wall": self.wall,
+                "best": self.best,
+                "pretrained": self.pretrained,
+                "config_hash": self.config_hash(),
+            },
+            self.run_dir,
+        )
 
     def load_checkpoint(self) -> None:
-        path = self.run_dir / "checkpoint.pt"
-        if not path.exists():
-            raise ConfigError(str(path), "", "no checkpoint to resume from")
-        st = torch.load(path, map_location="cpu", weights_only=False)
-        if st["config_hash"] != self.config_hash():
-            raise ConfigError(
-                str(path), "", "checkpoint was made with another config; resume needs the same"
-            )
+        st = load_checkpoint(self.run_dir, self.config_hash())
         self.learner.q.load_state_dict(st["q"])
         self.learner.target.load_state_dict(st["target"])
         self.learner.opt.load_state_dict(st["opt"])
@@ -547,13 +533,12 @@ def plot_curve(csv_path: Path, png: Path, refs: dict[str, dict[str, float]] | No
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with csv_path.open() as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
+    cols = log_columns(csv_path)
+    if cols is None:
         return
 
     def col(k: str) -> np.ndarray:
-        return np.array([float(r[k]) if r.get(k) not in ("", None) else np.nan for r in rows])
+        return cols[k]
 
     steps = col("steps") / 1e3
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
@@ -717,9 +702,7 @@ def export(tr: Trainer, state: dict[str, Any], refs: dict[str, dict[str, float]]
         "seed": cfg.seed,
         "eval": tr.best,
         "references": refs,
-        "date": datetime.date.today().isoformat(),
-        "commit": git_commit(),
-        "machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads",
+        **stamp(),
     }
     save_model(path, net, meta)
     log = tr.run_dir / "log.csv"
@@ -730,3 +713,33 @@ def export(tr: Trainer, state: dict[str, Any], refs: dict[str, dict[str, float]]
         plot_curve(log, path.with_name(path.stem + "_curve.png"), refs)
     (tr.run_dir / "references.json").write_text(json.dumps(refs, indent=2))
     return path
+
+
+def plot_ablation(runs: dict[str, Path], png: Path) -> None:
+    """The paper's ablation figures: greedy return and decisions per episode on held-out maps
+    against training decisions, one line per run (label -> its log.csv)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    for label, path in runs.items():
+        with path.open() as f:
+            rows = [r for r in csv.DictReader(f) if r.get("eval_SR")]
+        x = [float(r["steps"]) for r in rows]
+        ax[0].plot(x, [float(r["eval_return"]) for r in rows], "o-", ms=3, label=label)
+        ax[1].plot(x, [float(r["eval_SR"]) for r in rows], "o-", ms=3, label=label)
+        ax[2].plot(x, [float(r["eval_subgoals"]) for r in rows], "o-", ms=3, label=label)
+    for a, t in zip(
+        ax, ("return per episode", "success rate [%]", "sub-goals per episode"), strict=True
+    ):
+        a.set_title(t)
+        a.set_xlabel("agent decisions")
+        a.grid(alpha=0.3)
+    ax[0].legend(fontsize=8)
+    fig.suptitle("High-level ablations (plain DDQN + HER, no demonstrations; held-out maps)")
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)

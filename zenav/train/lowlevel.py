@@ -14,12 +14,9 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import datetime
 import json
 import math
-import platform
 import shutil
-import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,10 +25,16 @@ from typing import Any
 import numpy as np
 import torch
 
-from zenav.config import ROOT, config_hash, load, project_path, to_dict
-from zenav.errors import ConfigError
+from zenav.config import load, project_path, to_dict
 from zenav.policy.nets import Actor, Critic, save_model
 from zenav.train import cpo
+from zenav.train.common import (
+    load_checkpoint,
+    log_columns,
+    resume_hash,
+    save_checkpoint,
+    stamp,
+)
 from zenav.train.lowlevel_env import LowLevelEnvConfig, SubgoalVecEnv, load_env_config
 
 
@@ -192,28 +195,14 @@ class Trainer:
             "config_hash": self.config_hash(),
         }
 
-    #: Fields that may change between a run and its resumption (budget, where things go).
-    RESUMABLE = ("total_steps", "run_dir", "model", "checkpoint_every", "threads")
-
     def config_hash(self) -> str:
-        train = {k: v for k, v in to_dict(self.cfg).items() if k not in self.RESUMABLE}
-        return config_hash({"train": train, "env": to_dict(self.env_cfg)})
+        return resume_hash(self.cfg, self.env_cfg)
 
     def save_checkpoint(self) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        tmp = self.run_dir / "checkpoint.pt.tmp"
-        torch.save(self.state(), tmp)
-        tmp.replace(self.run_dir / "checkpoint.pt")
+        save_checkpoint(self.state(), self.run_dir)
 
     def load_checkpoint(self) -> None:
-        path = self.run_dir / "checkpoint.pt"
-        if not path.exists():
-            raise ConfigError(str(path), "", "no checkpoint to resume from")
-        st = torch.load(path, map_location="cpu", weights_only=False)
-        if st["config_hash"] != self.config_hash():
-            raise ConfigError(
-                str(path), "", "checkpoint was made with another config; resume needs the same"
-            )
+        st = load_checkpoint(self.run_dir, self.config_hash())
         self.actor.load_state_dict(st["actor"])
         self.critic.load_state_dict(st["critic"])
         self.cost_critic.load_state_dict(st["cost_critic"])
@@ -482,33 +471,18 @@ FIELDS = [
 ]
 
 
-def git_commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def plot_curve(csv_path: Path, png: Path, title: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with csv_path.open() as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
+    cols = log_columns(csv_path)
+    if cols is None:
         return
 
     def col(k: str) -> np.ndarray:
-        return np.array([float(r[k]) if r.get(k) not in ("", None) else np.nan for r in rows])
+        return cols[k]
 
     steps = col("steps") / 1e6
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
@@ -556,10 +530,7 @@ def export(trainer: Trainer, best_state: dict[str, Any], ev: dict[str, float]) -
         "steps_per_s": round(trainer.steps / max(trainer.wall, 1e-9), 1),
         "seed": cfg.seed,
         "eval": ev,
-        "date": datetime.date.today().isoformat(),
-        "commit": git_commit(),
-        "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}, "
-        f"{torch.get_num_threads()} torch threads",
+        **stamp(),
     }
     save_model(path, actor, meta)
     log = trainer.run_dir / "log.csv"
