@@ -6,7 +6,9 @@ forced_update_s: 30.0   # [s, sim time] (paper)
 time_limit_s: 300.0     # [s, sim time] a goal not reached by then has failed
 history: 4              # LOMaps at the last 4 decisions (paper: now + previous 3)
 final_leg: true         # a goal in clear line of sight within range is its own sub-goal
-direct_range: 6.0       # [m] the direct policy clips the goal to the lidar range
+direct_range: 100.0     # [m] the direct policy clips the goal to this distance. 100: the goal itself
+                        # (a clipped goal can land inside an obstacle; the learned policies see
+                        # sub-goal distances saturated at the lidar range anyway)
 oracle_step: 0.1        # [m] path sampling of the map-based reference policy (evaluation only)
 model: models/highlevel_ddqn.pt  # the ddqn policy's weights (zenav train highlevel writes them)
 hidden: 256             # what it was trained with; checked against the model's metadata

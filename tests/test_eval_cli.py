@@ -98,3 +98,10 @@ def test_lidar_noise_and_dropout_are_configurable_and_seeded() -> None:
     again = FastWorld(sc, SimConfig(lidar_noise_std=0.02, lidar_dropout=0.1))
     again.reset(3, task=0)
     assert np.array_equal(again.scan(), b, equal_nan=True)
+
+
+def test_cli_presets_are_the_runners():
+    from zenav.cli import PRESET_HELP
+    from zenav.eval.runner import PRESETS
+
+    assert set(PRESET_HELP) == set(PRESETS)

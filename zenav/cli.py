@@ -15,6 +15,9 @@ PRESET_HELP = {
     "dwa": "direct sub-goal + DWA",
     "cpo": "direct sub-goal + the CPO policy (low level alone)",
     "ppo": "direct sub-goal + the PPO policy (low level alone)",
+    "hrl": "the hierarchy: DDQN sub-goals + the CPO policy (the paper's system)",
+    "hrl-ppo": "DDQN sub-goals + the PPO policy",
+    "oracle-cpo": "map-based upper bound: sub-goals along the shortest path + the CPO policy",
 }
 
 if TYPE_CHECKING:

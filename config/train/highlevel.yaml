@@ -1,7 +1,7 @@
 # High-level DDQN training (zenav/train/highlevel.py: DQNConfig). `zenav train highlevel`.
 env: config/train/highlevel_env.yaml
 seed: 0
-total_steps: 20000          # agent decisions (one high-level step each)
+total_steps: 20000          # agent decisions after pretraining (one high-level step each)
 hidden: 256                 # width of the layer after the encoder
 channels: [16, 32, 32]      # conv widths (5x5/2, 3x3/2, 3x3/2)
 lr: 0.0003

@@ -210,6 +210,7 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         "restaurant": f"### {cfg.restaurant_scenario}: 23 pedestrians, HRL with and without the "
         f"safety filter (`--seed {cfg.restaurant_seed}`)",
     }
+    out += ["### The shipped models", "", models_table(ROOT / "models"), ""]
     for section in ("static", "dynamic", "restaurant"):
         rows = [c for c in todo if c.section == section]
         if not rows:
@@ -226,6 +227,41 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
                 paper = PAPER_RESTAURANT.get(c.spec.ped_speed or 0.0, "")
             out.append(_row(c.label, res[c.label], paper))
         out.append("")
+    return "\n".join(out)
+
+
+def models_table(models: Path) -> str:
+    """The shipped models, from their metadata: how each was trained and how it scored on
+    held-out maps during training."""
+    import json
+
+    out = [
+        "| model | algorithm | steps | wall time | steps/s | held-out evaluation in training | trained |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for meta_path in sorted(models.glob("*.json")):
+        m = json.loads(meta_path.read_text())
+        ev = m.get("eval") or {}
+        if m.get("kind") == "highlevel":
+            refs = m.get("references", {})
+            score = (
+                f"SR {ev.get('eval_SR', float('nan')):.0f} %, {ev.get('eval_subgoals', float('nan')):.1f} "
+                f"sub-goals/episode (A* oracle {refs.get('oracle', {}).get('SR', float('nan')):.0f} %, "
+                f"random {refs.get('random', {}).get('SR', float('nan')):.0f} %)"
+            )
+            steps = f"{m['demo_episodes']} demos, {m['updates']} updates, {m['steps']} decisions"
+            rate = "–"
+        else:
+            score = (
+                f"sub-goals reached {100 * ev.get('eval_success', float('nan')):.0f} %, with a "
+                f"contact {100 * ev.get('eval_collision_eps', float('nan')):.0f} %"
+            )
+            steps = f"{m['steps']:,}"
+            rate = f"{m.get('steps_per_s', float('nan')):.0f}"
+        out.append(
+            f"| `{meta_path.with_suffix('.pt').name}` | {m['algo']} | {steps} | "
+            f"{m['wall_time_s'] / 60:.0f} min | {rate} | {score} | {m['date']}, {m['commit']} |"
+        )
     return "\n".join(out)
 
 
