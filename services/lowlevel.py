@@ -1,7 +1,8 @@
 """Low-level controller service: (scan or obstacles, odom, sub-goal) joined by seq -> (v, w).
 
 The motion policy is chosen by name in config (``dwa`` reads the scan; learned policies read
-the obstacle encoding). An inactive sub-goal or a degraded scan gives a stop command.
+the obstacle encoding). An inactive sub-goal or a degraded scan gives a stop command. A new
+goal, or ticks starting over (a new episode), resets the policy's frame history.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         self.policy = make_motion_policy(lcfg, self.pcfg)
         self.sensor = keys.SCAN if lcfg.policy == "dwa" else keys.OBSTACLES
         self.join = SeqJoin([self.sensor, keys.ODOM, keys.SUBGOAL])
+        self._episode: tuple[int, int] = (-1, -1)  # (goal id, last seq)
 
     def on_scan(self, m: Scan) -> None:
         self._tick(self.join.add(keys.SCAN, m))
@@ -82,6 +84,10 @@ class LowLevelService(Service[LowLevelServiceConfig]):
             return
         odom: Odom = got[keys.ODOM]
         sub: Subgoal = got[keys.SUBGOAL]
+        goal_id, last_seq = self._episode
+        if sub.goal_id != goal_id or odom.seq <= last_seq:
+            self.policy.reset()  # a new goal or a new episode: no history from the last one
+        self._episode = (sub.goal_id, odom.seq)
         v = w = 0.0
         if self.sensor == keys.SCAN:
             scan: Scan = got[keys.SCAN]

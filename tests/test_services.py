@@ -7,9 +7,11 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 from zenav import keys
 from zenav.bus.zenoh_bus import ZenohBus
+from zenav.config import ROOT
 from zenav.msg import (
     Congestion,
     Goal,
@@ -135,9 +137,13 @@ def _hl_tick(zbus: ZenohBus, seq: int, t: float, x: float, d_u: float = 0.5) -> 
     zbus.put(K(keys.ODOM), encode(Odom(x=x, y=0.0, yaw=0.0, v=0.0, w=0.0, stamp=t, seq=seq)))
 
 
-def test_highlevel_service_update_rule(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+def test_highlevel_service_update_rule(zbus: ZenohBus, start_service, tmp_path) -> None:  # type: ignore[no-untyped-def]
     sub, nav = Inbox(zbus, K(keys.SUBGOAL), Subgoal), Inbox(zbus, K(keys.NAV_STATUS), NavStatus)
-    start_service("highlevel", sets=["policy=direct"])
+    # the direct policy clipping goals to 6 m makes every sub-goal's place known in advance
+    core = yaml.safe_load((ROOT / "config/highlevel.yaml").read_text())
+    core["direct_range"] = 6.0
+    (tmp_path / "highlevel.yaml").write_text(yaml.safe_dump(core))
+    start_service("highlevel", sets=["policy=direct", f"highlevel={tmp_path / 'highlevel.yaml'}"])
     zbus.put(K(keys.GOAL), encode(Goal(x=20.0, y=0.0, id=3)))
     time.sleep(1.5)  # the goal is not part of the lockstep join: give it ample time to arrive
     _hl_tick(zbus, 0, 0.0, 0.0)

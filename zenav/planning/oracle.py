@@ -85,6 +85,35 @@ def _dijkstra(free: np.ndarray, gi: int, gj: int, res: float) -> np.ndarray:
     return dist
 
 
+@njit(cache=True)
+def _segment_clear(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    step: float,
+    radius: float,
+    segs: np.ndarray,
+    circles: np.ndarray,
+) -> bool:
+    n = int(math.hypot(bx - ax, by - ay) / step) + 2
+    for k in range(n):
+        t = k / (n - 1)
+        px, py = ax + t * (bx - ax), ay + t * (by - ay)
+        for s in range(segs.shape[0]):
+            x1, y1, x2, y2 = segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3]
+            ex, ey = x2 - x1, y2 - y1
+            ll = ex * ex + ey * ey
+            u = 0.0 if ll <= 0 else min(1.0, max(0.0, ((px - x1) * ex + (py - y1) * ey) / ll))
+            dx, dy = px - (x1 + u * ex), py - (y1 + u * ey)
+            if dx * dx + dy * dy < radius * radius:
+                return False
+        for c in range(circles.shape[0]):
+            if math.hypot(px - circles[c, 0], py - circles[c, 1]) - circles[c, 2] < radius:
+                return False
+    return True
+
+
 class Grid:
     """Inflated occupancy grid of a scenario (see the module docstring)."""
 
@@ -147,20 +176,23 @@ class Grid:
     def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
         """Whether the robot can drive straight from a to b: the exact clearance of points along
         the segment (every ``los_step`` cells) from the scenario's geometry, so taut paths are
-        not lengthened by the grid's jagged edges."""
-        res = self.cfg.resolution
-        n = int(math.hypot(b[0] - a[0], b[1] - a[1]) / (res * self.cfg.los_step)) + 2
-        t = np.linspace(0.0, 1.0, n)[:, None]
-        pts = np.asarray(a) + t * (np.asarray(b) - np.asarray(a))
+        not lengthened by the grid's jagged edges. (A line that enters a solid crosses one of
+        its edges, where a sample lies within half a step of it: no inside test is needed.)"""
         x0, y0, x1, y1 = self.scenario.bounds
-        if (
-            (pts[:, 0] < x0).any()
-            or (pts[:, 0] > x1).any()
-            or (pts[:, 1] < y0).any()
-            or (pts[:, 1] > y1).any()
-        ):
-            return False
-        return bool((self._geo.clearance(pts) >= self.cfg.robot_radius - 1e-9).all())
+        for x, y in (a, b):
+            if not (x0 <= x <= x1 and y0 <= y <= y1):
+                return False
+        g = self._geo
+        return _segment_clear(
+            float(a[0]),
+            float(a[1]),
+            float(b[0]),
+            float(b[1]),
+            self.cfg.resolution * self.cfg.los_step,
+            self.cfg.robot_radius - 1e-9,
+            g.segments,
+            g.circles,
+        )
 
 
 class DistanceField:
