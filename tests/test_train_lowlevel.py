@@ -120,13 +120,17 @@ def test_seeded_env_is_deterministic():
 def test_reward_progress_arrival_and_collisions_do_not_end_episodes():
     cfg = dataclasses.replace(small_env_cfg(1), pedestrians=(0, 0), max_steps=400)
     env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
-    env.reset(seed=0)
+    for seed in range(50):  # a draw whose sub-goal has 2.2 m of open floor to its -x side
+        env.reset(seed=seed)
+        geo = env.pool.get(int(env.map_index[0]))[1]
+        line = env.subgoal[0] + np.linspace(-2.2, 0, 12)[:, None] * np.array([[1.0, 0.0]])
+        lo = np.array(env.pool.get(int(env.map_index[0]))[0].bounds)[:2]
+        if geo.clearance(line).min() >= 0.35 and (line >= lo + 0.35).all():
+            break
+    else:
+        raise AssertionError("no open line in 50 draws")
     # place the robot 2 m from its sub-goal, facing it, in the open
     env.world.pose[0] = [env.subgoal[0, 0] - 2.0, env.subgoal[0, 1], 0.0]
-    geo = env.pool.get(int(env.map_index[0]))[1]
-    line = env.subgoal[0] + np.linspace(-2.2, 0, 12)[:, None] * np.array([[1.0, 0.0]])
-    if geo.clearance(line).min() < 0.35:
-        pytest.skip("drawn map has clutter on the test line")
     env.prev_dist = env._polar()[0]
     full = np.array([[1.0, 0.0]], np.float32)  # v_max straight ahead
     _, r, term, _, info = env.step(full)
