@@ -460,7 +460,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
         "rate_hz": cfg.rate_hz,
     }
     lines = [
-        f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel, lowlevel (DWA) and safety services on loopback; "
+        f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel ({load_highlevel_config().policy}), lowlevel ({load_lowlevel_config().policy}) and safety services on loopback; "
         f"this process plays the sim. {len(meas)} ticks timed ({lost} lost). Command: `zenav bench latency`.",
         "",
         "| scan -> cmd/safe [ms] | min | median | p99 |",
