@@ -20,10 +20,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from zenav.errors import ModelError
 from zenav.perception.core import PerceptionConfig, sector_polar
 from zenav.planning.highlevel import DirectPolicy, HighLevelObs, goal_features
-from zenav.policy.nets import check_meta, read_model
+from zenav.policy.nets import check_meta, load_weights, read_model
 
 #: Q-value given to masked sectors (large and finite: -inf turns into NaN in the dueling mean).
 MASKED_Q = -1e9
@@ -123,16 +122,7 @@ def load_qnet(path: Path, spec: HighLevelSpec, hidden: int) -> QNet:
     state, meta = read_model(path)
     check_meta(path, meta, "spec", dataclasses.asdict(spec))
     check_meta(path, meta, "net", {"hidden": hidden})
-    net = QNet(spec, hidden)
-    try:
-        net.load_state_dict(state)
-    except RuntimeError as e:
-        raise ModelError(f"{path}: weights do not fit the network: {e}") from e
-    for name, p in net.state_dict().items():
-        if not torch.isfinite(p).all():
-            raise ModelError(f"{path}: parameter {name} holds NaN or inf")
-    net.eval()
-    return net
+    return load_weights(path, QNet(spec, hidden), state)
 
 
 class DDQNPolicy:

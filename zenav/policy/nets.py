@@ -18,7 +18,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import torch
 from torch import nn
@@ -114,13 +114,20 @@ def load_actor(path: Path, spec: FeatureSpec, hidden: list[int], algo: str = "")
     check_meta(path, meta, "net", {"hidden": list(hidden)})
     if algo and meta.get("algo") != algo:
         raise ModelError(f"{path}: trained with {meta.get('algo')!r}, config asks for {algo!r}")
-    actor = Actor(spec.obs_dim, hidden, 0.0)
+    return load_weights(path, Actor(spec.obs_dim, hidden, 0.0), state)
+
+
+M = TypeVar("M", bound=nn.Module)
+
+
+def load_weights(path: Path, module: M, state: dict[str, torch.Tensor]) -> M:
+    """``module`` with ``state`` loaded, finite and in eval mode, or a :class:`ModelError`."""
     try:
-        actor.load_state_dict(state)
+        module.load_state_dict(state)
     except RuntimeError as e:
         raise ModelError(f"{path}: weights do not fit the network: {e}") from e
-    for name, p in actor.state_dict().items():
+    for name, p in module.state_dict().items():
         if not torch.isfinite(p).all():
             raise ModelError(f"{path}: parameter {name} holds NaN or inf")
-    actor.eval()
-    return actor
+    module.eval()
+    return module
