@@ -80,9 +80,7 @@ def test_env_observation_equals_what_the_controller_builds():
     fake.pcfg, fake.spec = PCFG, spec
     rb = env.robot
     for e in range(2):
-        out = perc.process(
-            scans[e], rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max
-        )
+        out = perc.process_lidar(scans[e], rb)
         x, y, yaw = env.world.pose[e]
         sub = subgoal_in_robot_frame((x, y, yaw), *env.subgoal[e])
         v, w = env.world.twist[e]
@@ -369,13 +367,7 @@ def test_shipped_model_reaches_a_subgoal_4m_away_in_an_empty_room(algo: str):
     rb = world.robot
     policy.reset()
     for _ in range(200):
-        out = perc.process(
-            world.scan(),
-            rb.lidar_angle_min,
-            rb.lidar_increment,
-            rb.lidar_range_min,
-            rb.lidar_range_max,
-        )
+        out = perc.process_lidar(world.scan(), rb)
         x, y, yaw, v, w = world.odom()
         if math.hypot(7 - x, 5 - y) < 0.4:
             break
@@ -419,13 +411,7 @@ def test_recovery_turns_a_pinned_robot_free():
     rb = world.robot
     start = world.pose[:2].copy()
     for _ in range(120):
-        out = perc.process(
-            world.scan(),
-            rb.lidar_angle_min,
-            rb.lidar_increment,
-            rb.lidar_range_min,
-            rb.lidar_range_max,
-        )
+        out = perc.process_lidar(world.scan(), rb)
         world.step(*rec.filter((0.6, 0.0), world.odom()[3], out.pooled))
     assert rec.count >= 1
     assert np.hypot(*(world.pose[:2] - start)) > 1.0, "still pinned"

@@ -341,9 +341,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     inproc = []
     for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
         t0 = time.perf_counter()
-        perc = stack.perception.process(
-            ranges, rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max
-        )
+        perc = stack.perception.process_lidar(ranges, rb)
         dec = stack.highlevel.step(t, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
         cmd = (0.0, 0.0)
         if dec.active:
@@ -514,9 +512,7 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     world = make_world("fast", load_scenario(cfg.scenario))
     world.reset(cfg.seed)
     rb = world.robot
-    out = Perception(pcfg).process(
-        world.scan(), rb.lidar_angle_min, rb.lidar_increment, rb.lidar_range_min, rb.lidar_range_max
-    )
+    out = Perception(pcfg).process_lidar(world.scan(), rb)
     res: dict[str, Any] = {"policy_ms": {}}
     rows = []
     for name in ("cpo", "ppo"):

@@ -142,13 +142,7 @@ def run_episode(
     success, reason = False, "time limit"
     min_ped, stuck = math.inf, 0.0
     while True:
-        perc = stack.perception.process(
-            world.scan(),
-            rb.lidar_angle_min,
-            rb.lidar_increment,
-            rb.lidar_range_min,
-            rb.lidar_range_max,
-        )
+        perc = stack.perception.process_lidar(world.scan(), rb)
         x, y, yaw, v, w = world.odom()
         dec = hl.step(world.time, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
         if trace is not None:

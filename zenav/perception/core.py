@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from zenav.config import ROOT, load
+
+if TYPE_CHECKING:
+    from zenav.sim.robot import RobotProfile
 
 FREE, OCCUPIED, UNKNOWN = 0, 1, 2
 
@@ -370,6 +374,16 @@ class Perception:
     def __init__(self, cfg: PerceptionConfig) -> None:
         self.cfg = cfg
         self.polar = sector_polar(cfg)
+
+    def process_lidar(self, ranges: np.ndarray, robot: RobotProfile) -> PerceptionOutput:
+        """:meth:`process` for a scan from ``robot``'s own lidar (its geometry from the profile)."""
+        return self.process(
+            ranges,
+            robot.lidar_angle_min,
+            robot.lidar_increment,
+            robot.lidar_range_min,
+            robot.lidar_range_max,
+        )
 
     def process(
         self,

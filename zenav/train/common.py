@@ -46,6 +46,16 @@ def load_checkpoint(run_dir: Path, expected_hash: str) -> dict[str, Any]:
     return st
 
 
+def start_log(run_dir: Path, fields: list[str], resume: bool) -> Path:
+    """The run's ``log.csv``: a fresh one with its header, or the existing one to append to."""
+    log = run_dir / "log.csv"
+    if not resume:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        with log.open("w", newline="") as f:
+            csv.DictWriter(f, fields).writeheader()
+    return log
+
+
 def git_commit() -> str:
     try:
         out = subprocess.run(

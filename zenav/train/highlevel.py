@@ -42,7 +42,14 @@ from zenav.config import load, project_path, to_dict
 from zenav.planning.ddqn import HighLevelSpec, QNet, encode_lomaps, masked
 from zenav.planning.highlevel import goal_features
 from zenav.policy.nets import save_model
-from zenav.train.common import load_checkpoint, log_columns, resume_hash, save_checkpoint, stamp
+from zenav.train.common import (
+    load_checkpoint,
+    log_columns,
+    resume_hash,
+    save_checkpoint,
+    stamp,
+    start_log,
+)
 from zenav.train.highlevel_env import HighLevelEnv, HighLevelEnvConfig, load_hl_env_config
 
 
@@ -577,14 +584,10 @@ def train(
 
     env_cfg = env_cfg or load_hl_env_config(cfg.env)
     tr = Trainer(cfg, env_cfg)
-    log = tr.run_dir / "log.csv"
     best_path = tr.run_dir / "best.pt"
     if resume:
         tr.load_checkpoint()
-    else:
-        tr.run_dir.mkdir(parents=True, exist_ok=True)
-        with log.open("w", newline="") as f:
-            csv.DictWriter(f, FIELDS).writeheader()
+    log = start_log(tr.run_dir, FIELDS, resume)
     t_start = time.perf_counter()
     refs: dict[str, dict[str, float]] = {}
     if references:

@@ -179,13 +179,7 @@ class HighLevelEnv(gym.Env):
     def _perceive(self) -> PerceptionOutput:
         assert self.world is not None
         rb = self.robot
-        return self.perception.process(
-            self.world.scan(),
-            rb.lidar_angle_min,
-            rb.lidar_increment,
-            rb.lidar_range_min,
-            rb.lidar_range_max,
-        )
+        return self.perception.process_lidar(self.world.scan(), rb)
 
     def goal_polar(self, pose: np.ndarray, goal: np.ndarray) -> tuple[float, float]:
         dx, dy = goal[0] - pose[0], goal[1] - pose[1]

@@ -34,6 +34,7 @@ from zenav.train.common import (
     resume_hash,
     save_checkpoint,
     stamp,
+    start_log,
 )
 from zenav.train.lowlevel_env import LowLevelEnvConfig, SubgoalVecEnv, load_env_config
 
@@ -551,14 +552,11 @@ def train(
 
     env_cfg = env_cfg or load_env_config(cfg.env)
     tr = Trainer(cfg, env_cfg)
-    log = tr.run_dir / "log.csv"
     best_path = tr.run_dir / "best.pt"
     if resume:
         tr.load_checkpoint()
-    else:
-        tr.run_dir.mkdir(parents=True, exist_ok=True)
-        with log.open("w", newline="") as f:
-            csv.DictWriter(f, FIELDS).writeheader()
+    log = start_log(tr.run_dir, FIELDS, resume)
+    if not resume:
         (tr.run_dir / "config.json").write_text(
             json.dumps({"train": to_dict(cfg), "env": to_dict(env_cfg)}, indent=2)
         )
