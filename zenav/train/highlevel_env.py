@@ -178,8 +178,7 @@ class HighLevelEnv(gym.Env):
 
     def _perceive(self) -> PerceptionOutput:
         assert self.world is not None
-        rb = self.robot
-        return self.perception.process_lidar(self.world.scan(), rb)
+        return self.perception.process_lidar(self.world.scan(), self.robot)
 
     def goal_polar(self, pose: np.ndarray, goal: np.ndarray) -> tuple[float, float]:
         dx, dy = goal[0] - pose[0], goal[1] - pose[1]
