@@ -30,7 +30,9 @@ def _cmd_launch(a: argparse.Namespace) -> int:
 
     g = load_graph(a.graph)
     nodes = g.select(a.only, a.exclude, a.machine)
-    launcher = Launcher(g, nodes, log_dir=a.log_dir, connect=a.connect, endpoint=a.endpoint)
+    launcher = Launcher(
+        g, nodes, log_dir=a.log_dir, connect=a.connect, endpoint=a.endpoint, listen=a.listen
+    )
     return run_foreground(launcher, status_every_s=a.status_every)
 
 
@@ -227,6 +229,53 @@ def _cmd_record(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_goal(a: argparse.Namespace) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    from zenav.goal import send_goal, sim_goal
+
+    a.connect = a.connect or ["tcp/127.0.0.1:7448"]
+    if a.from_sim == (a.x is not None):
+        raise SystemExit("zenav goal: give X Y, or --from-sim (not both)")
+    if a.x is not None and a.y is None:
+        raise SystemExit("zenav goal: give both X and Y")
+    with _open_bus(a) as bus:
+        goal = sim_goal(bus, a.ns, a.timeout) if a.from_sim else (a.x, a.y)
+        gid = a.id if a.id is not None else int(time.time() * 1000) % 2**31
+        print(f"[goal] ({goal[0]:.2f}, {goal[1]:.2f}) id {gid} on namespace {a.ns}")
+        res = send_goal(bus, a.ns, goal, gid, wait=a.wait, timeout=a.timeout, console=sys.stdout)
+    print(f"[goal] {res.state} after {res.wall_s:.1f} s ({res.distance:.2f} m to go)")
+    if a.json:
+        Path(a.json).write_text(json.dumps(res.to_dict(), indent=2))
+    ok = res.state == "reached" if a.wait else res.state != "unacknowledged"
+    return 0 if ok else 1
+
+
+def _cmd_certs(a: argparse.Namespace) -> int:
+    import dataclasses
+    from pathlib import Path
+
+    from zenav.certs import load_certs_config, make_certs
+
+    cfg = load_certs_config()
+    changes: dict[str, object] = {}
+    if a.host:
+        changes["hosts"] = [*cfg.hosts, *a.host]
+    if a.identity:
+        changes["identities"] = a.identity
+    if a.days:
+        changes["days"] = a.days
+    cfg = dataclasses.replace(cfg, **changes)  # type: ignore[arg-type]
+    out = Path(a.out) if a.out else None
+    for f in make_certs(cfg, out, force=a.force):
+        print(f"wrote {f}")
+    print("copy ca.pem, robot.pem and robot.key to the robot's certs/ (never ca.key);")
+    print("the laptop needs ca.pem, laptop.pem and laptop.key")
+    return 0
+
+
 def _cmd_replay(a: argparse.Namespace) -> int:
     import signal
     import threading
@@ -268,7 +317,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--connect",
         action="append",
         metavar="EP",
-        help="also connect to this Zenoh endpoint (the other half of a split graph); repeatable",
+        help="connect to this Zenoh endpoint (the other half of a split graph; default $ZENAV_CONNECT or the graph's connect); repeatable",
+    )
+    s.add_argument(
+        "--listen",
+        action="append",
+        metavar="EP",
+        help="listen here for the other half instead of the graph's listen; repeatable",
     )
     s.add_argument("--log-dir", help="per-service log files (default runs/logs/<graph>)")
     s.add_argument(
@@ -400,6 +455,60 @@ def build_parser() -> argparse.ArgumentParser:
             help="Zenoh endpoint to listen on (repeatable)",
         )
         s.set_defaults(fn=_cmd_record if name == "record" else _cmd_replay)
+
+    s = sub.add_parser(
+        "goal",
+        help="send a navigation goal to a running graph and follow it",
+        description="Publish a goal on zenav/<ns>/goal until the high-level planner acknowledges it; with --wait follow its nav/status until reached or failed. Connects, by default, where launch/laptop.yaml's nodes do.",
+    )
+    s.add_argument("x", type=float, nargs="?", help="goal x [m] in the map frame")
+    s.add_argument("y", type=float, nargs="?", help="goal y [m]")
+    s.add_argument(
+        "--from-sim", action="store_true", help="use the goal of the sim's current episode"
+    )
+    s.add_argument("--id", type=int, help="goal id (default: from the clock)")
+    s.add_argument("--wait", action="store_true", help="follow the goal until reached or failed")
+    s.add_argument(
+        "--timeout", type=float, default=300.0, help="give up after this many seconds (default 300)"
+    )
+    s.add_argument("--json", help="write the result here")
+    s.add_argument("--ns", default="tb3", help="robot namespace (default tb3)")
+    s.add_argument(
+        "--zenoh",
+        default="config/zenoh/laptop_node.json5",
+        help="Zenoh config (default %(default)s)",
+    )
+    s.add_argument(
+        "--connect",
+        action="append",
+        metavar="EP",
+        default=None,
+        help="Zenoh endpoint to connect to (default tcp/127.0.0.1:7448, the laptop router)",
+    )
+    s.add_argument("--listen", action="append", metavar="EP", help=argparse.SUPPRESS)
+    s.set_defaults(fn=_cmd_goal)
+
+    s = sub.add_parser(
+        "certs",
+        help="make the TLS keys of a robot/laptop split (private CA)",
+        description="Create a private CA and a key + certificate per identity (robot, laptop) for the split configs in config/zenoh/ (mutual TLS and access control). Defaults in config/certs.yaml; keys are written 0600.",
+    )
+    s.add_argument(
+        "--out",
+        help="folder (default certs/ in the project; the configs read $ZENAV_CERTS, else certs/)",
+    )
+    s.add_argument(
+        "--host",
+        action="append",
+        metavar="NAME|IP",
+        help="another name or address the robot is reached at (repeatable), e.g. 192.168.1.20",
+    )
+    s.add_argument(
+        "--identity", action="append", metavar="CN", help="issue only these identities (repeatable)"
+    )
+    s.add_argument("--days", type=int, help="validity in days")
+    s.add_argument("--force", action="store_true", help="replace existing identity files")
+    s.set_defaults(fn=_cmd_certs)
 
     s = sub.add_parser(
         "train",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import threading
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,39 @@ from zenav.errors import ConfigError
 
 #: Default Zenoh config: local peer, multicast scouting off, ephemeral loopback listener.
 DEFAULT_ZENOH_CONFIG = "config/zenoh/local.json5"
+
+#: TLS settings that name files. Relative names are looked up in the certificate folder:
+#: ``$ZENAV_CERTS`` when set, else ``certs/`` in the project (``zenav certs`` writes there).
+TLS_FILE_KEYS = (
+    "root_ca_certificate",
+    "listen_private_key",
+    "listen_certificate",
+    "connect_private_key",
+    "connect_certificate",
+)
+CERTS_ENV = "ZENAV_CERTS"
+
+
+def certs_dir() -> Path:
+    return Path(os.environ[CERTS_ENV]) if os.environ.get(CERTS_ENV) else project_path("certs")
+
+
+def _resolve_tls_files(conf: zenoh.Config, source: str) -> None:
+    """Point the TLS file settings at the certificate folder; a missing file is a clear error."""
+    d = certs_dir()
+    for k in TLS_FILE_KEYS:
+        path = f"transport/link/tls/{k}"
+        name = json.loads(conf.get_json(path))
+        if not name:
+            continue
+        f = Path(name) if Path(name).is_absolute() else d / name
+        if not f.is_file():
+            raise ConfigError(
+                source,
+                path.replace("/", "."),
+                f"{f} not found: make the keys with `zenav certs` (or set {CERTS_ENV})",
+            )
+        conf.insert_json5(path, json.dumps(str(f)))
 
 
 def zenoh_config(
@@ -52,6 +86,7 @@ def zenoh_config(
             conf.insert_json5(k, json.dumps(v))
         except Exception as e:
             raise ConfigError(str(path or p), k, f"rejected by Zenoh: {e}") from e
+    _resolve_tls_files(conf, str(path or p))
     return conf
 
 

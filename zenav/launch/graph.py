@@ -57,7 +57,12 @@ class Graph:
 
     namespace: robot namespace of every node. endpoint: the Zenoh endpoint the launcher listens
     on and every node connects to (port 0 = pick a free one). zenoh: default Zenoh config.
-    external: topics fed from outside the graph (user goals, a real robot's sensors).
+    router: for one half of a split deployment, the Zenoh config of the launcher's own session,
+    which then routes for its nodes (they connect to ``endpoint`` only) and links to the other
+    half; empty: the launcher is one more peer. listen: further endpoints the launcher listens
+    on (where the other half connects). connect: endpoints of the other half the launcher
+    connects to (``$ZENAV_CONNECT``, comma-separated, or ``zenav launch --connect`` replace
+    them). external: topics fed from outside the graph (user goals, a real robot's sensors).
     ready_timeout_s: how long to wait for every liveliness token.
     stop_timeout_s: how long a child gets after SIGTERM before SIGKILL.
     """
@@ -67,6 +72,9 @@ class Graph:
     namespace: str = keys.DEFAULT_NS
     endpoint: str = "tcp/127.0.0.1:0"
     zenoh: str = "config/zenoh/local.json5"
+    router: str = ""
+    listen: list[str] = field(default_factory=list)
+    connect: list[str] = field(default_factory=list)
     external: list[str] = field(default_factory=list)
     ready_timeout_s: float = 60.0
     stop_timeout_s: float = 5.0
@@ -190,8 +198,10 @@ def validate(g: Graph) -> dict[str, NodeIO]:
             v = getattr(n, fld)
             if v and not project_path(v).exists():
                 raise GraphError(src, f"nodes[{n.id}].{fld}", f"file not found: {v}")
-    if not project_path(g.zenoh).exists():
-        raise GraphError(src, "zenoh", f"file not found: {g.zenoh}")
+    for fld in ("zenoh", "router"):
+        v = getattr(g, fld)
+        if v and not project_path(v).exists():
+            raise GraphError(src, fld, f"file not found: {v}")
     ios: dict[str, NodeIO] = {}
     for n in g.nodes:
         try:

@@ -40,12 +40,27 @@ def free_port() -> int:
 
 
 def resolve_endpoint(ep: str) -> str:
-    """Replace port 0 in a tcp endpoint with a free port (the launcher listens on it)."""
+    """Replace port 0 in a tcp or tls endpoint with a free port (the launcher listens on it)."""
     proto, _, rest = ep.partition("/")
     host, _, port = rest.rpartition(":")
-    if proto == "tcp" and port == "0":
-        return f"tcp/{host}:{free_port()}"
+    if proto in ("tcp", "tls") and port == "0":
+        return f"{proto}/{host}:{free_port()}"
     return ep
+
+
+#: Environment variable naming the other half's endpoints (comma-separated).
+CONNECT_ENV = "ZENAV_CONNECT"
+
+
+def connect_endpoints(graph: Graph, given: list[str] | None) -> list[str]:
+    """Where the launcher connects: ``given`` (command line), else ``$ZENAV_CONNECT``, else the
+    graph's ``connect``."""
+    if given:
+        return list(given)
+    env = os.environ.get(CONNECT_ENV, "").strip()
+    if env:
+        return [e.strip() for e in env.split(",") if e.strip()]
+    return list(graph.connect)
 
 
 @dataclass
@@ -73,8 +88,10 @@ class Launcher:
         log_dir: per-service log files go here (``<id>.log``).
         console: where prefixed child output goes (None = nowhere).
         extra_args: more command-line arguments per node id (e.g. ``--set`` overrides).
-        connect: extra Zenoh endpoints every node (and the launcher) connects to, e.g. the other
-            half of a split graph.
+        listen: replaces the graph's ``listen`` (where the other half connects).
+        connect: extra Zenoh endpoints the launcher connects to, e.g. the other half of a split
+            graph (default: ``$ZENAV_CONNECT`` or the graph's ``connect``). Without a
+            ``router`` in the graph every node connects there too.
     """
 
     def __init__(
@@ -86,6 +103,7 @@ class Launcher:
         connect: list[str] | None = None,
         endpoint: str | None = None,
         extra_args: dict[str, list[str]] | None = None,
+        listen: list[str] | None = None,
     ) -> None:
         self.graph = graph
         self.nodes = list(nodes if nodes is not None else graph.nodes)
@@ -93,7 +111,8 @@ class Launcher:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.console = console
         self.endpoint = resolve_endpoint(endpoint or graph.endpoint)
-        self.connect = list(connect or [])
+        self.connect = connect_endpoints(graph, connect)
+        self.listen = list(listen if listen is not None else graph.listen)
         self.extra_args = dict(extra_args or {})
         self.children = {n.id: Child(n) for n in self.nodes}
         self._lock = threading.Lock()
@@ -111,7 +130,12 @@ class Launcher:
 
     def start(self) -> None:
         """Open the launcher's Zenoh session (the graph's meeting point) and start every child."""
-        conf = zenoh_config(self.graph.zenoh, listen=[self.endpoint], connect=self.connect)
+        g = self.graph
+        conf = zenoh_config(
+            g.router or g.zenoh,
+            listen=[self.endpoint, *self.listen],
+            connect=self.connect,
+        )
         self.bus = ZenohBus(conf)
         self.bus.watch_alive(keys.alive_all(self.graph.namespace), self._on_alive)
         self.bus.subscribe(keys.status_all(self.graph.namespace), self._on_status)
@@ -143,7 +167,8 @@ class Launcher:
         if n.config:
             cmd += ["--config", str(project_path(n.config))]
         cmd += ["--zenoh", str(project_path(n.zenoh or self.graph.zenoh))]
-        for ep in [self.endpoint, *self.connect]:
+        # behind a router, nodes reach the other half through it, never directly
+        for ep in [self.endpoint] if self.graph.router else [self.endpoint, *self.connect]:
             cmd += ["--connect", ep]
         cmd += ["--ns", self.graph.namespace, "--name", n.id, "--watch-parent", str(os.getpid())]
         return cmd + list(n.args) + list(self.extra_args.get(n.id, []))
