@@ -149,6 +149,18 @@ def _cmd_train(a: argparse.Namespace) -> int:
     over: dict[str, object] = {
         k: v for k, v in (("total_steps", a.steps), ("model", a.out), ("run_dir", a.run_dir)) if v
     }
+    if a.level == "ablation":
+        from zenav.train import highlevel
+
+        acfg = highlevel.load_ablation_config(a.config or "config/train/ablation.yaml")
+        summary = highlevel.run_ablation(acfg, resume=True, progress=not a.quiet)
+        for label, r in summary.items():
+            print(
+                f"{label}: held-out SR {r['eval_SR']:.1f} %, {r['eval_subgoals']:.1f} sub-goals, "
+                f"return {r['eval_return']:.1f} ({r['steps']} decisions, {r['wall_time_s']:.0f} s)"
+            )
+        print(f"wrote {acfg.figure} and {acfg.summary}")
+        return 0
     if a.level == "highlevel":
         from zenav.train import highlevel
 
@@ -515,7 +527,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="train a learned policy (low level: CPO or PPO)",
         description="Train on the fast backend with seeded procedural maps; logs a CSV and a curve, checkpoints, evaluates on held-out maps, and exports the best model with its metadata to models/.",
     )
-    s.add_argument("level", choices=["lowlevel", "highlevel"], help="which policy")
+    s.add_argument(
+        "level",
+        choices=["lowlevel", "highlevel", "ablation"],
+        help="which policy; ablation: the paper's high-level ablations (config/train/ablation.yaml; finished runs are kept, interrupted ones resume)",
+    )
     s.add_argument(
         "--algo",
         default="cpo",

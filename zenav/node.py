@@ -70,7 +70,8 @@ class In:
     ``query=True`` declares a queryable instead: the handler returns the reply message.
     ``keep_last=True`` keeps only the newest unprocessed sample (sensor streams in real time).
     ``absolute=True`` means ``topic`` is a full key expression (e.g. the oracle's).
-    ``external=False`` marks an input a graph must feed from one of its own nodes.
+    ``decoder`` turns foreign payloads (e.g. ROS 2 CDR) into ``msg`` instead of the zenav
+    codec; it raises :class:`~zenav.errors.DecodeError` on bad bytes.
     """
 
     topic: str
@@ -79,15 +80,18 @@ class In:
     query: bool = False
     keep_last: bool = False
     absolute: bool = False
+    decoder: Callable[[bytes], Message] | None = None
 
 
 @dataclass(frozen=True)
 class Out:
-    """An output port: a topic and its message type (``absolute`` as for :class:`In`)."""
+    """An output port: a topic and its message type (``absolute`` as for :class:`In`).
+    ``raw=True``: a foreign payload (e.g. ROS 2 CDR), sent with :meth:`Service.publish_raw`."""
 
     topic: str
     msg: type[Message]
     absolute: bool = False
+    raw: bool = False
 
 
 @dataclass
@@ -186,6 +190,14 @@ class Service(Generic[C]):
         self.bus.put(self._out_keys[topic], encode(msg))
         self.counters.published += 1
 
+    def publish_raw(self, topic: str, payload: bytes, attachment: bytes | None = None) -> None:
+        """Publish foreign bytes on one of the declared ``raw`` output topics."""
+        port = self._outputs.get(topic)
+        if port is None or not port.raw:
+            raise ZenavError(f"{self.name}: {topic!r} is not a declared raw output")
+        self.bus.put(self._out_keys[topic], payload, attachment)
+        self.counters.published += 1
+
     def note_error(self, where: str, kind: str, text: str) -> None:
         """Count an error; log it the first time this (where, kind) occurs."""
         self.counters.last_error = f"{where}: {text}"
@@ -223,7 +235,7 @@ class Service(Generic[C]):
                 q.finish()
             return
         try:
-            msg = decode(item, port.msg)
+            msg = port.decoder(item) if port.decoder else decode(item, port.msg)
         except DecodeError as e:
             self.counters.dropped += 1
             self.note_error(k, e.field, str(e))

@@ -45,8 +45,8 @@ class Bus(abc.ABC):
     """Publish/subscribe, query/queryable and liveliness over key expressions."""
 
     @abc.abstractmethod
-    def put(self, key: str, payload: bytes) -> None:
-        """Publish ``payload`` on ``key``."""
+    def put(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
+        """Publish ``payload`` on ``key`` (with ``attachment`` where the bus carries one)."""
 
     @abc.abstractmethod
     def subscribe(self, key: str, callback: SampleCallback) -> Handle:

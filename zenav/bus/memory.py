@@ -65,7 +65,7 @@ class MemoryBus(Bus):
         with self._lock:
             return [d for d in self._decls if d.kind == kind and key_matches(d.key, key)]
 
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
         for d in self._matching("sub", key):
             d.cb(key, bytes(payload))  # type: ignore[operator]
 

@@ -132,12 +132,15 @@ class ZenohBus(Bus):
         self._decls.append(u)
         return u
 
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
         with self._lock:
             pub = self._pubs.get(key)
             if pub is None:
                 pub = self._pubs[key] = self.session.declare_publisher(key)
-        pub.put(payload)
+        if attachment is None:
+            pub.put(payload)
+        else:
+            pub.put(payload, attachment=attachment)
 
     def subscribe(self, key: str, callback: SampleCallback) -> _Undeclarer:
         def on_sample(s: zenoh.Sample) -> None:

@@ -134,7 +134,7 @@ class Launcher:
         conf = zenoh_config(
             g.router or g.zenoh,
             listen=[self.endpoint, *self.listen],
-            connect=self.connect,
+            connect=self.connect or None,  # none given: the config file's own (if any)
         )
         self.bus = ZenohBus(conf)
         self.bus.watch_alive(keys.alive_all(self.graph.namespace), self._on_alive)

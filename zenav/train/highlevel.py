@@ -654,7 +654,8 @@ def train(
             ret, n = ret + r, n + 1
             tr.steps += 1
             bar.update(1)
-            if tr.steps >= cfg.learning_starts:
+            # after a resume the replay refills first (it is not checkpointed)
+            if tr.steps >= cfg.learning_starts and (tr.agent.size or tr.demos.size):
                 for _ in range(cfg.updates_per_step):
                     stats = tr.learner.update(tr.sample(cfg.batch))
             if tr.steps % cfg.eval_every == 0 or tr.steps == cfg.total_steps:
@@ -746,3 +747,59 @@ def plot_ablation(runs: dict[str, Path], png: Path) -> None:
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
     plt.close(fig)
+
+
+@dataclass(frozen=True)
+class AblationRun:
+    """One ablation: a label for the plot and its training config."""
+
+    label: str
+    config: str
+
+
+@dataclass(frozen=True)
+class AblationConfig:
+    """runs: the ablations (the paper's: reward guidance, map input). figure: the plot.
+    summary: final held-out scores of every run (JSON)."""
+
+    runs: list[AblationRun]
+    figure: str = "docs/figures/highlevel_ablation.png"
+    summary: str = "docs/figures/highlevel_ablation.json"
+
+
+def load_ablation_config(path: str | Path = "config/train/ablation.yaml") -> AblationConfig:
+    return load(AblationConfig, project_path(path))
+
+
+def _finished(cfg: DQNConfig) -> bool:
+    meta = project_path(cfg.model).with_suffix(".json")
+    return meta.exists() and json.loads(meta.read_text()).get("steps", 0) >= cfg.total_steps
+
+
+def run_ablation(
+    acfg: AblationConfig, resume: bool = True, progress: bool = True
+) -> dict[str, dict[str, Any]]:
+    """Train every ablation run (a finished one is kept; an interrupted one resumes from its
+    checkpoint), re-plot after each, and write the summary; returns label -> scores."""
+    logs: dict[str, Path] = {}
+    summary: dict[str, dict[str, Any]] = {}
+    for run in acfg.runs:
+        cfg = load_dqn_config(run.config)
+        run_dir = project_path(cfg.run_dir)
+        if not _finished(cfg):
+            again = resume and (run_dir / "checkpoint.pt").exists()
+            train(cfg, resume=again, progress=progress, references=False)
+        meta = json.loads(project_path(cfg.model).with_suffix(".json").read_text())
+        logs[run.label] = run_dir / "log.csv"
+        summary[run.label] = {
+            "config": run.config,
+            "steps": meta["steps"],
+            "wall_time_s": meta["wall_time_s"],
+            **meta["eval"],
+        }
+        plot_ablation(logs, project_path(acfg.figure))
+    out = project_path(acfg.summary)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(summary, indent=2))
+    tmp.replace(out)
+    return summary
