@@ -17,28 +17,28 @@ from dataclasses import dataclass
 from typing import Literal
 
 from zenav import keys
-from zenav.config import ROOT, load
 from zenav.msg import Odom, SafeTwist, Scan, Twist
 from zenav.node import In, Out, Service, main
 from zenav.ros2 import (
     LASER_SCAN,
     ODOMETRY,
     TWIST,
-    RobotProfile,
+    clamp_command,
     odom_from_cdr,
     rmw_attachment,
     ros_key,
     scan_from_cdr,
     twist_to_cdr,
 )
+from zenav.sim.robot import load_robot
 
 
 @dataclass(frozen=True)
 class TurtleBot3Config:
     """mode: bridge (zenoh-bridge-ros2dds keys) or rmw_zenoh. distro: ROS 2 distribution.
     domain_id, ros_namespace: where the robot's topics live. scan_topic, odom_topic,
-    cmd_vel_topic: its topic names. cmd_topic: the zenav command input. profile: robot limits
-    file. cmd_timeout_s: stop when commands stop [s, wall]. poll_s: timer period [s]."""
+    cmd_vel_topic: its topic names. cmd_topic: the zenav command input. robot: its profile
+    (config/robots/<robot>.yaml: velocity limits). cmd_timeout_s: stop when commands stop [s, wall]. poll_s: timer period [s]."""
 
     mode: Literal["bridge", "rmw_zenoh"] = "bridge"
     distro: str = "humble"
@@ -48,7 +48,7 @@ class TurtleBot3Config:
     odom_topic: str = "odom"
     cmd_vel_topic: str = "cmd_vel"
     cmd_topic: str = keys.CMD_SAFE
-    profile: str = "config/robots/turtlebot3_burger.yaml"
+    robot: str = "turtlebot3_burger"
     cmd_timeout_s: float = 0.5
     poll_s: float = 0.05
 
@@ -97,7 +97,7 @@ class TurtleBot3Driver(Service[TurtleBot3Config]):
         )
 
     def setup(self) -> None:
-        self.profile = load(RobotProfile, ROOT / self.cfg.profile)
+        self.profile = load_robot(self.cfg.robot)
         self.cmd_vel = self.cfg.key(self.cfg.cmd_vel_topic, TWIST)
         self.gid = uuid.uuid4().bytes
         self.tick = 0
@@ -127,7 +127,7 @@ class TurtleBot3Driver(Service[TurtleBot3Config]):
         self._stopped = m.v == 0.0 and m.w == 0.0
 
     def _send(self, v: float, w: float) -> None:
-        v, w = self.profile.clamp(v, w)
+        v, w = clamp_command(self.profile, v, w)
         self.sent += 1
         att = None
         if self.cfg.mode == "rmw_zenoh":

@@ -13,14 +13,14 @@ from rosbags.typesys import Stores, get_typestore
 
 from zenav import keys
 from zenav.bus.zenoh_bus import ZenohBus
-from zenav.config import ROOT, load
+from zenav.config import ROOT
 from zenav.errors import DecodeError
 from zenav.msg import Odom, SafeTwist, Scan, encode
 from zenav.ros2 import (
     LASER_SCAN,
     ODOMETRY,
     TWIST,
-    RobotProfile,
+    clamp_command,
     odom_from_cdr,
     rmw_attachment,
     ros_key,
@@ -28,10 +28,11 @@ from zenav.ros2 import (
     twist_from_cdr,
     twist_to_cdr,
 )
+from zenav.sim.robot import load_robot
 from zenav.testing import Inbox
 
 TS = get_typestore(Stores.ROS2_HUMBLE)
-BURGER = load(RobotProfile, ROOT / "config/robots/turtlebot3_burger.yaml")
+BURGER = load_robot("turtlebot3_burger")
 
 
 def _header(t: float) -> object:
@@ -118,10 +119,11 @@ def test_twist_bytes_are_rosbags_cdr_and_profile_keeps_curvature() -> None:
     b = twist_to_cdr(0.2, -1.0)
     m = TS.deserialize_cdr(b, TWIST)
     assert (m.linear.x, m.angular.z) == pytest.approx((0.2, -1.0))
-    v, w = BURGER.clamp(0.5, 1.0)
-    assert v == pytest.approx(BURGER.max_v) and w / v == pytest.approx(2.0)
-    assert BURGER.clamp(0.0, -9.0) == pytest.approx((0.0, -BURGER.max_w))
-    assert BURGER.clamp(math.nan, 0.3) == (0.0, 0.0)
+    v, w = clamp_command(BURGER, 0.5, 1.0)
+    assert v == pytest.approx(BURGER.v_max) and w / v == pytest.approx(2.0)
+    assert clamp_command(BURGER, 0.0, -9.0) == pytest.approx((0.0, -BURGER.w_max))
+    assert clamp_command(BURGER, -1.0, 0.0) == pytest.approx((BURGER.v_min, 0.0))
+    assert clamp_command(BURGER, math.nan, 0.3) == (0.0, 0.0)
     att = rmw_attachment(5, 1_000, bytes(range(16)))
     assert len(att) == 32 and att[:8] == (5).to_bytes(8, "little")
 
@@ -168,7 +170,7 @@ def test_driver_between_ros2_peer_and_graph(mode: str, zbus: ZenohBus, start_ser
     )
     payload, att = got.get(timeout=10)
     v, w = twist_from_cdr(payload)
-    assert v == pytest.approx(BURGER.max_v) and w == pytest.approx(BURGER.max_v)
+    assert v == pytest.approx(BURGER.v_max) and w == pytest.approx(BURGER.v_max)
     if mode == "rmw_zenoh":
         assert att is not None and len(att) == 32
     # no more commands: the driver stops the robot itself
@@ -221,7 +223,7 @@ def test_turtlebot3_half_drives_a_ros2_robot_through_safety(tmp_path, monkeypatc
                 continue
             while not got.empty():
                 v = max(v, twist_from_cdr(got.get())[0])
-        assert v == pytest.approx(BURGER.max_v), "no clamped cmd_vel reached the ROS side"
+        assert v == pytest.approx(BURGER.v_max), "no clamped cmd_vel reached the ROS side"
         laptop.close()
     sub.undeclare()
     ros.close()

@@ -15,7 +15,6 @@ ROS installation is needed. Everything here is pure: the driver service does the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import cache
 from typing import Any, Literal
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from zenav.errors import DecodeError
 from zenav.msg import Odom, Scan
+from zenav.sim.robot import RobotProfile
 
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"
@@ -146,22 +146,15 @@ def rmw_attachment(seq: int, stamp_ns: int, gid: bytes) -> bytes:
     )
 
 
-@dataclass(frozen=True)
-class RobotProfile:
-    """A robot's limits, from its maker's profile. max_v [m/s], max_w [rad/s]: command limits;
-    radius [m]: footprint; lidar: the scan's nominal beams and range (for documentation and
-    checks; the perception adapter resamples whatever arrives)."""
-
-    name: str
-    max_v: float
-    max_w: float
-    radius: float
-    lidar_beams: int
-    lidar_range: list[float]
-
-    def clamp(self, v: float, w: float) -> tuple[float, float]:
-        """The command within the limits, curvature kept (both scaled by the same factor)."""
-        if not (math.isfinite(v) and math.isfinite(w)):
-            return 0.0, 0.0
-        k = min(1.0, self.max_v / abs(v) if v else 1.0, self.max_w / abs(w) if w else 1.0)
-        return v * k, w * k
+def clamp_command(profile: RobotProfile, v: float, w: float) -> tuple[float, float]:
+    """A command within a robot profile's velocity limits, curvature kept (v and w scaled by
+    one factor); a non-finite command becomes a stop."""
+    if not (math.isfinite(v) and math.isfinite(w)):
+        return 0.0, 0.0
+    v_lim = profile.v_max if v > 0 else -profile.v_min
+    k = min(
+        1.0,
+        v_lim / abs(v) if v and v_lim > 0 else (0.0 if v else 1.0),
+        profile.w_max / abs(w) if w else 1.0,
+    )
+    return v * k, w * k

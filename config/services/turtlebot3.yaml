@@ -8,6 +8,6 @@ scan_topic: scan
 odom_topic: odom
 cmd_vel_topic: cmd_vel
 cmd_topic: cmd/safe           # zenav input: the safety filter's output
-profile: config/robots/turtlebot3_burger.yaml
+robot: turtlebot3_burger       # config/robots/: the command limits
 cmd_timeout_s: 0.5            # [s, wall] no command this long -> the driver sends a stop itself
 poll_s: 0.05                  # [s] timer period
