@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from zenav.config import load, project_path, to_dict
-from zenav.policy.nets import Actor, Critic, save_model
+from zenav.policy.nets import Actor, Critic, load_actor, read_model, save_model
 from zenav.train import cpo
 from zenav.train.common import (
     load_checkpoint,
@@ -80,7 +80,9 @@ class TrainConfig:
     curriculum_frac: share of training over which the pedestrian cap ramps from
     ``curriculum_start`` to the env's maximum. eval_every (iterations), eval_episodes,
     eval_seed. checkpoint_every (iterations). threads: torch threads. run_dir: where logs and
-    checkpoints go. model: where the exported model goes."""
+    checkpoints go. model: where the exported model goes. init: a model file whose actor
+    starts the training (fine-tuning; "" = from scratch); its metadata is carried into the
+    new model's."""
 
     algo: str = "cpo"
     env: str = "config/train/lowlevel_env.yaml"
@@ -105,6 +107,7 @@ class TrainConfig:
     threads: int = 2
     run_dir: str = "runs/lowlevel_cpo"
     model: str = "models/lowlevel_cpo.pt"
+    init: str = ""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     cpo: CPOConfig = field(default_factory=CPOConfig)
 
@@ -167,6 +170,16 @@ class Trainer:
         self.spec = self.env.feature_spec
         d = self.spec.obs_dim
         self.actor = Actor(d, cfg.hidden, cfg.log_std)
+        self.init_meta: dict[str, Any] = {}
+        if cfg.init:
+            path = project_path(cfg.init)
+            start = load_actor(path, self.spec, cfg.hidden)
+            self.actor.load_state_dict(start.state_dict())
+            _, meta = read_model(path)
+            self.init_meta = {
+                "model": cfg.init,
+                **{k: meta.get(k) for k in ("algo", "config_hash", "steps", "wall_time_s", "date", "commit", "eval")},
+            }
         self.critic = Critic(d, cfg.hidden)
         self.cost_critic = Critic(d, cfg.hidden)
         self.critic_opt = torch.optim.Adam(
@@ -533,6 +546,12 @@ def export(trainer: Trainer, best_state: dict[str, Any], ev: dict[str, float]) -
         "eval": ev,
         **stamp(),
     }
+    if trainer.init_meta:
+        meta["init"] = trainer.init_meta
+        meta["steps_from_scratch"] = trainer.steps + int(trainer.init_meta.get("steps") or 0)
+        meta["wall_time_from_scratch_s"] = round(
+            trainer.wall + float(trainer.init_meta.get("wall_time_s") or 0.0), 1
+        )
     save_model(path, actor, meta)
     log = trainer.run_dir / "log.csv"
     if log.exists():

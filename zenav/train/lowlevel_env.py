@@ -65,7 +65,8 @@ class LowLevelEnvConfig:
     [m] above the spawn clearance), the situations where a robot turning toward its sub-goal
     clips what stands beside it. near_distance [m], near_cost: a tick with an obstacle or
     pedestrian this close to the robot's surface (but no contact) costs ``near_cost``; contact
-    costs 1. history:
+    costs 1. ped_near_distance [m]: the same cost for a pedestrian this close (a wider berth
+    than for walls, which doors do not allow; 0: off). history:
     frames per observation (paper: 4). v_min [m/s]: the policy's lowest speed command.
     """
 
@@ -94,6 +95,7 @@ class LowLevelEnvConfig:
     near_start_band: float = 0.3
     near_distance: float = 0.1
     near_cost: float = 0.2
+    ped_near_distance: float = 0.0
     history: int = 4
     v_min: float = 0.0
 
@@ -292,9 +294,22 @@ class SubgoalVecEnv(VectorEnv):
 
     def _cost(self) -> np.ndarray:
         """1 per tick in contact; ``near_cost`` per tick with something within near_distance
-        of the robot's surface (the lidar sits at the centre: range = clearance + radius)."""
+        of the robot's surface (the lidar sits at the centre: range = clearance + radius), or a
+        pedestrian within ``ped_near_distance`` (the sim's truth: a cost, never an input)."""
         near = self._nearest <= self.robot.radius + self.cfg.near_distance
+        if self.cfg.ped_near_distance > 0:
+            near |= self._ped_gap() <= self.cfg.ped_near_distance
         return np.where(self.world.in_collision, 1.0, np.where(near, self.cfg.near_cost, 0.0))
+
+    def _ped_gap(self) -> np.ndarray:
+        """Per env: the smallest gap between the robot's and a pedestrian's surface [m]."""
+        w = self.world
+        d = np.hypot(
+            w.ped_pos[..., 0] - w.pose[:, None, 0], w.ped_pos[..., 1] - w.pose[:, None, 1]
+        )
+        valid = np.arange(d.shape[1])[None, :] < w.npeds[:, None]
+        gap = np.where(valid, d - self.robot.radius - w.ped_r[:, None], np.inf)
+        return gap.min(axis=1) if gap.shape[1] else np.full(len(d), np.inf)
 
     # -- gymnasium API ---------------------------------------------------------------------
 
