@@ -83,3 +83,42 @@ def test_report_on_local_ray_matches_serial(tmp_path: Path):
     for k in serial:
         for m in ("SR", "SRN", "CT", "SPL", "SNT"):
             assert serial[k][m] == on_ray[k][m], (k, m)
+
+
+def test_report_workers_exit_when_the_report_is_killed(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A report killed outright (SIGKILL: no cleanup runs) leaves no pool worker behind."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import os, time\n"
+        "from zenav.eval.report import worker_pool\n"
+        "if __name__ == '__main__':\n"
+        "    pool = worker_pool(1)\n"
+        "    print(pool.submit(os.getpid).result(), flush=True)\n"
+        "    pool.submit(time.sleep, 600)\n"
+        "    time.sleep(600)\n"
+    )
+    p = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert p.stdout is not None
+    worker = int(p.stdout.readline())
+    os.kill(p.pid, signal.SIGKILL)
+    p.wait()
+    p.stdout.close()
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            break
+        with open(f"/proc/{worker}/stat") as f:  # reaped by init, or a zombie: gone either way
+            if f.read().rsplit(")", 1)[1].split()[0] == "Z":
+                break
+        time.sleep(0.1)
+    else:
+        os.kill(worker, signal.SIGKILL)
+        raise AssertionError("the pool worker outlived the killed report")

@@ -164,14 +164,45 @@ def run_cells(
             bar.update(1)
             bar.set_postfix_str(c.label)
     else:
-        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        pool = worker_pool(workers)
+        try:
             futs = {pool.submit(run_cell, c.spec, str(records_path(cfg, c))): c for c in todo}
             for f in cf.as_completed(futs):
                 results[futs[f].label] = f.result()
                 bar.update(1)
                 bar.set_postfix_str(futs[f].label)
+        finally:
+            # interrupted: drop what has not started; the workers leave when this process does
+            pool.shutdown(wait=False, cancel_futures=True)
     bar.close()
     return results
+
+
+def exit_with_parent(parent: int, poll_s: float = 0.5) -> None:
+    """Pool initializer: end this worker when ``parent`` is gone (killed, not only stopped),
+    so an interrupted report never leaves workers running. Finished episodes are on disk."""
+    import os
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def worker_pool(workers: int) -> cf.ProcessPoolExecutor:
+    """Spawned worker processes that exit with this one."""
+    import os
+
+    return cf.ProcessPoolExecutor(
+        workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=exit_with_parent,
+        initargs=(os.getpid(),),
+    )
 
 
 def _row(label: str, m: dict[str, Any], paper: str = "") -> str:
