@@ -301,6 +301,65 @@ def _proc_stats(pid: int) -> tuple[float, float]:
     return cpu, rss
 
 
+#: The echo peer of :func:`zenoh_hop_floor`: returns every sample on ``ping`` as ``pong``.
+_ECHO = """
+import sys, time, zenoh
+from zenav.bus.zenoh_bus import zenoh_config
+s = zenoh.open(zenoh_config(sys.argv[1], connect=[sys.argv[2]]))
+pub = s.declare_publisher("zenav/bench/pong")
+sub = s.declare_subscriber("zenav/bench/ping", lambda m: pub.put(m.payload.to_bytes()))
+sys.stdout.write("ready\\n"); sys.stdout.flush()
+sys.stdin.read()
+sub.undeclare()
+s.close()
+"""
+
+
+def zenoh_hop_floor(zenoh_cfg: str, n: int, period: float, size: int) -> list[float]:
+    """Half the round trip of ``size`` bytes to an echo process and back over Zenoh on loopback,
+    at the given period [ms per hop]: what one hop costs before any service code runs."""
+    import subprocess
+    import sys
+    import threading
+
+    from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
+    from zenav.launch.runner import free_port
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    back = threading.Event()
+    out: list[float] = []
+    with ZenohBus(zenoh_config(zenoh_cfg, listen=[ep])) as bus:
+        bus.subscribe("zenav/bench/pong", lambda _k, _p: back.set())
+        echo = subprocess.Popen(
+            [sys.executable, "-c", _ECHO, zenoh_cfg, ep],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+        )
+        try:
+            assert echo.stdout is not None
+            echo.stdout.readline()
+            time.sleep(0.5)
+            payload = bytes(size)
+            for _ in range(n):
+                back.clear()
+                t0 = time.perf_counter()
+                bus.put("zenav/bench/ping", payload)
+                if back.wait(2.0):
+                    out.append((time.perf_counter() - t0) * 1e3 / 2)
+                time.sleep(period)
+        finally:
+            echo.communicate("", timeout=10)
+    return out
+
+
+def _sleep_until(target: float) -> None:
+    """Sleep to a perf_counter time (short sleeps at the end: no overshoot of a whole tick)."""
+    while time.perf_counter() < target:
+        time.sleep(min(0.001, max(0.0, target - time.perf_counter())))
+
+
 def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
     """Control-loop latency: scan published -> cmd/safe received, through the launched graph at
     the lidar rate, per hop; the same cores called in one process as the baseline, in the same
@@ -339,7 +398,12 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     stack.highlevel.set_goal(*goal, 1)
     angles = stack.pcfg.angles()
     inproc = []
+    period = 1.0 / cfg.rate_hz
+    t_start = time.perf_counter()
     for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
+        # paced at the lidar rate like the graph's input, so both start each tick from the
+        # same idle (cold caches, a sleeping CPU): the difference is the graph's own cost
+        _sleep_until(t_start + k * period)
         t0 = time.perf_counter()
         perc = stack.perception.process_lidar(ranges, rb)
         dec = stack.highlevel.step(t, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
@@ -398,15 +462,12 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             bus.put(keys.key(ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=1)))
             time.sleep(0.1)
         pids = launcher.pids()
-        period = 1.0 / cfg.rate_hz
         t_start = time.perf_counter()
         for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
             if k == cfg.warmup:
                 stats_before = {nid: _proc_stats(pid) for nid, pid in pids.items()}
                 t_meas = time.perf_counter()
-            target = t_start + k * period
-            while time.perf_counter() < target:
-                time.sleep(min(0.001, max(0.0, target - time.perf_counter())))
+            _sleep_until(t_start + k * period)
             odom = encode(Odom(x=x, y=y, yaw=yaw, v=v, w=om, stamp=t, seq=k))
             scan = encode(rb.scan_message(ranges, t, k))
             bus.put(keys.key(ns, keys.ODOM), odom)
@@ -443,6 +504,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3 for k in meas if k in a[keys.CMD_RAW]
         ],
     }
+    floor = stats(zenoh_hop_floor(graph.zenoh, cfg.ticks, 1.0 / cfg.rate_hz, len(frames[0][0]) * 4))
     sg, si = stats(graph_ms), stats(inproc)
     res: dict[str, Any] = {
         "latency_ms": {
@@ -450,6 +512,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             "inproc": {"p50": si["median"], "p99": si["p99"], **si},
         },
         "hops_ms": {h: stats(v) for h, v in hops.items() if v},
+        "zenoh_hop_ms": floor,
         "overhead_p50_ms": sg["median"] - si["median"],
         "ratio_p50": sg["median"] / si["median"],
         "rss_mb": peak,
@@ -473,6 +536,7 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             f"| {h} | {st['min']:.2f} | {st['median']:.2f} | {st['p99']:.2f} |"
             for h, st in res["hops_ms"].items()
         ],
+        f"| one bare Zenoh hop (echo process, same rate and scan size) | {floor['min']:.2f} | {floor['median']:.2f} | {floor['p99']:.2f} |",
         "",
         "| service | CPU % | peak RSS [MB] |",
         "|---|---|---|",
