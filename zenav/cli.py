@@ -302,6 +302,16 @@ def _cmd_replay(a: argparse.Namespace) -> int:
     return 0
 
 
+def _bus_args(s: argparse.ArgumentParser, zenoh: str, connect_help: str) -> None:
+    """The options of a command that opens its own Zenoh session."""
+    s.add_argument("--ns", default="tb3", help="robot namespace (default tb3)")
+    s.add_argument("--zenoh", default=zenoh, help="Zenoh config (default %(default)s)")
+    s.add_argument("--connect", action="append", metavar="EP", help=connect_help)
+    s.add_argument(
+        "--listen", action="append", metavar="EP", help="Zenoh endpoint to listen on (repeatable)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="zenav",
@@ -450,22 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument(
             "--keys", nargs="+", help="key expressions (default: every key of the namespace)"
         )
-        s.add_argument("--ns", default="tb3", help="robot namespace (default tb3)")
-        s.add_argument(
-            "--zenoh", default="config/zenoh/local.json5", help="Zenoh config (default %(default)s)"
-        )
-        s.add_argument(
-            "--connect",
-            action="append",
-            metavar="EP",
-            help="Zenoh endpoint to connect to (repeatable)",
-        )
-        s.add_argument(
-            "--listen",
-            action="append",
-            metavar="EP",
-            help="Zenoh endpoint to listen on (repeatable)",
-        )
+        _bus_args(s, "config/zenoh/local.json5", "Zenoh endpoint to connect to (repeatable)")
         s.set_defaults(fn=_cmd_record if name == "record" else _cmd_replay)
 
     s = sub.add_parser(
@@ -484,20 +479,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--timeout", type=float, default=300.0, help="give up after this many seconds (default 300)"
     )
     s.add_argument("--json", help="write the result here")
-    s.add_argument("--ns", default="tb3", help="robot namespace (default tb3)")
-    s.add_argument(
-        "--zenoh",
-        default="config/zenoh/laptop_node.json5",
-        help="Zenoh config (default %(default)s)",
+    _bus_args(
+        s,
+        "config/zenoh/laptop_node.json5",
+        "Zenoh endpoint to connect to (default tcp/127.0.0.1:7448, the laptop router)",
     )
-    s.add_argument(
-        "--connect",
-        action="append",
-        metavar="EP",
-        default=None,
-        help="Zenoh endpoint to connect to (default tcp/127.0.0.1:7448, the laptop router)",
-    )
-    s.add_argument("--listen", action="append", metavar="EP", help=argparse.SUPPRESS)
     s.set_defaults(fn=_cmd_goal)
 
     s = sub.add_parser(
