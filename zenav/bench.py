@@ -8,6 +8,7 @@ distribution, with the machine, the date and the commit.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import functools
 import json
@@ -277,7 +278,8 @@ class LatencyBenchConfig:
     """scenario: world whose scans are replayed; graph: the launch file (its perception,
     highlevel, lowlevel and safety nodes are started; this process plays the sim); ticks: timed
     ticks; warmup: untimed ones; rate_hz: publishing rate (the lidar's); goal_ahead: the goal
-    sits this far ahead of the start [m]; seed."""
+    sits this far ahead of the start [m]; seed. split_robot, split_laptop: the two halves of
+    ``zenav bench split``."""
 
     scenario: str = "restaurant"
     graph: str = "launch/sim.yaml"
@@ -286,6 +288,8 @@ class LatencyBenchConfig:
     rate_hz: float = 10.0
     goal_ahead: float = 8.0
     seed: int = 0
+    split_robot: str = "launch/robot.yaml"
+    split_laptop: str = "launch/laptop.yaml"
 
 
 def _proc_stats(pid: int) -> tuple[float, float]:
@@ -360,10 +364,14 @@ def _sleep_until(target: float) -> None:
         time.sleep(min(0.001, max(0.0, target - time.perf_counter())))
 
 
-def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
+def bench_latency(
+    cfg: LatencyBenchConfig | None = None, split: bool = False
+) -> tuple[dict[str, Any], str]:
     """Control-loop latency: scan published -> cmd/safe received, through the launched graph at
     the lidar rate, per hop; the same cores called in one process as the baseline, in the same
-    run; CPU % and peak RSS of each service."""
+    run; CPU % and peak RSS of each service. ``split``: the robot and laptop halves
+    (``split_robot``, ``split_laptop``) with their routers and TLS link between them, the scan
+    published and the safe command received at the robot's router."""
     import queue
 
     from zenav import keys
@@ -425,10 +433,9 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             inproc.append((time.perf_counter() - t0) * 1e3)
 
     # through the graph: every stage but the sim as processes; this process plays the sim
+    stages = ("perception", "highlevel", "lowlevel", "safety")
     graph = load_graph(ROOT / cfg.graph)
-    nodes = [
-        nd for nd in graph.nodes if nd.service in ("perception", "highlevel", "lowlevel", "safety")
-    ]
+    nodes = [nd for nd in graph.nodes if nd.service in stages]
     arrivals: dict[str, dict[int, float]] = {
         t: {} for t in (keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
     }
@@ -448,9 +455,51 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     import functools
     import tempfile
 
-    with Launcher(
-        graph, nodes, log_dir=tempfile.mkdtemp(prefix="zenav-bench-"), console=None
-    ) as launcher:
+    log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
+    with contextlib.ExitStack() as halves:
+        if split:
+            # the robot half (safety; this process plays the sim through its router) and the
+            # laptop half, on this machine, over TLS with throw-away keys
+            from zenav.bus.zenoh_bus import CERTS_ENV
+            from zenav.certs import CertsConfig, make_certs
+            from zenav.launch.runner import free_port
+
+            make_certs(CertsConfig(identities=["robot", "laptop"]), log_dir / "certs")
+            old_env = os.environ.get(CERTS_ENV)
+            os.environ[CERTS_ENV] = str(log_dir / "certs")
+            halves.callback(
+                lambda: (
+                    os.environ.pop(CERTS_ENV)
+                    if old_env is None
+                    else os.environ.__setitem__(CERTS_ENV, old_env)
+                )
+            )
+            robot_g = load_graph(ROOT / cfg.split_robot)
+            laptop_g = load_graph(ROOT / cfg.split_laptop)
+            link = f"tls/localhost:{free_port()}"
+            launcher = halves.enter_context(
+                Launcher(
+                    robot_g,
+                    [nd for nd in robot_g.nodes if nd.service in stages],
+                    log_dir=log_dir / "robot",
+                    console=None,
+                    listen=[link],
+                )
+            )
+            laptop = halves.enter_context(
+                Launcher(
+                    laptop_g,
+                    [nd for nd in laptop_g.nodes if nd.service in stages],
+                    log_dir=log_dir / "laptop",
+                    console=None,
+                    connect=[link],
+                    endpoint=f"tcp/127.0.0.1:{free_port()}",
+                )
+            )
+            laptop.wait_ready()
+            graph = robot_g
+        else:
+            launcher = halves.enter_context(Launcher(graph, nodes, log_dir=log_dir, console=None))
         launcher.wait_ready()
         bus = launcher.bus
         assert bus is not None
@@ -462,6 +511,8 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             bus.put(keys.key(ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=1)))
             time.sleep(0.1)
         pids = launcher.pids()
+        if split:
+            pids.update(laptop.pids())
         t_start = time.perf_counter()
         for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
             if k == cfg.warmup:
@@ -504,7 +555,11 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
             (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3 for k in meas if k in a[keys.CMD_RAW]
         ],
     }
-    floor = stats(zenoh_hop_floor(graph.zenoh, cfg.ticks, 1.0 / cfg.rate_hz, len(frames[0][0]) * 4))
+    floor = stats(
+        zenoh_hop_floor(
+            "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, len(frames[0][0]) * 4
+        )
+    )
     sg, si = stats(graph_ms), stats(inproc)
     res: dict[str, Any] = {
         "latency_ms": {
@@ -522,7 +577,12 @@ def bench_latency(cfg: LatencyBenchConfig | None = None) -> tuple[dict[str, Any]
     }
     lines = [
         f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel ({load_highlevel_config().policy}), lowlevel ({load_lowlevel_config().policy}) and safety services on loopback; "
-        f"this process plays the sim. {len(meas)} ticks timed ({lost} lost). Command: `zenav bench latency`.",
+        + (
+            f"split as deployed: safety in the robot half (`{cfg.split_robot}`), the rest in the laptop half (`{cfg.split_laptop}`), each behind its router, the halves linked by mutual TLS; scans published and safe commands received at the robot's router; "
+            if split
+            else ""
+        )
+        + f"this process plays the sim. {len(meas)} ticks timed ({lost} lost). Command: `zenav bench {'split' if split else 'latency'}`.",
         "",
         "| scan -> cmd/safe [ms] | min | median | p99 |",
         "|---|---|---|---|",
@@ -718,6 +778,10 @@ BENCHES: dict[str, tuple[str, Callable[[], tuple[dict[str, Any], str]]]] = {
     "sim": ("Simulators", bench_sim),
     "safety": ("Safety filter", bench_safety),
     "latency": ("Control-loop latency", bench_latency),
+    "split": (
+        "Control-loop latency across the robot/laptop split",
+        lambda: bench_latency(split=True),
+    ),
     "policy": ("Policy inference", bench_policy),
     "train": ("Training throughput", bench_train),
 }

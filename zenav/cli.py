@@ -565,7 +565,7 @@ def build_parser() -> argparse.ArgumentParser:
         "which",
         nargs="?",
         default="all",
-        choices=["sim", "safety", "latency", "policy", "train", "all"],
+        choices=["sim", "safety", "latency", "split", "policy", "train", "all"],
     )
     s.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     s.add_argument("--no-md", action="store_true", help="do not touch docs/benchmarks.md")
