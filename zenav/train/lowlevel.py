@@ -178,7 +178,18 @@ class Trainer:
             _, meta = read_model(path)
             self.init_meta = {
                 "model": cfg.init,
-                **{k: meta.get(k) for k in ("algo", "config_hash", "steps", "wall_time_s", "date", "commit", "eval")},
+                **{
+                    k: meta.get(k)
+                    for k in (
+                        "algo",
+                        "config_hash",
+                        "steps",
+                        "wall_time_s",
+                        "date",
+                        "commit",
+                        "eval",
+                    )
+                },
             }
         self.critic = Critic(d, cfg.hidden)
         self.cost_critic = Critic(d, cfg.hidden)

@@ -304,9 +304,7 @@ class SubgoalVecEnv(VectorEnv):
     def _ped_gap(self) -> np.ndarray:
         """Per env: the smallest gap between the robot's and a pedestrian's surface [m]."""
         w = self.world
-        d = np.hypot(
-            w.ped_pos[..., 0] - w.pose[:, None, 0], w.ped_pos[..., 1] - w.pose[:, None, 1]
-        )
+        d = np.hypot(w.ped_pos[..., 0] - w.pose[:, None, 0], w.ped_pos[..., 1] - w.pose[:, None, 1])
         valid = np.arange(d.shape[1])[None, :] < w.npeds[:, None]
         gap = np.where(valid, d - self.robot.radius - w.ped_r[:, None], np.inf)
         return gap.min(axis=1) if gap.shape[1] else np.full(len(d), np.inf)
