@@ -354,7 +354,11 @@ def zenoh_hop_floor(zenoh_cfg: str, n: int, period: float, size: int) -> list[fl
                     out.append((time.perf_counter() - t0) * 1e3 / 2)
                 time.sleep(period)
         finally:
-            echo.communicate("", timeout=10)
+            try:
+                echo.communicate("", timeout=10)
+            except subprocess.TimeoutExpired:  # never leave the echo behind
+                echo.kill()
+                echo.communicate()
     return out
 
 
