@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from zenav.config import ROOT, load
+from zenav.config import ROOT, git_commit, load
 
 BENCH_MD = ROOT / "docs" / "benchmarks.md"
 
@@ -47,16 +47,6 @@ class SimBenchConfig:
 
 def machine() -> dict[str, Any]:
     """Where and when a benchmark ran."""
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        ).stdout.strip()
-    except Exception:
-        commit = ""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -70,7 +60,7 @@ def machine() -> dict[str, Any]:
         "cpu": cpu,
         "cores": os.cpu_count(),
         "python": platform.python_version(),
-        "commit": commit or "uncommitted",
+        "commit": git_commit("uncommitted"),
     }
 
 
@@ -322,7 +312,6 @@ s.close()
 def zenoh_hop_floor(zenoh_cfg: str, n: int, period: float, size: int) -> list[float]:
     """Half the round trip of ``size`` bytes to an echo process and back over Zenoh on loopback,
     at the given period [ms per hop]: what one hop costs before any service code runs."""
-    import subprocess
     import sys
     import threading
 

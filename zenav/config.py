@@ -27,6 +27,23 @@ T = TypeVar("T")
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def git_commit(default: str = "unknown") -> str:
+    """The project's short commit hash, or ``default`` outside a git checkout."""
+    import subprocess
+
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+        return out.stdout.strip() or default
+    except (OSError, subprocess.SubprocessError):
+        return default
+
+
 def project_path(path: str | Path) -> Path:
     """Resolve ``path``: as given if it exists or is absolute, else relative to the project root."""
     p = Path(path)

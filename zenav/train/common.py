@@ -6,14 +6,13 @@ from __future__ import annotations
 import csv
 import datetime
 import platform
-import subprocess
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from zenav.config import ROOT, config_hash, to_dict
+from zenav.config import config_hash, git_commit, to_dict
 from zenav.errors import ConfigError
 
 #: Training-config fields that may change between a run and its resumption (the budget, where
@@ -54,20 +53,6 @@ def start_log(run_dir: Path, fields: list[str], resume: bool) -> Path:
         with log.open("w", newline="") as f:
             csv.DictWriter(f, fields).writeheader()
     return log
-
-
-def git_commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def stamp() -> dict[str, Any]:
