@@ -107,14 +107,22 @@ def check_meta(path: Path, meta: dict[str, Any], key: str, expected: dict[str, A
         raise ModelError(f"{path}: model does not match the config ({key}): " + "; ".join(diff))
 
 
-def load_actor(path: Path, spec: FeatureSpec, hidden: list[int], algo: str = "") -> Actor:
-    """Load an actor and check it was trained for this observation layout and network."""
+def read_actor(
+    path: Path, spec: FeatureSpec, hidden: list[int], algo: str = ""
+) -> tuple[Actor, dict[str, Any]]:
+    """An actor and its metadata, checked to be trained for this observation layout and
+    network (and ``algo`` when given)."""
     state, meta = read_model(path)
     check_meta(path, meta, "spec", dataclasses.asdict(spec))
     check_meta(path, meta, "net", {"hidden": list(hidden)})
     if algo and meta.get("algo") != algo:
         raise ModelError(f"{path}: trained with {meta.get('algo')!r}, config asks for {algo!r}")
-    return load_weights(path, Actor(spec.obs_dim, hidden, 0.0), state)
+    return load_weights(path, Actor(spec.obs_dim, hidden, 0.0), state), meta
+
+
+def load_actor(path: Path, spec: FeatureSpec, hidden: list[int], algo: str = "") -> Actor:
+    """Load an actor and check it was trained for this observation layout and network."""
+    return read_actor(path, spec, hidden, algo)[0]
 
 
 M = TypeVar("M", bound=nn.Module)

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from zenav.config import load, project_path, to_dict
-from zenav.policy.nets import Actor, Critic, load_actor, read_model, save_model
+from zenav.policy.nets import Actor, Critic, read_actor, save_model
 from zenav.train import cpo
 from zenav.train.common import (
     load_checkpoint,
@@ -173,9 +173,8 @@ class Trainer:
         self.init_meta: dict[str, Any] = {}
         if cfg.init:
             path = project_path(cfg.init)
-            start = load_actor(path, self.spec, cfg.hidden)
+            start, meta = read_actor(path, self.spec, cfg.hidden)
             self.actor.load_state_dict(start.state_dict())
-            _, meta = read_model(path)
             self.init_meta = {
                 "model": cfg.init,
                 **{
