@@ -544,18 +544,15 @@ def plot_curve(csv_path: Path, png: Path, refs: dict[str, dict[str, float]] | No
     if cols is None:
         return
 
-    def col(k: str) -> np.ndarray:
-        return cols[k]
-
-    steps = col("steps") / 1e3
+    steps = cols["steps"] / 1e3
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
-    ax[0].plot(steps, col("return"), lw=1, label="training (with exploration)")
-    ax[0].plot(steps, col("eval_return"), "o-", ms=3, label="greedy, held-out maps")
+    ax[0].plot(steps, cols["return"], lw=1, label="training (with exploration)")
+    ax[0].plot(steps, cols["eval_return"], "o-", ms=3, label="greedy, held-out maps")
     ax[0].set_title("return per episode")
-    ax[1].plot(steps, col("success") * 100, lw=1, label="training")
-    ax[1].plot(steps, col("eval_SR"), "o-", ms=3, label="greedy, held-out maps")
-    ax[2].plot(steps, col("subgoals"), lw=1, label="training")
-    ax[2].plot(steps, col("eval_subgoals"), "o-", ms=3, label="greedy, held-out maps")
+    ax[1].plot(steps, cols["success"] * 100, lw=1, label="training")
+    ax[1].plot(steps, cols["eval_SR"], "o-", ms=3, label="greedy, held-out maps")
+    ax[2].plot(steps, cols["subgoals"], lw=1, label="training")
+    ax[2].plot(steps, cols["eval_subgoals"], "o-", ms=3, label="greedy, held-out maps")
     for name, style in (("oracle", "--"), ("random", ":")):
         if refs and name in refs:
             ax[1].axhline(refs[name]["SR"], color="0.4", ls=style, label=f"{name} sectors")
@@ -729,12 +726,12 @@ def plot_ablation(runs: dict[str, Path], png: Path) -> None:
 
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
     for label, path in runs.items():
-        with path.open() as f:
-            rows = [r for r in csv.DictReader(f) if r.get("eval_SR")]
-        x = [float(r["steps"]) for r in rows]
-        ax[0].plot(x, [float(r["eval_return"]) for r in rows], "o-", ms=3, label=label)
-        ax[1].plot(x, [float(r["eval_SR"]) for r in rows], "o-", ms=3, label=label)
-        ax[2].plot(x, [float(r["eval_subgoals"]) for r in rows], "o-", ms=3, label=label)
+        cols = log_columns(path)
+        if cols is None:
+            continue
+        ev = ~np.isnan(cols["eval_SR"])  # the rows with an evaluation
+        for a, k in zip(ax, ("eval_return", "eval_SR", "eval_subgoals"), strict=True):
+            a.plot(cols["steps"][ev], cols[k][ev], "o-", ms=3, label=label)
     for a, t in zip(
         ax, ("return per episode", "success rate [%]", "sub-goals per episode"), strict=True
     ):

@@ -505,22 +505,19 @@ def plot_curve(csv_path: Path, png: Path, title: str) -> None:
     if cols is None:
         return
 
-    def col(k: str) -> np.ndarray:
-        return cols[k]
-
-    steps = col("steps") / 1e6
+    steps = cols["steps"] / 1e6
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
-    ax[0].plot(steps, col("ep_return"), lw=1, label="training")
-    ax[0].plot(steps, col("eval_return"), "o", ms=3, label="evaluation")
+    ax[0].plot(steps, cols["ep_return"], lw=1, label="training")
+    ax[0].plot(steps, cols["eval_return"], "o", ms=3, label="evaluation")
     ax[0].set_title("return per sub-goal")
-    ax[1].plot(steps, col("success"), lw=1, label="training")
-    ax[1].plot(steps, col("eval_success"), "o", ms=3, label="evaluation (held-out maps)")
+    ax[1].plot(steps, cols["success"], lw=1, label="training")
+    ax[1].plot(steps, cols["eval_success"], "o", ms=3, label="evaluation (held-out maps)")
     ax[1].set_title("sub-goals reached")
     ax[1].set_ylim(0, 1.02)
-    ax[2].plot(steps, col("collision_eps"), lw=1, label="training")
-    ax[2].plot(steps, col("eval_collision_eps"), "o", ms=3, label="evaluation")
+    ax[2].plot(steps, cols["collision_eps"], lw=1, label="training")
+    ax[2].plot(steps, cols["eval_collision_eps"], "o", ms=3, label="evaluation")
     ax2 = ax[2].twinx()
-    ax2.plot(steps, col("max_peds"), color="0.6", lw=1, ls="--")
+    ax2.plot(steps, cols["max_peds"], color="0.6", lw=1, ls="--")
     ax2.set_ylabel("pedestrian cap (dashed)")
     ax[2].set_title("episodes with a collision")
     for a in ax:
