@@ -137,10 +137,7 @@ class ZenohBus(Bus):
             pub = self._pubs.get(key)
             if pub is None:
                 pub = self._pubs[key] = self.session.declare_publisher(key)
-        if attachment is None:
-            pub.put(payload)
-        else:
-            pub.put(payload, attachment=attachment)
+        pub.put(payload, attachment=attachment)
 
     def subscribe(self, key: str, callback: SampleCallback) -> _Undeclarer:
         def on_sample(s: zenoh.Sample) -> None:
