@@ -366,10 +366,11 @@ def bench_latency(
     (``split_robot``, ``split_laptop``) with their routers and TLS link between them, the scan
     published and the safe command received at the robot's router."""
     import queue
+    from unittest import mock
 
     from zenav import keys
     from zenav.eval.runner import make_stack
-    from zenav.launch.graph import load_graph
+    from zenav.launch.graph import Graph, load_graph
     from zenav.launch.runner import Launcher
     from zenav.msg import Goal, Odom, encode
     from zenav.policy.lowlevel import LowLevelObs, subgoal_in_robot_frame
@@ -427,8 +428,6 @@ def bench_latency(
 
     # through the graph: every stage but the sim as processes; this process plays the sim
     stages = ("perception", "highlevel", "lowlevel", "safety")
-    graph = load_graph(ROOT / cfg.graph)
-    nodes = [nd for nd in graph.nodes if nd.service in stages]
     arrivals: dict[str, dict[int, float]] = {
         t: {} for t in (keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
     }
@@ -458,40 +457,26 @@ def bench_latency(
             from zenav.launch.runner import free_port
 
             make_certs(CertsConfig(identities=["robot", "laptop"]), log_dir / "certs")
-            old_env = os.environ.get(CERTS_ENV)
-            os.environ[CERTS_ENV] = str(log_dir / "certs")
-            halves.callback(
-                lambda: (
-                    os.environ.pop(CERTS_ENV)
-                    if old_env is None
-                    else os.environ.__setitem__(CERTS_ENV, old_env)
+            halves.enter_context(mock.patch.dict(os.environ, {CERTS_ENV: str(log_dir / "certs")}))
+
+            def half(g: Graph, **where: Any) -> Launcher:
+                own = [nd for nd in g.nodes if nd.service in stages]
+                return halves.enter_context(
+                    Launcher(g, own, log_dir=log_dir / g.name, console=None, **where)
                 )
-            )
-            robot_g = load_graph(ROOT / cfg.split_robot)
-            laptop_g = load_graph(ROOT / cfg.split_laptop)
+
             link = f"tls/localhost:{free_port()}"
-            launcher = halves.enter_context(
-                Launcher(
-                    robot_g,
-                    [nd for nd in robot_g.nodes if nd.service in stages],
-                    log_dir=log_dir / "robot",
-                    console=None,
-                    listen=[link],
-                )
-            )
-            laptop = halves.enter_context(
-                Launcher(
-                    laptop_g,
-                    [nd for nd in laptop_g.nodes if nd.service in stages],
-                    log_dir=log_dir / "laptop",
-                    console=None,
-                    connect=[link],
-                    endpoint=f"tcp/127.0.0.1:{free_port()}",
-                )
+            graph = load_graph(ROOT / cfg.split_robot)
+            launcher = half(graph, listen=[link])
+            laptop = half(
+                load_graph(ROOT / cfg.split_laptop),
+                connect=[link],
+                endpoint=f"tcp/127.0.0.1:{free_port()}",
             )
             laptop.wait_ready()
-            graph = robot_g
         else:
+            graph = load_graph(ROOT / cfg.graph)
+            nodes = [nd for nd in graph.nodes if nd.service in stages]
             launcher = halves.enter_context(Launcher(graph, nodes, log_dir=log_dir, console=None))
         launcher.wait_ready()
         bus = launcher.bus
