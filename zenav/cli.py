@@ -20,6 +20,9 @@ PRESET_HELP = {
     "oracle-cpo": "map-based upper bound: sub-goals along the shortest path + the CPO policy",
 }
 
+#: The laptop half of a split: ``zenav goal`` joins it where its nodes do.
+LAPTOP_GRAPH = "launch/laptop.yaml"
+
 if TYPE_CHECKING:
     from zenav.bus.zenoh_bus import ZenohBus
 
@@ -246,9 +249,13 @@ def _cmd_goal(a: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
+    from zenav.config import ROOT, read_yaml
     from zenav.goal import send_goal, sim_goal
 
-    a.connect = a.connect or ["tcp/127.0.0.1:7448"]
+    # by default, join the laptop half where its own nodes do (launch/laptop.yaml)
+    laptop = read_yaml(ROOT / LAPTOP_GRAPH)
+    a.connect = a.connect or [laptop["endpoint"]]
+    a.zenoh = a.zenoh or laptop["zenoh"]
     if a.from_sim == (a.x is not None):
         raise SystemExit("zenav goal: give X Y, or --from-sim (not both)")
     if a.x is not None and a.y is None:
@@ -302,10 +309,15 @@ def _cmd_replay(a: argparse.Namespace) -> int:
     return 0
 
 
-def _bus_args(s: argparse.ArgumentParser, zenoh: str, connect_help: str) -> None:
-    """The options of a command that opens its own Zenoh session."""
+def _bus_args(s: argparse.ArgumentParser, zenoh: str | None, connect_help: str) -> None:
+    """The options of a command that opens its own Zenoh session (``zenoh`` None: the command
+    picks its config itself)."""
     s.add_argument("--ns", default="tb3", help="robot namespace (default tb3)")
-    s.add_argument("--zenoh", default=zenoh, help="Zenoh config (default %(default)s)")
+    s.add_argument(
+        "--zenoh",
+        default=zenoh,
+        help=f"Zenoh config (default {zenoh or 'that of ' + LAPTOP_GRAPH + ' nodes'})",
+    )
     s.add_argument("--connect", action="append", metavar="EP", help=connect_help)
     s.add_argument(
         "--listen", action="append", metavar="EP", help="Zenoh endpoint to listen on (repeatable)"
@@ -481,8 +493,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", help="write the result here")
     _bus_args(
         s,
-        "config/zenoh/laptop_node.json5",
-        "Zenoh endpoint to connect to (default tcp/127.0.0.1:7448, the laptop router)",
+        None,
+        f"Zenoh endpoint to connect to (default: the laptop router, {LAPTOP_GRAPH}'s endpoint)",
     )
     s.set_defaults(fn=_cmd_goal)
 
