@@ -29,7 +29,7 @@ from zenav.ros2 import (
     twist_to_cdr,
 )
 from zenav.sim.robot import load_robot
-from zenav.testing import Inbox
+from zenav.testing import Inbox, client_config_as
 
 TS = get_typestore(Stores.ROS2_HUMBLE)
 BURGER = load_robot("turtlebot3_burger")
@@ -199,11 +199,7 @@ def test_turtlebot3_half_drives_a_ros2_robot_through_safety(tmp_path, monkeypatc
     graph = load_graph(ROOT / "launch/turtlebot3.yaml")
     with Launcher(graph, log_dir=tmp_path, console=None, connect=[ros_ep], listen=[laptop_ep]) as L:
         L.wait_ready()
-        laptop_cfg = tmp_path / "laptop.json5"
-        laptop_cfg.write_text(
-            (ROOT / "config/zenoh/robot_node.json5").read_text().replace("robot.", "laptop.")
-        )
-        laptop = ZenohBus(zenoh_config(str(laptop_cfg), connect=[laptop_ep]))
+        laptop = ZenohBus(zenoh_config(client_config_as("laptop", tmp_path), connect=[laptop_ep]))
         odoms = Inbox(laptop, keys.key("tb3", keys.ODOM), Odom)
         ranges = np.full(360, 3.0, np.float32)
         deadline = time.monotonic() + 30

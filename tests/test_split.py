@@ -29,6 +29,7 @@ from zenav.errors import ConfigError
 from zenav.launch.graph import load_graph
 from zenav.launch.runner import Launcher, free_port
 from zenav.msg import Odom, SafeTwist, Twist, decode, encode
+from zenav.testing import client_config_as
 
 ROBOT_IP, LAPTOP_IP = "10.77.0.1", "10.77.0.2"
 NS = "tb3"
@@ -52,15 +53,6 @@ def _session(
 ) -> ZenohBus:
     monkeypatch.setenv(CERTS_ENV, str(certs_dir))
     return ZenohBus(zenoh_config(zcfg, connect=[endpoint]))
-
-
-def _client_as(identity: str, tmp_path: Path) -> str:
-    """A client config like a robot node's, presenting ``identity``'s certificate."""
-    f = tmp_path / f"{identity}.json5"
-    f.write_text(
-        (ROOT / "config/zenoh/robot_node.json5").read_text().replace("robot.", f"{identity}.")
-    )
-    return str(f)
 
 
 def test_tls_files_missing_is_a_clear_error(
@@ -121,7 +113,7 @@ def test_auth_robot_refuses_strangers_and_takes_the_laptops_commands(
                 monkeypatch,
             )
         with pytest.raises(zenoh.ZError):
-            _session(_client_as("laptop", tmp_path), outside, certs["theirs"], monkeypatch)
+            _session(client_config_as("laptop", tmp_path), outside, certs["theirs"], monkeypatch)
 
         def drive(bus: ZenohBus, topic: str, v: float, until: float) -> None:
             while time.monotonic() < until:
@@ -140,8 +132,8 @@ def test_auth_robot_refuses_strangers_and_takes_the_laptops_commands(
 
         wait_odom(5)
         # a certificate of our CA that the access-control list does not name, and the laptop
-        viewer = _session(_client_as("viewer", tmp_path), outside, certs["ours"], monkeypatch)
-        laptop = _session(_client_as("laptop", tmp_path), outside, certs["ours"], monkeypatch)
+        viewer = _session(client_config_as("viewer", tmp_path), outside, certs["ours"], monkeypatch)
+        laptop = _session(client_config_as("laptop", tmp_path), outside, certs["ours"], monkeypatch)
         mark = len(odoms)
         for bus, topic in (
             (viewer, keys.CMD_RAW),

@@ -33,6 +33,16 @@ M = TypeVar("M", bound=Message)
 READY_TIMEOUT_S = 90.0
 
 
+def client_config_as(identity: str, folder: Path) -> str:
+    """A Zenoh client config like a robot node's (config/zenoh/robot_node.json5) presenting
+    ``identity``'s certificate instead: for tests that knock on a robot's router as someone."""
+    f = folder / f"{identity}.json5"
+    f.write_text(
+        (ROOT / "config/zenoh/robot_node.json5").read_text().replace("robot.", f"{identity}.")
+    )
+    return str(f)
+
+
 def isolated_endpoint() -> str:
     """A fresh loopback endpoint (multicast scouting is off in every zenav config)."""
     return f"tcp/127.0.0.1:{free_port()}"
