@@ -31,7 +31,7 @@ from zenav.policy.lowlevel import (
     make_motion_policy,
     subgoal_in_robot_frame,
 )
-from zenav.policy.nets import Actor, load_actor, save_model
+from zenav.policy.nets import Actor, load_actor, read_model, save_model
 from zenav.sim.robot import load_robot
 from zenav.sim.world import make_world
 from zenav.train import cpo
@@ -294,6 +294,21 @@ def test_tiny_training_run_exports_logs_and_resumes(algo: str, tmp_path: Path):
     # a different learning setup must not resume this run
     with pytest.raises(ConfigError, match="another config"):
         train(dataclasses.replace(longer, seed=9), env_cfg, resume=True, progress=False)
+
+
+def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
+    """``init``: the actor starts as the given model's, and the export says what it built on."""
+    env_cfg = small_env_cfg()
+    first = train(tiny_cfg("cpo", tmp_path / "a"), env_cfg, progress=False)
+    cfg = dataclasses.replace(tiny_cfg("cpo", tmp_path / "b"), init=str(first))
+    tr = Trainer(cfg, env_cfg)
+    state, first_meta = read_model(first)
+    for k, v in tr.actor.state_dict().items():
+        assert torch.equal(v, state[k]), k
+    meta = json.loads(train(cfg, env_cfg, progress=False).with_suffix(".json").read_text())
+    assert meta["init"]["model"] == str(first)
+    assert meta["init"]["config_hash"] == first_meta["config_hash"]
+    assert meta["steps_from_scratch"] == meta["steps"] + first_meta["steps"]
 
 
 # -- model files ------------------------------------------------------------------------------
