@@ -155,6 +155,21 @@ def test_reward_progress_arrival_and_collisions_do_not_end_episodes():
 # -- CPO solver -------------------------------------------------------------------------------
 
 
+def test_pedestrian_berth_costs_like_a_near_miss():
+    """``ped_near_distance``: a pedestrian within it of the robot's surface costs near_cost
+    (from the sim's truth); beyond it, or with the berth off, nothing."""
+    for berth, gap, expected in ((0.3, 0.2, True), (0.3, 0.5, False), (0.0, 0.2, False)):
+        cfg = dataclasses.replace(small_env_cfg(1), ped_near_distance=berth)
+        env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+        env.reset(seed=0)
+        w = env.world
+        w.npeds[0] = 1
+        w.ped_pos[0, 0] = w.pose[0, :2] + [env.robot.radius + w.ped_r[0] + gap, 0.0]
+        env._nearest[:] = np.inf  # no static obstacle in the near zone
+        w.in_collision[:] = False
+        assert env._cost()[0] == (cfg.near_cost if expected else 0.0), (berth, gap)
+
+
 def test_conjugate_gradient_solves_spd_systems():
     rng = np.random.default_rng(0)
     M = rng.normal(size=(8, 8))
