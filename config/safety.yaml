@@ -5,7 +5,7 @@ moving_margin: 0.15         # [m] extra clearance to tracked moving objects
 pedestrian_radius: 0.25     # [m] assumed radius of a tracked object
 horizon_s: 2.0              # [s] rollout of the commanded (v, w)
 dt_s: 0.1                   # [s] rollout step
-scales: 8                   # bisection steps for the approach zone's speed scale
+scales: 8                   # approach zone's speed scale to 2^-8 (two batched grids, 16 x 16)
 cluster_gap: 0.3            # [m] consecutive returns closer than this form one cluster
 max_object_width: 1.0       # [m] wider clusters are walls, never tracked
 min_cluster_points: 2

@@ -120,6 +120,67 @@ def test_lomap_ray_tracing() -> None:
     assert m[c - int(3.0 / res), c] == FREE  # behind the robot: nothing within range
 
 
+def _random_scans(n: int, seed: int = 0) -> list[np.ndarray]:
+    """Scans of random rooms: piecewise-smooth ranges with gaps (no return) and unknown beams."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        r = np.repeat(rng.uniform(0.3, 7.0, 40), 27) + rng.normal(0, 0.05, 1080)
+        r = np.clip(r, CFG.range_min, None)
+        r[r > CFG.range_max] = np.inf
+        r[rng.random(1080) < 0.05] = np.nan
+        out.append(r.astype(np.float32))
+    return out
+
+
+def test_lomap_matches_marching_every_beam() -> None:
+    """The precomputed ray table gives exactly what marching each beam cell by cell does."""
+    size, res = CFG.lomap_size, CFG.lomap_resolution
+    step, half = res * CFG.lomap_step, size / 2.0
+    for r in _random_scans(6):
+        ref = np.full((size, size), UNKNOWN, np.uint8)
+        for a, rb in zip(CFG.angles(), r.astype(np.float64), strict=True):
+            if np.isnan(rb):
+                continue
+            t, reach = 0.0, rb if np.isfinite(rb) else CFG.range_max
+            while t < reach:
+                i = math.floor(math.cos(a) * t / res + half)
+                j = math.floor(math.sin(a) * t / res + half)
+                if not (0 <= i < size and 0 <= j < size):
+                    break
+                ref[i, j] = FREE
+                t += step
+        for a, rb in zip(CFG.angles(), r.astype(np.float64), strict=True):
+            if np.isfinite(rb):
+                i = math.floor(math.cos(a) * rb / res + half)
+                j = math.floor(math.sin(a) * rb / res + half)
+                if 0 <= i < size and 0 <= j < size:
+                    ref[i, j] = OCCUPIED
+        np.testing.assert_array_equal(build_lomap(r, CFG), ref)
+
+
+def test_sector_mask_matches_checking_every_return() -> None:
+    """The candidate-pair mask equals the definition tested against every return: point clear
+    by robot_radius + sector_margin, straight path clear by robot_radius, seen that far."""
+    pol = sector_polar(CFG)
+    pts = np.stack([pol[:, 0] * np.cos(pol[:, 1]), pol[:, 0] * np.sin(pol[:, 1])], axis=1)
+    ang = CFG.angles()
+    for cfg in (CFG, PerceptionConfig(sector_margin=0.3), PerceptionConfig(robot_radius=0.4)):
+        pc, pth = cfg.robot_radius + cfg.sector_margin, cfg.robot_radius
+        for r in _random_scans(8, seed=1):
+            rr = r.astype(np.float64)
+            hit = np.isfinite(rr)
+            h = np.stack([rr[hit] * np.cos(ang[hit]), rr[hit] * np.sin(ang[hit])], axis=1)
+            px, py = pts[:, :1], pts[:, 1:]
+            near_point = (h[:, 0] - px) ** 2 + (h[:, 1] - py) ** 2 < pc * pc
+            t = np.clip((h[:, 0] * px + h[:, 1] * py) / (px * px + py * py), 0.0, 1.0)
+            near_path = (h[:, 0] - t * px) ** 2 + (h[:, 1] - t * py) ** 2 < pth * pth
+            b = np.rint(np.mod(pol[:, 1] - cfg.angle_min, 2 * math.pi) / cfg.increment)
+            seen = np.where(np.isnan(rr), -1.0, rr)[b.astype(int) % cfg.beams] >= pol[:, 0]
+            ref = ~(near_point | near_path).any(axis=1) & seen
+            np.testing.assert_array_equal(sector_mask(r, cfg), ref)
+
+
 def test_sector_mapping_round_trips() -> None:
     pol = sector_polar(CFG)
     assert pol.shape == (225, 2)

@@ -153,3 +153,68 @@ def test_time_running_backwards_starts_afresh() -> None:
     assert len(f.tracker.tracks) and f.interventions > 0
     v = run(f, [(0.0, [], None)], 0.8, 0.0)  # a new episode: the old pedestrian is gone
     assert v.factor == 1.0 and f.interventions == 0 and len(f.tracker.tracks) == 0
+
+
+def _rollout_by_definition(
+    pose: tuple[float, float, float],
+    v: float,
+    w: float,
+    pts: np.ndarray,
+    movers: np.ndarray,
+    clear0: float,
+) -> tuple[float, bool]:
+    """Step the unicycle and test every point and mover at every step (no pruning)."""
+    x, y, th = pose
+    closer = False
+    r_s, r_m = (
+        CFG.radius + CFG.static_margin,
+        CFG.radius + CFG.pedestrian_radius + CFG.moving_margin,
+    )
+    for k in range(1, round(CFG.horizon_s / CFG.dt_s) + 1):
+        x += v * math.cos(th) * CFG.dt_s
+        y += v * math.sin(th) * CFG.dt_s
+        th += w * CFG.dt_s
+        t = k * CFG.dt_s
+        d = [math.hypot(px - x, py - y) - r_s for px, py in pts]
+        d += [math.hypot(m[0] + m[2] * t - x, m[1] + m[3] * t - y) - r_m for m in movers]
+        if d and min(d) < 0:
+            return t, True
+        closer |= bool(d) and min(d) < clear0 - CFG.trap_epsilon
+    return math.inf, closer
+
+
+def test_rollout_pruning_changes_nothing() -> None:
+    """Leaving out the returns the rollout cannot reach gives the same time to contact and
+    the same closer-than-now flag as testing every return."""
+    rng = np.random.default_rng(0)
+    f = SafetyFilter(CFG)
+    hits = 0
+    for _ in range(300):
+        pts = rng.uniform(-4, 4, (int(rng.integers(0, 200)), 2))
+        movers = np.hstack([rng.uniform(-4, 4, (3, 2)), rng.uniform(-1.2, 1.2, (3, 2))])
+        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        v, w = float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
+        clear0 = f.clearance(pose, pts, movers)
+        got = f.ttc(pose, v, w, pts, movers, clear0)
+        want = _rollout_by_definition(pose, v, w, pts, movers, clear0)
+        assert math.isclose(got[0], want[0]) or got[0] == want[0] == math.inf
+        assert got[1] == want[1]
+        hits += math.isfinite(want[0])
+    assert 30 < hits < 270  # both contact and clear rollouts were tested
+
+
+def test_clusters_are_runs_of_close_returns() -> None:
+    """Two small objects and a wall: two centroids; a lone beam and the wide wall are none."""
+    r = np.full(N, np.inf)
+    r[100:110] = 2.0  # a small object 2 m away (10 beams ~ 0.1 m wide)
+    r[300:320] = 3.0
+    r[321] = 1.0  # one beam: below min_cluster_points
+    r[500:900] = 4.0  # a wall: far wider than max_object_width
+    f = SafetyFilter(CFG)
+    f.observe(r, ANG, (0.0, 0.0, 0.0), 0.0)
+    tr = f.tracker.tracks
+    assert len(tr) == 2
+    for sl, rng_m in ((slice(100, 110), 2.0), (slice(300, 320), 3.0)):
+        a = ANG[sl]
+        c = (rng_m * np.cos(a).mean(), rng_m * np.sin(a).mean())
+        assert np.min(np.hypot(tr[:, 0] - c[0], tr[:, 1] - c[1])) < 1e-9

@@ -255,7 +255,7 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
             "",
             "| per scan | min | median | p99 |",
             "|---|---|---|---|",
-            f"| whole filter (clustering, tracking, zones, bisection) [ms] | {sf['min']:.3f} | {sf['median']:.3f} | **{sf['p99']:.3f}** (target <= 1 ms) |",
+            f"| whole filter (clustering, tracking, zones, scale search) [ms] | {sf['min']:.3f} | {sf['median']:.3f} | **{sf['p99']:.3f}** (target <= 1 ms) |",
             f"| forward simulation of the command alone [ms] | {sb['min']:.4f} | {sb['median']:.4f} | {sb['p99']:.4f} |",
             f"| ratio filter / forward simulation (median) | | {res['safety_ratio']:.0f}x | |",
         ]

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
 from zenav.config import ROOT, load
 
@@ -140,56 +139,53 @@ def finite_ranges(ranges: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
 # -- LOMap -----------------------------------------------------------------------------------
 
 
-@njit(cache=True)
-def _trace(
-    ranges: np.ndarray,
-    angles: np.ndarray,
-    rmax: float,
-    size: int,
-    res: float,
-    step: float,
-    out: np.ndarray,
-) -> None:
-    half = size / 2.0
-    for b in range(ranges.shape[0]):
-        r = ranges[b]
-        if np.isnan(r):
-            continue
+class RayTable:
+    """The cells each policy beam marches through, precomputed once: the geometry is fixed, so
+    a scan's LOMap is a few array operations (no JIT, which costs a service ~60 MB of LLVM).
+
+    Beam b visits, at ray-march distance t_k (the running sum of the step, as a loop would add
+    it), the cell ``flat[b, k]``; ``inside[b, k]`` until the ray first leaves the map."""
+
+    def __init__(self, cfg: PerceptionConfig) -> None:
+        self.size, self.res, self.rmax = cfg.lomap_size, cfg.lomap_resolution, cfg.range_max
+        step = self.res * cfg.lomap_step
+        n = int(math.ceil(cfg.range_max / step)) + 1
+        self.t = np.zeros(n)
+        self.t[1:] = np.add.accumulate(np.full(n - 1, step))
+        ang = cfg.angles()
+        self.cos, self.sin = np.cos(ang), np.sin(ang)
+        i, j = self._cells(self.cos[:, None] * self.t[None, :], self.sin[:, None] * self.t[None, :])
+        inb = (i >= 0) & (j >= 0) & (i < self.size) & (j < self.size)
+        self.inside = np.logical_and.accumulate(inb, axis=1)
+        self.flat = np.where(self.inside, i * self.size + j, 0)
+
+    def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cell indices of robot-frame points (the map is centred on the robot)."""
+        half = self.size / 2.0
+        return (
+            np.floor(x / self.res + half).astype(np.int64),
+            np.floor(y / self.res + half).astype(np.int64),
+        )
+
+    def lomap(self, ranges: np.ndarray) -> np.ndarray:
+        """uint8[H, W]: cells a beam passed before its return FREE, return cells OCCUPIED,
+        the rest UNKNOWN; unknown (NaN) beams mark nothing, no-return (inf) beams run to
+        range_max."""
+        r = np.asarray(ranges, np.float64)
+        out = np.full(self.size * self.size, UNKNOWN, dtype=np.uint8)
+        reach = np.where(np.isfinite(r), r, self.rmax)
+        passed = self.inside & ~np.isnan(r)[:, None] & (self.t[None, :] < reach[:, None])
+        out[self.flat[passed]] = FREE
         hit = np.isfinite(r)
-        reach = r if hit else rmax
-        c, s = math.cos(angles[b]), math.sin(angles[b])
-        t = 0.0
-        while t < reach:
-            i = int(math.floor(c * t / res + half))
-            j = int(math.floor(s * t / res + half))
-            if i < 0 or j < 0 or i >= size or j >= size:
-                break
-            if out[i, j] == 2:
-                out[i, j] = 0
-            t += step
-    for b in range(ranges.shape[0]):
-        r = ranges[b]
-        if np.isfinite(r):
-            c, s = math.cos(angles[b]), math.sin(angles[b])
-            i = int(math.floor(c * r / res + half))
-            j = int(math.floor(s * r / res + half))
-            if 0 <= i < size and 0 <= j < size:
-                out[i, j] = 1
+        i, j = self._cells(self.cos[hit] * r[hit], self.sin[hit] * r[hit])
+        ok = (i >= 0) & (j >= 0) & (i < self.size) & (j < self.size)
+        out[i[ok] * self.size + j[ok]] = OCCUPIED
+        return out.reshape(self.size, self.size)
 
 
 def build_lomap(ranges: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
     """uint8[H, W] egocentric LOMap from policy-geometry ranges (ray tracing each beam)."""
-    out = np.full((cfg.lomap_size, cfg.lomap_size), UNKNOWN, dtype=np.uint8)
-    _trace(
-        np.asarray(ranges, np.float64),
-        cfg.angles(),
-        cfg.range_max,
-        cfg.lomap_size,
-        cfg.lomap_resolution,
-        cfg.lomap_resolution * cfg.lomap_step,
-        out,
-    )
-    return out
+    return RayTable(cfg).lomap(ranges)
 
 
 class LoMapHistory:
@@ -244,27 +240,51 @@ def polar_to_sector(d: float, theta: float, cfg: PerceptionConfig) -> int:
     return k * cfg.sector_angle_bins + j
 
 
-@njit(cache=True)
-def _mask(
-    points: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: float, out: np.ndarray
-) -> None:
-    for s in range(points.shape[0]):
-        px, py = points[s, 0], points[s, 1]
-        ll = px * px + py * py
-        ok = True
-        for h in range(hits.shape[0]):
-            hx, hy = hits[h, 0], hits[h, 1]
-            dx, dy = hx - px, hy - py
-            if dx * dx + dy * dy < point_clear * point_clear:
-                ok = False
-                break
-            t = (hx * px + hy * py) / ll
-            t = min(1.0, max(0.0, t))
-            ex, ey = hx - t * px, hy - t * py
-            if ex * ex + ey * ey < path_clear * path_clear:
-                ok = False
-                break
-        out[s] = ok
+def _blocked(
+    points: np.ndarray, dist: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: float
+) -> np.ndarray:
+    """bool[k, j] for the sub-goal grid ``points`` float[k, j, 2] (distance ``dist[k]`` along ray
+    j): some hit lies within ``point_clear`` of the point, or within ``path_clear`` of the
+    straight path to it.
+
+    Only hits within max(point_clear, path_clear) of a ray's half-line can block its sectors,
+    so each such (hit, ray) pair is looked at, not all 225 x 1080: the path test reduces to the
+    nearest hit along the ray within path_clear of it (a farther point's path contains a
+    nearer one's), the point test to the two or three grid points within reach of the hit.
+    """
+    nd, na = dist.shape[0], points.shape[1]
+    u = points[-1] / dist[-1]
+    reach = max(point_clear, path_clear)
+    slack = 1e-9 * (1.0 + dist[-1])  # candidates are a superset of the exact tests below
+    along = hits @ u.T
+    perp = np.abs(hits[:, None, 1] * u[None, :, 0] - hits[:, None, 0] * u[None, :, 1])
+    near = (perp < reach + slack) & (along > -reach - slack) & (along < dist[-1] + reach + slack)
+    hi, ray = np.nonzero(near)
+    a, q = along[hi, ray], perp[hi, ray]
+    hx, hy = hits[hi, 0], hits[hi, 1]
+    blocked = np.zeros((nd, na), dtype=np.bool_)
+    # the path to a point beyond the hit's foot passes within |perp| of the hit
+    through = (q < path_clear) & (a > 0)
+    first = np.full(na, np.inf)
+    np.minimum.at(first, ray[through], a[through])
+    blocked |= dist[:, None] > first[None, :]
+    # a hit behind the robot but within path_clear of it blocks every path on that ray
+    blocked[:, ray[(a <= 0) & (hx * hx + hy * hy < path_clear * path_clear)]] = True
+    # near the point itself: within point_clear, or within path_clear of a point short of the
+    # hit's foot (the path's end)
+    step = dist[1] - dist[0] if nd > 1 else math.inf
+    k0 = np.ceil((a - reach - dist[0]) / step).astype(np.int64) if nd > 1 else 0 * ray
+    for off in range(int(2 * reach / step) + 2 if nd > 1 else 1):
+        k = k0 + off
+        ok = (k >= 0) & (k < nd)
+        kk, jj = k[ok], ray[ok]
+        dx, dy = hx[ok] - points[kk, jj, 0], hy[ok] - points[kk, jj, 1]
+        d2 = dx * dx + dy * dy
+        bad = (d2 < point_clear * point_clear) | (
+            (dist[kk] <= a[ok]) & (d2 < path_clear * path_clear)
+        )
+        blocked[kk[bad], jj[bad]] = True
+    return blocked
 
 
 def sector_mask(
@@ -279,10 +299,13 @@ def sector_mask(
     r = np.asarray(ranges, np.float64)
     ang = cfg.angles()
     hit = np.isfinite(r)
-    hits = np.stack([r[hit] * np.cos(ang[hit]), r[hit] * np.sin(ang[hit])], axis=1)
+    hits = np.stack([r[hit] * np.cos(ang[hit]), r[hit] * np.sin(ang[hit])], axis=1).reshape(-1, 2)
     pts = np.stack([polar[:, 0] * np.cos(polar[:, 1]), polar[:, 0] * np.sin(polar[:, 1])], axis=1)
-    out = np.zeros(len(polar), dtype=np.bool_)
-    _mask(pts, hits.reshape(-1, 2), cfg.robot_radius + cfg.sector_margin, cfg.robot_radius, out)
+    grid = pts.reshape(cfg.sector_distance_bins, cfg.sector_angle_bins, 2)
+    dist = polar.reshape(cfg.sector_distance_bins, cfg.sector_angle_bins, 2)[:, 0, 0]
+    out = ~_blocked(
+        grid, dist, hits, cfg.robot_radius + cfg.sector_margin, cfg.robot_radius
+    ).ravel()
     # the beam through the point must have seen that far (observed free, not unknown)
     b = (
         np.rint((np.mod(polar[:, 1] - cfg.angle_min, 2 * math.pi)) / cfg.increment).astype(int)
@@ -374,6 +397,7 @@ class Perception:
     def __init__(self, cfg: PerceptionConfig) -> None:
         self.cfg = cfg
         self.polar = sector_polar(cfg)
+        self.rays = RayTable(cfg)
 
     def process_lidar(self, ranges: np.ndarray, robot: RobotProfile) -> PerceptionOutput:
         """:meth:`process` for a scan from ``robot``'s own lidar (its geometry from the profile)."""
@@ -399,7 +423,7 @@ class Perception:
         c = congestion(r, cfg)
         return PerceptionOutput(
             ranges=r,
-            lomap=build_lomap(r, cfg),
+            lomap=self.rays.lomap(r),
             mask=sector_mask(r, cfg, self.polar),
             pooled=pooled,
             points=obstacle_list(pooled, bearings, cfg),

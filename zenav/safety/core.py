@@ -5,7 +5,7 @@ Pipeline for each command (all geometry in the odom frame, SI units):
 1. ``track``: the scan's returns are split into clusters (consecutive beams whose ranges jump
    less than ``cluster_gap``); small clusters (narrower than ``max_object_width``) are candidate
    moving objects, associated with existing tracks by a gated optimal assignment
-   (``scipy.optimize.linear_sum_assignment``), their velocity
+   (``lap.lapjv`` with a cost limit: a pair at the gate or farther stays unmatched), their velocity
    smoothed (alpha-beta filter). Nothing from the simulator's truth is used.
 2. ``forward simulation``: the command is scaled by s in [0, 1] and rolled out over
    ``horizon_s``; contact is predicted against every static return and against the tracks
@@ -29,9 +29,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import lap
 import numpy as np
-from numba import njit
-from scipy.optimize import linear_sum_assignment
 
 from zenav.config import ROOT, load
 
@@ -59,7 +58,8 @@ class Zone:
 class SafetyConfig:
     """radius: footprint [m]. static_margin, moving_margin: extra clearance to static returns
     and to tracked objects [m]. pedestrian_radius: assumed radius of a tracked object [m].
-    horizon_s, dt_s: rollout [s]. scales: how many speed scales are tried (bisection steps).
+    horizon_s, dt_s: rollout [s]. scales: the approach zone's speed scale is found to 2^-scales
+    (two batched grids); the no-sitting-duck search tries scales + 1 evenly spaced scales.
     cluster_gap [m], max_object_width [m], min_cluster_points: clustering. gate [m]: association
     distance per second of prediction (plus gate_min [m]). alpha, beta: tracker gains.
     moving_speed [m/s]: slower tracks count as static. track_timeout_s: a track not seen for
@@ -114,13 +114,13 @@ class Verdict:
         return self.kind != ""
 
 
-@njit(cache=True)
 def _rollout_ttc(
     x0: float,
     y0: float,
     th0: float,
     v: float,
     w: float,
+    scales: np.ndarray,
     steps: int,
     dt: float,
     pts: np.ndarray,
@@ -129,65 +129,66 @@ def _rollout_ttc(
     r_moving: float,
     clear0: float,
     eps: float,
-) -> tuple[float, bool]:
-    """(time of first contact or inf, whether the rollout ever gets closer than clear0 - eps)."""
-    x, y, th = x0, y0, th0
-    closer = False
-    for k in range(1, steps + 1):
-        x += v * math.cos(th) * dt
-        y += v * math.sin(th) * dt
-        th += w * dt
-        t = k * dt
-        cmin = np.inf
-        for i in range(pts.shape[0]):
-            dx, dy = pts[i, 0] - x, pts[i, 1] - y
-            d = math.sqrt(dx * dx + dy * dy) - r_static
-            if d < cmin:
-                cmin = d
-            if d < 0.0:
-                return t, True
-        for j in range(movers.shape[0]):
-            px = movers[j, 0] + movers[j, 2] * t
-            py = movers[j, 1] + movers[j, 3] * t
-            dx, dy = px - x, py - y
-            d = math.sqrt(dx * dx + dy * dy) - r_moving
-            if d < cmin:
-                cmin = d
-            if d < 0.0:
-                return t, True
-        if cmin < clear0 - eps:
-            closer = True
-    return np.inf, closer
+) -> tuple[np.ndarray, np.ndarray]:
+    """For each scale s, the rollout of (s v, s w): (time of first contact or inf, whether it
+    ever gets closer than clear0 - eps), float[m] and bool[m].
+
+    Only returns the rollouts can reach matter: none takes the robot farther than
+    max|s v| * horizon from where it is, so a point beyond that plus the contact radius plus
+    clear0 - eps can neither be touched nor come closer than clear0 - eps; it is left out."""
+    sc = np.asarray(scales, np.float64).reshape(-1, 1)
+    k = np.arange(steps)
+    th = th0 + (sc * w) * dt * k  # heading before each step [m, steps]
+    xs = x0 + np.cumsum(sc * v * np.cos(th) * dt, axis=1)
+    ys = y0 + np.cumsum(sc * v * np.sin(th) * dt, axis=1)
+    # the nearest distance at each step, from squared distances (one square root a step)
+    cmin = np.full(xs.shape, np.inf)
+    if len(pts):
+        reach = float(np.abs(sc * v).max()) * steps * dt + r_static
+        if math.isfinite(clear0):
+            reach += max(0.0, clear0 - eps)
+        near = pts[(pts[:, 0] - x0) ** 2 + (pts[:, 1] - y0) ** 2 < reach * reach]
+        if len(near):
+            dx, dy = near[:, 0] - xs[..., None], near[:, 1] - ys[..., None]
+            cmin = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_static
+    if len(movers):
+        t = dt * (k + 1)[:, None]
+        dx = movers[:, 0] + movers[:, 2] * t - xs[..., None]
+        dy = movers[:, 1] + movers[:, 3] * t - ys[..., None]
+        cmin = np.minimum(cmin, np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_moving)
+    contact = cmin < 0.0
+    hit = contact.any(axis=1)
+    ttc = np.where(hit, dt * (contact.argmax(axis=1) + 1), np.inf)
+    # steps after a contact do not count (the rollout stops there)
+    before = np.arange(steps)[None, :] <= np.where(hit, contact.argmax(axis=1), steps)[:, None]
+    closer = hit | ((cmin < clear0 - eps) & before).any(axis=1)
+    return ttc, np.asarray(closer)
 
 
-@njit(cache=True)
 def _clusters(
     r: np.ndarray, gap: float, min_pts: int, max_width: float, xs: np.ndarray, ys: np.ndarray
 ) -> np.ndarray:
-    """Centroids float[k, 2] (odom frame) of small clusters of consecutive finite returns."""
-    n = r.shape[0]
-    out = np.zeros((n, 2))
-    k = 0
-    i = 0
-    while i < n:
-        if not np.isfinite(r[i]):
-            i += 1
-            continue
-        j = i
-        while j + 1 < n and np.isfinite(r[j + 1]) and abs(r[j + 1] - r[j]) < gap:
-            j += 1
-        cnt = j - i + 1
-        w = math.sqrt((xs[j] - xs[i]) ** 2 + (ys[j] - ys[i]) ** 2)
-        if cnt >= min_pts and w <= max_width:
-            sx, sy = 0.0, 0.0
-            for q in range(i, j + 1):
-                sx += xs[q]
-                sy += ys[q]
-            out[k, 0] = sx / cnt
-            out[k, 1] = sy / cnt
-            k += 1
-        i = j + 1
-    return out[:k]
+    """Centroids float[k, 2] (odom frame) of small clusters of consecutive finite returns:
+    runs of beams whose ranges jump less than ``gap`` from one to the next, at least
+    ``min_pts`` long and no wider than ``max_width`` end to end."""
+    ok = np.isfinite(r)
+    if not ok.any():
+        return np.zeros((0, 2))
+    with np.errstate(invalid="ignore"):
+        joined = ok[1:] & ok[:-1] & (np.abs(np.diff(r)) < gap)
+    start = ok & ~np.concatenate([[False], joined])
+    label = np.cumsum(start) - 1  # run index of each finite beam
+    idx = np.flatnonzero(ok)
+    lab = label[idx]
+    runs = int(start.sum())
+    cnt = np.bincount(lab, minlength=runs)
+    first = np.flatnonzero(start)
+    last = first + cnt - 1
+    width = np.hypot(xs[last] - xs[first], ys[last] - ys[first])
+    keep = (cnt >= min_pts) & (width <= max_width)
+    cx = np.bincount(lab, weights=xs[idx], minlength=runs) / cnt
+    cy = np.bincount(lab, weights=ys[idx], minlength=runs) / cnt
+    return np.stack([cx[keep], cy[keep]], axis=1)
 
 
 class Tracker:
@@ -221,18 +222,19 @@ class Tracker:
         keep = np.zeros(len(self.tracks), bool)
         gate = cfg.gate_min + cfg.gate * dt
         if len(self.tracks) and len(cents):
-            d = np.linalg.norm(pred[:, None, :] - cents[None, :, :], axis=-1)
-            rows, cols = linear_sum_assignment(np.where(d > gate, 1e6, d))
-            for ti, ci in zip(rows, cols, strict=True):
-                if d[ti, ci] > gate:
-                    continue
-                used[ci] = True
-                keep[ti] = True
-                resid = cents[ci] - pred[ti]
-                self.tracks[ti, :2] = pred[ti] + cfg.alpha * resid
-                if dt > 0:
-                    self.tracks[ti, 2:] += cfg.beta * resid / dt
-                self.seen[ti] = stamp
+            diff = pred[:, None, :] - cents[None, :, :]
+            d = np.sqrt((diff * diff).sum(axis=-1))
+            # optimal assignment in which a pair costing the gate or more stays unmatched
+            _, col_of, _ = lap.lapjv(d, extend_cost=True, cost_limit=gate)
+            ti = np.flatnonzero(col_of >= 0)
+            ci = col_of[ti]
+            used[ci] = True
+            keep[ti] = True
+            resid = cents[ci] - pred[ti]
+            self.tracks[ti, :2] = pred[ti] + cfg.alpha * resid
+            if dt > 0:
+                self.tracks[ti, 2:] += cfg.beta * resid / dt
+            self.seen[ti] = stamp
         stale = (~keep) & (stamp - self.seen > cfg.track_timeout_s)
         if len(self.tracks):
             self.tracks[~keep, :2] = pred[~keep]
@@ -253,6 +255,7 @@ class SafetyFilter:
         self.tracker = Tracker(cfg)
         self.interventions = 0
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
+        self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -273,8 +276,10 @@ class SafetyFilter:
         static = pts[ok]
         if len(moving) and len(static):
             # returns on a moving object are its, not static: they are predicted with the track
-            near = np.linalg.norm(static[:, None, :] - moving[None, :, :2], axis=-1).min(1)
-            static = static[near > self.cfg.pedestrian_radius + self.cfg.cluster_gap]
+            dx = static[:, None, 0] - moving[None, :, 0]
+            dy = static[:, None, 1] - moving[None, :, 1]
+            keep = self.cfg.pedestrian_radius + self.cfg.cluster_gap
+            static = static[(dx * dx + dy * dy).min(axis=1) > keep * keep]
         return static, moving
 
     def ttc(
@@ -286,15 +291,30 @@ class SafetyFilter:
         moving: np.ndarray,
         clear0: float = np.inf,
     ) -> tuple[float, bool]:
+        """(time to contact [s] or inf, whether it comes closer than ``clear0``) of (v, w)."""
+        ttc, closer = self.ttcs(pose, v, w, np.ones(1), static, moving, clear0)
+        return float(ttc[0]), bool(closer[0])
+
+    def ttcs(
+        self,
+        pose: tuple[float, float, float],
+        v: float,
+        w: float,
+        scales: np.ndarray,
+        static: np.ndarray,
+        moving: np.ndarray,
+        clear0: float = np.inf,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ttc` of (s v, s w) for each of ``scales``, in one batch."""
         cfg = self.cfg
-        steps = max(1, int(round(cfg.horizon_s / cfg.dt_s)))
         return _rollout_ttc(
             pose[0],
             pose[1],
             pose[2],
             v,
             w,
-            steps,
+            scales,
+            self._steps,
             cfg.dt_s,
             static.reshape(-1, 2),
             cfg.radius + cfg.static_margin,
@@ -335,7 +355,13 @@ class SafetyFilter:
         moving: np.ndarray,
     ) -> Verdict:
         """Scale the command (v, w) so no contact is predicted (see the module docstring)."""
-        ttc1, closer = self.ttc(pose, v, w, static, moving, self.clearance(pose, static, moving))
+        cfg = self.cfg
+        clear0 = self.clearance(pose, static, moving)
+        # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
+        # the current clearance, for the first) are left out once here instead of in each
+        reach = abs(v) * self._steps * cfg.dt_s + cfg.radius + cfg.static_margin + max(0.0, clear0)
+        static = static[(static[:, 0] - pose[0]) ** 2 + (static[:, 1] - pose[1]) ** 2 < reach**2]
+        ttc1, closer = self.ttc(pose, v, w, static, moving, clear0)
         if not closer:  # never trap the robot: moving away from everything is always allowed
             return Verdict(v, w, 1.0, "", ttc1, "")
         best = (1.0, "", "")
@@ -362,7 +388,7 @@ class SafetyFilter:
             # suppression would not delay the contact (something is heading into the robot):
             # take the scale that delays it most, preferring the faster on ties
             grid = np.linspace(1.0, 0.0, self.cfg.scales + 1)
-            ttcs = [self.ttc(pose, g * v, g * w, static, moving)[0] for g in grid]
+            ttcs = self.ttcs(pose, v, w, grid, static, moving)[0]
             f = float(grid[int(np.argmax(ttcs))])
             if f == 1.0:
                 return Verdict(v, w, 1.0, "", ttc1, "")
@@ -380,16 +406,20 @@ class SafetyFilter:
         moving: np.ndarray,
         t_min: float,
     ) -> float:
-        """The largest s in [0, 1] with ttc(s) >= t_min (bisection)."""
+        """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales: the best of a coarse
+        grid, then of a fine grid between it and the next coarse point (two batched passes
+        instead of ``scales`` bisection steps, each a rollout)."""
         if self.ttc(pose, v, w, static, moving)[0] >= t_min:
             return 1.0
-        lo, hi = 0.0, 1.0
-        for _ in range(self.cfg.scales):
-            mid = 0.5 * (lo + hi)
-            if self.ttc(pose, mid * v, mid * w, static, moving)[0] >= t_min:
-                lo = mid
-            else:
-                hi = mid
+        coarse = 2 ** ((self.cfg.scales + 1) // 2)
+        fine = 2**self.cfg.scales // coarse
+        lo = 0.0
+        for grid in (np.arange(coarse) / coarse, None):
+            if grid is None:  # between the best coarse point and the next one
+                grid = lo + np.arange(1, fine) / (coarse * fine)
+            ok = self.ttcs(pose, v, w, grid, static, moving)[0] >= t_min
+            if ok.any():
+                lo = float(grid[np.flatnonzero(ok)[-1]])
         return lo
 
     def stale(self, cmd_stamp: float, scan_stamp: float | None, odom_stamp: float | None) -> str:
