@@ -170,6 +170,36 @@ def test_pedestrian_berth_costs_like_a_near_miss():
         assert env._cost()[0] == (cfg.near_cost if expected else 0.0), (berth, gap)
 
 
+def test_contact_onset_costs_once_per_contact():
+    """``onset_cost`` is paid on the first tick of a contact only; every tick in contact pays
+    ``contact_cost``; a new contact after a clear tick pays the onset again."""
+    cfg = dataclasses.replace(small_env_cfg(1), contact_cost=0.2, onset_cost=1.0)
+    env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+    env.reset(seed=0)
+    got = []
+    for touching in (True, True, True, False, True):
+        env.world.in_collision[:] = touching
+        env._nearest[:] = env.robot.radius if touching else np.inf
+        got.append(float(env._cost()[0]))
+    assert got == [1.2, 0.2, 0.2, 0.0, 1.2]
+
+
+def test_pedestrian_cost_scale_weighs_people_above_walls():
+    """``ped_cost_scale`` multiplies a tick's cost when a pedestrian is within near_distance;
+    the same contact with a wall costs the plain amount."""
+    cfg = dataclasses.replace(small_env_cfg(1), ped_cost_scale=3.0)
+    env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+    env.reset(seed=0)
+    w = env.world
+    w.in_collision[:] = True
+    env._nearest[:] = env.robot.radius
+    w.npeds[0] = 1
+    for gap, expected in ((0.0, 3.0), (cfg.near_distance + 0.5, 1.0)):
+        w.ped_pos[0, 0] = w.pose[0, :2] + [env.robot.radius + w.ped_r[0] + gap, 0.0]
+        env._was_contact[:] = True
+        assert env._cost()[0] == expected * cfg.contact_cost, gap
+
+
 def test_conjugate_gradient_solves_spd_systems():
     rng = np.random.default_rng(0)
     M = rng.normal(size=(8, 8))

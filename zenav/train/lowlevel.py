@@ -82,7 +82,8 @@ class TrainConfig:
     eval_seed. checkpoint_every (iterations). threads: torch threads. run_dir: where logs and
     checkpoints go. model: where the exported model goes. init: a model file whose actor
     starts the training (fine-tuning; "" = from scratch); its metadata is carried into the
-    new model's."""
+    new model's. critic_warmup: first iterations that fit only the critics (fresh critics
+    under a trained actor would otherwise steer its first steps with noise)."""
 
     algo: str = "cpo"
     env: str = "config/train/lowlevel_env.yaml"
@@ -108,6 +109,7 @@ class TrainConfig:
     run_dir: str = "runs/lowlevel_cpo"
     model: str = "models/lowlevel_cpo.pt"
     init: str = ""
+    critic_warmup: int = 0
     ppo: PPOConfig = field(default_factory=PPOConfig)
     cpo: CPOConfig = field(default_factory=CPOConfig)
 
@@ -599,7 +601,9 @@ def train(
         t0 = time.perf_counter()
         batch, stats = tr.collect()
         t1 = time.perf_counter()
-        upd = tr.update_cpo(batch) if cfg.algo == "cpo" else tr.update_ppo(batch)
+        upd: dict[str, float] = {}
+        if tr.iteration >= cfg.critic_warmup:
+            upd = tr.update_cpo(batch) if cfg.algo == "cpo" else tr.update_ppo(batch)
         upd.update(tr.update_critics(batch))
         t2 = time.perf_counter()
         tr.iteration += 1

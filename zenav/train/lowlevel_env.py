@@ -65,8 +65,13 @@ class LowLevelEnvConfig:
     [m] above the spawn clearance), the situations where a robot turning toward its sub-goal
     clips what stands beside it. near_distance [m], near_cost: a tick with an obstacle or
     pedestrian this close to the robot's surface (but no contact) costs ``near_cost``; contact
-    costs 1. ped_near_distance [m]: the same cost for a pedestrian this close (a wider berth
-    than for walls, which doors do not allow; 0: off). history:
+    costs ``contact_cost`` a tick, and the first tick of each contact ``onset_cost`` more (the
+    evaluation counts contacts, not their length: a robot pinned for 200 ticks is one collision,
+    yet per tick it outweighs twenty brief ones). ped_near_distance [m]: the same near cost for
+    a pedestrian this close (a wider berth than for walls, which doors do not allow; 0: off).
+    ped_cost_scale: a tick's cost is multiplied by this when a pedestrian is within
+    near_distance of the robot's surface (touching it or nearly: 1 weighs walls and people
+    alike). history:
     frames per observation (paper: 4). v_min [m/s]: the policy's lowest speed command.
     """
 
@@ -95,7 +100,10 @@ class LowLevelEnvConfig:
     near_start_band: float = 0.3
     near_distance: float = 0.1
     near_cost: float = 0.2
+    contact_cost: float = 1.0
+    onset_cost: float = 0.0
     ped_near_distance: float = 0.0
+    ped_cost_scale: float = 1.0
     history: int = 4
     v_min: float = 0.0
 
@@ -107,6 +115,8 @@ class LowLevelEnvConfig:
             raise ValueError("subgoal_distance must be 0 < min <= max")
         if not 0 <= self.pedestrians[0] <= self.pedestrians[1]:
             raise ValueError("pedestrians must be 0 <= min <= max")
+        if min(self.near_cost, self.contact_cost, self.onset_cost, self.ped_cost_scale) < 0:
+            raise ValueError("near_cost, contact_cost, onset_cost, ped_cost_scale must be >= 0")
         for m in self.ped_modes:
             if m not in ("random", "cross"):
                 raise ValueError(f"ped_modes: {m!r} is not random or cross")
@@ -190,6 +200,7 @@ class SubgoalVecEnv(VectorEnv):
         self.ep_cost = np.zeros(n)
         self.ep_contact = np.zeros(n)
         self._nearest = np.full(n, np.inf)
+        self._was_contact = np.zeros(n, dtype=bool)
         self.rng = np.random.default_rng(seed)
 
     # -- curriculum ------------------------------------------------------------------------
@@ -239,6 +250,7 @@ class SubgoalVecEnv(VectorEnv):
     def _start_fresh(self, e: int) -> None:
         """A new map, start pose, pedestrians and sub-goal for env ``e``."""
         cfg = self.cfg
+        self._was_contact[e] = False
         k = int(self.rng.integers(cfg.maps))
         self.map_index[e] = k
         sc, geo, _ = self.pool.get(k)
@@ -293,13 +305,22 @@ class SubgoalVecEnv(VectorEnv):
         return frame_features(pooled, obst, tw[:, 0], tw[:, 1], d, th, self.feature_spec), d
 
     def _cost(self) -> np.ndarray:
-        """1 per tick in contact; ``near_cost`` per tick with something within near_distance
-        of the robot's surface (the lidar sits at the centre: range = clearance + radius), or a
-        pedestrian within ``ped_near_distance`` (the sim's truth: a cost, never an input)."""
-        near = self._nearest <= self.robot.radius + self.cfg.near_distance
-        if self.cfg.ped_near_distance > 0:
-            near |= self._ped_gap() <= self.cfg.ped_near_distance
-        return np.where(self.world.in_collision, 1.0, np.where(near, self.cfg.near_cost, 0.0))
+        """``contact_cost`` per tick in contact, plus ``onset_cost`` on its first tick;
+        ``near_cost`` per tick with something within near_distance of the robot's surface (the
+        lidar sits at the centre: range = clearance + radius), or a pedestrian within
+        ``ped_near_distance``; all of it times ``ped_cost_scale`` with a pedestrian within
+        near_distance (the sim's truth: a cost, never an input)."""
+        cfg = self.cfg
+        near = self._nearest <= self.robot.radius + cfg.near_distance
+        ped_gap = self._ped_gap()
+        if cfg.ped_near_distance > 0:
+            near |= ped_gap <= cfg.ped_near_distance
+        contact = self.world.in_collision
+        onset = contact & ~self._was_contact
+        self._was_contact = contact.copy()
+        cost = np.where(contact, cfg.contact_cost, np.where(near, cfg.near_cost, 0.0))
+        cost += np.where(onset, cfg.onset_cost, 0.0)
+        return cost * np.where(ped_gap <= cfg.near_distance, cfg.ped_cost_scale, 1.0)
 
     def _ped_gap(self) -> np.ndarray:
         """Per env: the smallest gap between the robot's and a pedestrian's surface [m]."""
