@@ -33,6 +33,33 @@ def test_interrupted_evaluation_resumes(tmp_path: Path) -> None:
     assert other[0].seed == 6  # a different run does not reuse those records
 
 
+def test_records_of_retrained_weights_are_not_reused(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The records' key covers the weights a stack loads: retraining a model (new bytes at
+    the same path) gives a new key, while a classical stack's key ignores the model files."""
+    import dataclasses
+    import shutil
+
+    from zenav.config import ROOT
+    from zenav.eval import runner
+
+    model = tmp_path / "cpo.pt"
+    shutil.copy(ROOT / "models/lowlevel_cpo.pt", model)
+    base = runner.load_lowlevel_config()
+    monkeypatch.setattr(
+        runner,
+        "load_lowlevel_config",
+        lambda: dataclasses.replace(base, models={**base.models, "cpo": str(model)}),
+    )
+    learned, classical = (
+        EvalSpec("home1", "direct", "cpo", 1, 5),
+        EvalSpec("home1", "direct", "dwa", 1, 5),
+    )
+    k1, c1 = learned.key(), classical.key()
+    model.write_bytes(model.read_bytes() + b"retrained")
+    assert learned.key() != k1
+    assert classical.key() == c1
+
+
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     r = subprocess.run(

@@ -209,8 +209,28 @@ class EvalSpec:
     graph: bool = False
 
     def key(self) -> str:
-        """Identifies the run's records (a resumed run must match it)."""
-        return config_hash({k: v for k, v in to_dict(self).items() if k != "episodes"})
+        """Identifies the run's records (a resumed run must match it): the spec and the
+        weights it runs, so records of a model since retrained are never reused."""
+        d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
+        d["weights"] = model_fingerprints(self.highlevel, self.lowlevel)
+        return config_hash(d)
+
+
+def model_fingerprints(highlevel: str, lowlevel: str) -> dict[str, str]:
+    """Content hashes of the model files a stack loads (none for the classical policies)."""
+    import hashlib
+
+    from zenav.config import project_path
+
+    files = {}
+    if highlevel == "ddqn":
+        files["highlevel"] = load_highlevel_config().model
+    lcfg = load_lowlevel_config()
+    if lowlevel in lcfg.models:
+        files["lowlevel"] = lcfg.models[lowlevel]
+    return {
+        k: hashlib.sha256(project_path(f).read_bytes()).hexdigest()[:16] for k, f in files.items()
+    }
 
 
 def read_records(path: Path, key: str) -> dict[int, Episode]:
