@@ -14,4 +14,5 @@ model: models/highlevel_ddqn.pt  # the ddqn policy's weights (zenav train highle
 hidden: 256             # what it was trained with; checked against the model's metadata
 channels: [16, 32, 32]
 goal_scale: 20.0        # [m]
+goal_sigma: 0.5         # [m] the goal drawn as a map plane (0: the paper's input)
 threads: 1              # torch threads for inference

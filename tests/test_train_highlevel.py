@@ -44,7 +44,9 @@ ENV_CFG = dataclasses.replace(load_hl_env_config(), maps=16)
 
 def spec() -> HighLevelSpec:
     cfg = load_dqn_config()
-    return HighLevelSpec.make(PCFG, ENV_CFG.history, ENV_CFG.goal_scale, cfg.channels)
+    return HighLevelSpec.make(
+        PCFG, ENV_CFG.history, ENV_CFG.goal_scale, cfg.channels, goal_sigma=cfg.goal_sigma
+    )
 
 
 def oracle_episode(env: HighLevelEnv, seed: int, demo: bool = True):
@@ -265,6 +267,28 @@ def test_model_that_does_not_match_is_refused(tmp_path: Path):
         load_qnet(p, s, 256)
 
 
+def test_goal_plane_peaks_at_the_goal_or_where_it_leaves_the_map(tmp_path: Path):
+    """With goal_sigma > 0 the goal is drawn as a plane: its peak is the goal's cell, or the
+    map's edge along the goal's bearing for a goal beyond; models keep their plane setting."""
+    s = dataclasses.replace(spec(), goal_sigma=0.5)
+    net = QNet(s, 64)
+    res, n = s.lomap_resolution, s.lomap_size
+    half = n * res / 2
+    for d, th in ((3.0, 0.0), (2.0, 2.0), (15.0, -1.0)):
+        g = torch.tensor([[min(d / s.goal_scale, 1.0), math.cos(th), math.sin(th)]])
+        plane = net.goal_plane(g)[0, 0]
+        i, j = np.unravel_index(int(plane.argmax()), plane.shape)
+        r = min(d, half)
+        assert abs((i + 0.5 - n / 2) * res - r * math.cos(th)) <= res
+        assert abs((j + 0.5 - n / 2) * res - r * math.sin(th)) <= res
+    assert net(torch.zeros(2, 2 * s.history, n, n), torch.zeros(2, 3)).shape == (2, s.sectors)
+    p = tmp_path / "m.pt"
+    save_model(p, net, {"algo": "ddqn", "spec": dataclasses.asdict(s), "net": {"hidden": 64}})
+    with pytest.raises(ModelError, match=r"goal_sigma: model 0\.5, config 0\.0"):
+        load_qnet(p, dataclasses.replace(s, goal_sigma=0.0), 64)
+    load_qnet(p, s, 64)
+
+
 # -- the shipped model -------------------------------------------------------------------------
 
 
@@ -280,6 +304,17 @@ def test_shipped_policy_picks_allowed_sectors():
             )
         )  # type: ignore[arg-type]
         assert obs["mask"][k] and 0 < d <= PCFG.range_max
+
+
+def test_validate_runs_models_beside_the_oracle_on_the_same_episodes():
+    """``zenav train validate``: each model built from its own metadata, the oracle and random
+    sectors on the same fresh held-out episodes; the oracle is never worse than random."""
+    from zenav.train.highlevel import validate
+
+    res = validate(["models/highlevel_ddqn.pt"], 4, 50000, ENV_CFG)
+    assert set(res) == {"models/highlevel_ddqn.pt", "oracle", "random"}
+    assert all(0 <= r["SR"] <= 100 and r["subgoals"] >= 1 for r in res.values())
+    assert res["oracle"]["SR"] >= res["random"]["SR"]
 
 
 def test_hierarchy_escapes_the_home2_trap():

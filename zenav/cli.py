@@ -164,6 +164,15 @@ def _cmd_train(a: argparse.Namespace) -> int:
             )
         print(f"wrote {acfg.figure} and {acfg.summary}")
         return 0
+    if a.level == "validate":
+        from zenav.train.highlevel import validate
+
+        for name, r in validate(a.models, a.episodes, a.seed).items():
+            print(
+                f"{name}: SR {r['SR']:.1f} %, {r['subgoals']:.1f} sub-goals per episode "
+                f"({r['subgoals_success']:.1f} when it succeeds), return {r['return']:.1f}"
+            )
+        return 0
     if a.level == "highlevel":
         from zenav.train import highlevel
 
@@ -527,8 +536,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument(
         "level",
-        choices=["lowlevel", "highlevel", "ablation"],
-        help="which policy; ablation: the paper's high-level ablations (config/train/ablation.yaml; finished runs are kept, interrupted ones resume)",
+        choices=["lowlevel", "highlevel", "ablation", "validate"],
+        help="which policy; ablation: the paper's high-level ablations (config/train/ablation.yaml; finished runs are kept, interrupted ones resume); validate: compare sub-goal models (--models) with the A* oracle and random sectors on fresh held-out episodes",
     )
     s.add_argument(
         "--algo",
@@ -545,6 +554,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="override the exported model path")
     s.add_argument("--run-dir", help="override the run folder (logs, checkpoints)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument(
+        "--models",
+        nargs="+",
+        default=["models/highlevel_ddqn.pt"],
+        help="validate: sub-goal model files (default: the shipped one)",
+    )
+    s.add_argument("--episodes", type=int, default=400, help="validate: episodes (default 400)")
+    s.add_argument(
+        "--seed",
+        type=int,
+        default=50000,
+        help="validate: first episode seed, apart from the trainer's (default 50000)",
+    )
     s.set_defaults(fn=_cmd_train)
 
     s = sub.add_parser(

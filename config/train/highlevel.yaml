@@ -1,9 +1,13 @@
 # High-level DDQN training (zenav/train/highlevel.py: DQNConfig). `zenav train highlevel`.
+# The shipped recipe: the paper's (config/train/highlevel_paper.yaml) with the goal drawn into
+# the map as one more plane (goal_sigma, an addition; docs/learning.md). One torch thread, as
+# the shipped model was trained beside a low-level run.
 env: config/train/highlevel_env.yaml
 seed: 0
 total_steps: 20000          # agent decisions after pretraining (one high-level step each)
 hidden: 256                 # width of the layer after the encoder
 channels: [16, 32, 32]      # conv widths (5x5/2, 3x3/2, 3x3/2)
+goal_sigma: 0.5             # [m] the goal as a Gaussian plane beside the LOMaps (0: the paper's input)
 lr: 0.0003
 gamma: 0.95                 # per decision (episodes take ~5 decisions)
 batch: 64
@@ -26,6 +30,6 @@ eval_every: 2000            # decisions
 eval_episodes: 100          # held-out maps
 eval_seed: 777
 checkpoint_every: 2000
-threads: 2
+threads: 1
 run_dir: runs/highlevel_ddqn
 model: models/highlevel_ddqn.pt

@@ -1,5 +1,5 @@
 # High-level DDQN on larger generated maps (a trial against office2-like detours); as
-# config/train/highlevel.yaml otherwise. `zenav train highlevel --config` this.
+# config/train/highlevel_paper.yaml otherwise. `zenav train highlevel --config` this.
 env: config/train/highlevel_env_large.yaml
 seed: 0
 total_steps: 16000          # agent decisions after pretraining

@@ -2,8 +2,10 @@
 
 Input: the LOMaps of this and the previous decisions (uint8, 0 free / 1 occupied / 2 unknown,
 newest first) as two binary channels each (occupied, unknown), and the goal as (d / goal_scale
-clipped to 1, cos theta, sin theta). Encoder: three strided convolutions; the goal joins
-after them; a hidden layer; dueling heads V(s) and A(s, a) over the 225 sectors, combined as
+clipped to 1, cos theta, sin theta). With ``goal_sigma`` > 0 (an addition to the paper) the
+goal is also drawn into the map as one more plane, a Gaussian of that width at the goal (or
+where its direction leaves the map), so the convolutions see it beside the walls between.
+Encoder: three strided convolutions; the goal joins after them; a hidden layer; dueling heads V(s) and A(s, a) over the 225 sectors, combined as
 Q = V + A - mean(A). Acting is greedy over the allowed sectors only.
 
 Model files follow :mod:`zenav.policy.nets` (``.pt`` with metadata, JSON twin); loading
@@ -42,6 +44,7 @@ class HighLevelSpec:
     channels: list[int]
     input: str = "lomap"
     beams: int = 1080
+    goal_sigma: float = 0.0
 
     @classmethod
     def make(
@@ -51,6 +54,7 @@ class HighLevelSpec:
         goal_scale: float,
         channels: list[int],
         input: str = "lomap",
+        goal_sigma: float = 0.0,
     ) -> HighLevelSpec:
         return cls(
             int(history),
@@ -63,7 +67,12 @@ class HighLevelSpec:
             list(channels),
             input,
             pcfg.beams,
+            float(goal_sigma),
         )
+
+    @property
+    def goal_plane(self) -> bool:
+        return self.input == "lomap" and self.goal_sigma > 0
 
 
 def encode_lomaps(stacks: np.ndarray) -> np.ndarray:
@@ -75,6 +84,9 @@ def encode_lomaps(stacks: np.ndarray) -> np.ndarray:
 
 
 class QNet(nn.Module):
+    cx: torch.Tensor  # goal-plane cell centres (buffers, with goal_sigma > 0)
+    cy: torch.Tensor
+
     def __init__(self, spec: HighLevelSpec, hidden: int) -> None:
         super().__init__()
         c1, c2, c3 = spec.channels
@@ -90,8 +102,9 @@ class QNet(nn.Module):
             )
             probe = torch.zeros(1, spec.history, spec.beams)
         else:
+            planes = 2 * spec.history + int(spec.goal_plane)
             self.conv = nn.Sequential(
-                nn.Conv2d(2 * spec.history, c1, 5, stride=2, padding=2),
+                nn.Conv2d(planes, c1, 5, stride=2, padding=2),
                 nn.ReLU(),
                 nn.Conv2d(c1, c2, 3, stride=2, padding=1),
                 nn.ReLU(),
@@ -99,14 +112,30 @@ class QNet(nn.Module):
                 nn.ReLU(),
                 nn.Flatten(),
             )
-            probe = torch.zeros(1, 2 * spec.history, spec.lomap_size, spec.lomap_size)
+            probe = torch.zeros(1, planes, spec.lomap_size, spec.lomap_size)
+        self.spec = spec
+        if spec.goal_plane:  # cell centres [m], robot frame: axis 0 along x, axis 1 along y
+            c = (torch.arange(spec.lomap_size) + 0.5 - spec.lomap_size / 2) * spec.lomap_resolution
+            self.register_buffer("cx", c[:, None].expand(-1, spec.lomap_size).clone())
+            self.register_buffer("cy", c[None, :].expand(spec.lomap_size, -1).clone())
         with torch.no_grad():
             n = self.conv(probe).shape[1]
         self.body = nn.Sequential(nn.Linear(n + 3, hidden), nn.ReLU())
         self.value = nn.Linear(hidden, 1)
         self.advantage = nn.Linear(hidden, spec.sectors)
 
+    def goal_plane(self, goal: torch.Tensor) -> torch.Tensor:
+        """float[B, 1, H, W]: a Gaussian at the goal, pulled in to the map's edge if beyond."""
+        sp = self.spec
+        half = sp.lomap_size * sp.lomap_resolution / 2
+        r = torch.clamp(goal[:, 0] * sp.goal_scale, max=half)[:, None, None]
+        gx, gy = r * goal[:, 1, None, None], r * goal[:, 2, None, None]
+        d2 = (self.cx - gx) ** 2 + (self.cy - gy) ** 2
+        return torch.exp(-d2 / (2 * sp.goal_sigma**2))[:, None]
+
     def forward(self, maps: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        if self.spec.goal_plane:
+            maps = torch.cat([maps, self.goal_plane(goal)], dim=1)
         h = self.body(torch.cat([self.conv(maps), goal], dim=1))
         a = self.advantage(h)
         return self.value(h) + a - a.mean(dim=1, keepdim=True)
@@ -120,7 +149,10 @@ def masked(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 
 def load_qnet(path: Path, spec: HighLevelSpec, hidden: int) -> QNet:
     state, meta = read_model(path)
-    check_meta(path, meta, "spec", dataclasses.asdict(spec))
+    expected = dataclasses.asdict(spec)
+    if "goal_sigma" not in meta.get("spec", {}) and spec.goal_sigma == 0:
+        del expected["goal_sigma"]  # a model from before the field had no goal plane
+    check_meta(path, meta, "spec", expected)
     check_meta(path, meta, "net", {"hidden": hidden})
     return load_weights(path, QNet(spec, hidden), state)
 

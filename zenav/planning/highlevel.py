@@ -33,7 +33,7 @@ class HighLevelConfig:
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. direct_range: the direct policy clips the goal to this
     distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
-    map-based reference policy [m]. model, hidden, channels, goal_scale:
+    map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma:
     the ddqn policy's weights and what they were trained with (checked on load); threads:
     torch threads for inference."""
 
@@ -48,6 +48,7 @@ class HighLevelConfig:
     model: str = "models/highlevel_ddqn.pt"
     hidden: int = 256
     channels: list[int] = field(default_factory=lambda: [16, 32, 32])
+    goal_sigma: float = 0.0
     goal_scale: float = 20.0
     threads: int = 1
 
@@ -287,6 +288,8 @@ def make_subgoal_policy(
         from zenav.planning.ddqn import DDQNPolicy, HighLevelSpec
 
         pcfg = pcfg or load_perception_config()
-        spec = HighLevelSpec.make(pcfg, cfg.history, cfg.goal_scale, cfg.channels)
+        spec = HighLevelSpec.make(
+            pcfg, cfg.history, cfg.goal_scale, cfg.channels, goal_sigma=cfg.goal_sigma
+        )
         return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads)
     raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, oracle)")

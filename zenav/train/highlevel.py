@@ -56,7 +56,8 @@ from zenav.train.highlevel_env import HighLevelEnv, HighLevelEnvConfig, load_hl_
 @dataclass(frozen=True)
 class DQNConfig:
     """env: env config file. seed. total_steps: agent decisions. hidden: width of the hidden
-    layer; channels: conv widths. lr, gamma, batch, buffer (transitions), target_every
+    layer; channels: conv widths; goal_sigma [m]: width of the goal drawn as a map plane (0:
+    none, the paper's input; see zenav.planning.ddqn). lr, gamma, batch, buffer (transitions), target_every
     (updates), updates_per_step, learning_starts (agent steps), eps_start/eps_end/eps_decay
     (steps). her_p, her_goals. demo_episodes, demo_fraction, pretrain_updates, margin,
     margin_weight. grad_clip. eval_every (steps), eval_episodes, eval_seed. checkpoint_every
@@ -67,6 +68,7 @@ class DQNConfig:
     total_steps: int = 30000
     hidden: int = 256
     channels: list[int] = field(default_factory=lambda: [16, 32, 32])
+    goal_sigma: float = 0.0
     lr: float = 3e-4
     gamma: float = 0.95
     batch: int = 64
@@ -399,6 +401,42 @@ def oracle_chooser(env: HighLevelEnv) -> Any:
     return choose
 
 
+def model_chooser(path: str | Path, threads: int = 1) -> Any:
+    """A chooser for :func:`evaluate_policies` from a sub-goal model file, built with the
+    observation layout and width its own metadata records."""
+    from zenav.planning.ddqn import DDQNPolicy
+    from zenav.planning.highlevel import HighLevelObs
+    from zenav.policy.nets import read_model
+
+    path = project_path(path)
+    _, meta = read_model(path)
+    spec = HighLevelSpec(**meta["spec"])
+
+    def make(env: HighLevelEnv) -> Any:
+        pol = DDQNPolicy(path, env.pcfg, spec, meta["net"]["hidden"], threads)
+
+        def choose(obs: dict[str, np.ndarray]) -> int:
+            assert env.world is not None
+            goal = env.goal_polar(env.world.pose, env.goal)
+            return pol.choose(HighLevelObs(obs["lomaps"], obs["mask"].astype(bool), goal))[2]
+
+        return choose
+
+    return make
+
+
+def validate(
+    models: list[str], episodes: int, seed: int, env_cfg: HighLevelEnvConfig | None = None
+) -> dict[str, dict[str, float]]:
+    """Sub-goal models side by side with the A* oracle and random sectors on the same fresh
+    held-out episodes (seeds ``seed`` .. ``seed + episodes - 1`` of the evaluation maps): a
+    comparison that the trainer's choice of its best evaluation does not flatter."""
+    env_cfg = env_cfg or load_hl_env_config()
+    choosers: dict[str, Any] = {m: model_chooser(m) for m in models}
+    choosers.update(oracle=oracle_chooser, random=random_chooser)
+    return evaluate_policies(env_cfg, choosers, episodes, seed)
+
+
 def random_chooser(env: HighLevelEnv) -> Any:
     rng = np.random.default_rng(0)
 
@@ -437,7 +475,12 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.env = HighLevelEnv(env_cfg)
         self.spec = HighLevelSpec.make(
-            self.env.pcfg, env_cfg.history, env_cfg.goal_scale, cfg.channels, env_cfg.input
+            self.env.pcfg,
+            env_cfg.history,
+            env_cfg.goal_scale,
+            cfg.channels,
+            env_cfg.input,
+            cfg.goal_sigma,
         )
         self.learner = Learner(cfg, env_cfg, self.spec)
         self.rng = np.random.default_rng(cfg.seed)

@@ -1,6 +1,6 @@
 # Ablation run "astar" (docs/results.md, "High-level ablations"): the paper's comparison of
 # reward guidance (A*, Euclidean, sparse) and of the map input (LOMap vs raw lidar), on plain
-# DDQN + HER without demonstrations, all else as config/train/highlevel.yaml.
+# DDQN + HER without demonstrations, all else as config/train/highlevel_paper.yaml.
 env: config/train/ablation/env_astar.yaml
 seed: 0
 total_steps: 3000
