@@ -250,7 +250,8 @@ def _blocked(
     Only hits within max(point_clear, path_clear) of a ray's half-line can block its sectors,
     so each such (hit, ray) pair is looked at, not all 225 x 1080: the path test reduces to the
     nearest hit along the ray within path_clear of it (a farther point's path contains a
-    nearer one's), the point test to the two or three grid points within reach of the hit.
+    nearer one's), the point test to the two or three grid points within reach of the hit that
+    the path test left open.
     """
     nd, na = dist.shape[0], points.shape[1]
     u = points[-1] / dist[-1]
@@ -271,7 +272,10 @@ def _blocked(
     # a hit behind the robot but within path_clear of it blocks every path on that ray
     blocked[:, ray[(a <= 0) & (hx * hx + hy * hy < path_clear * path_clear)]] = True
     # near the point itself: within point_clear, or within path_clear of a point short of the
-    # hit's foot (the path's end)
+    # hit's foot (the path's end). Points beyond a ray's first path block are blocked already:
+    # only hits that reach a point short of it are looked at
+    keep = a < first[ray] + reach
+    a, ray, hx, hy = a[keep], ray[keep], hx[keep], hy[keep]
     step = dist[1] - dist[0] if nd > 1 else math.inf
     k0 = np.ceil((a - reach - dist[0]) / step).astype(np.int64) if nd > 1 else 0 * ray
     for off in range(int(2 * reach / step) + 2 if nd > 1 else 1):
