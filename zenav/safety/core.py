@@ -139,10 +139,11 @@ def _rollout_ttc(
     sc = np.asarray(scales, np.float64).reshape(-1, 1)
     k = np.arange(steps)
     th = th0 + (sc * w) * dt * k  # heading before each step [m, steps]
-    xs = x0 + np.cumsum(sc * v * np.cos(th) * dt, axis=1)
-    ys = y0 + np.cumsum(sc * v * np.sin(th) * dt, axis=1)
-    # the nearest distance at each step, from squared distances (one square root a step)
-    cmin = np.full(xs.shape, np.inf)
+    step = sc * v * dt
+    xs = x0 + np.cumsum(step * np.cos(th), axis=1)
+    ys = y0 + np.cumsum(step * np.sin(th), axis=1)
+    # the nearest squared distance at each step; the square roots come last (m x steps of them)
+    best = None
     if len(pts):
         reach = float(np.abs(sc * v).max()) * steps * dt + r_static
         if math.isfinite(clear0):
@@ -150,19 +151,22 @@ def _rollout_ttc(
         near = pts[(pts[:, 0] - x0) ** 2 + (pts[:, 1] - y0) ** 2 < reach * reach]
         if len(near):
             dx, dy = near[:, 0] - xs[..., None], near[:, 1] - ys[..., None]
-            cmin = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_static
+            best = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_static
     if len(movers):
         t = dt * (k + 1)[:, None]
         dx = movers[:, 0] + movers[:, 2] * t - xs[..., None]
         dy = movers[:, 1] + movers[:, 3] * t - ys[..., None]
-        cmin = np.minimum(cmin, np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_moving)
-    contact = cmin < 0.0
-    hit = contact.any(axis=1)
-    ttc = np.where(hit, dt * (contact.argmax(axis=1) + 1), np.inf)
-    # steps after a contact do not count (the rollout stops there)
-    before = np.arange(steps)[None, :] <= np.where(hit, contact.argmax(axis=1), steps)[:, None]
-    closer = hit | ((cmin < clear0 - eps) & before).any(axis=1)
-    return ttc, np.asarray(closer)
+        dm = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_moving
+        best = dm if best is None else np.minimum(best, dm)
+    if best is None:  # nothing within reach
+        return np.full(len(sc), math.inf), np.zeros(len(sc), dtype=np.bool_)
+    contact = best < 0.0
+    first = contact.argmax(axis=1)
+    hit = contact[np.arange(len(first)), first]
+    ttc = np.where(hit, dt * (first + 1), math.inf)
+    # a rollout that touches counts as closer; one that does not, if any step comes closer
+    closer = hit | (best < clear0 - eps).any(axis=1)
+    return ttc, closer
 
 
 def _clusters(
