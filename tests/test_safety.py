@@ -218,3 +218,19 @@ def test_clusters_are_runs_of_close_returns() -> None:
         a = ANG[sl]
         c = (rng_m * np.cos(a).mean(), rng_m * np.sin(a).mean())
         assert np.min(np.hypot(tr[:, 0] - c[0], tr[:, 1] - c[1])) < 1e-9
+
+
+def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Two tracks, two clusters: pairing each track with a cluster within the gate (0.6 + 0.55 m)
+    beats the single nearest pair (0.4 m) that would leave a track and a cluster unmatched."""
+    import zenav.safety.core as core
+
+    tr = core.Tracker(CFG)
+    tr.tracks = np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
+    tr.seen = np.zeros(2)
+    tr.stamp = 0.0
+    cents = np.array([[0.6, 0.0], [1.55, 0.0]])
+    monkeypatch.setattr(core, "_clusters", lambda *a: cents)
+    out = tr.update(np.zeros((N, 2)), np.full(N, np.inf), 0.1)  # gate 0.5 + 2.0 * 0.1 = 0.7 m
+    assert len(out) == 2  # no track dropped, no new track started
+    np.testing.assert_allclose(out[:, 0], [0.3, 1.275])  # each moved halfway (alpha 0.5)

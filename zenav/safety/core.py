@@ -5,7 +5,7 @@ Pipeline for each command (all geometry in the odom frame, SI units):
 1. ``track``: the scan's returns are split into clusters (consecutive beams whose ranges jump
    less than ``cluster_gap``); small clusters (narrower than ``max_object_width``) are candidate
    moving objects, associated with existing tracks by a gated optimal assignment
-   (``lap.lapjv`` with a cost limit: a pair at the gate or farther stays unmatched), their velocity
+   (``lap.lapjv``: as many pairs within the gate as possible, the nearest of them), their velocity
    smoothed (alpha-beta filter). Nothing from the simulator's truth is used.
 2. ``forward simulation``: the command is scaled by s in [0, 1] and rolled out over
    ``horizon_s``; contact is predicted against every static return and against the tracks
@@ -33,6 +33,10 @@ import lap
 import numpy as np
 
 from zenav.config import ROOT, load
+
+#: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
+#: it [m], so the assignment first matches as many gated pairs as it can.
+GATED_COST = 1e6
 
 #: Zone kinds from most to least restrictive (ties in factor are broken by this order).
 ZONE_ORDER = ("stop", "slowdown", "approach")
@@ -228,9 +232,11 @@ class Tracker:
         if len(self.tracks) and len(cents):
             diff = pred[:, None, :] - cents[None, :, :]
             d = np.sqrt((diff * diff).sum(axis=-1))
-            # optimal assignment in which a pair costing the gate or more stays unmatched
-            _, col_of, _ = lap.lapjv(d, extend_cost=True, cost_limit=gate)
+            # the most pairs within the gate, and of those the nearest (pairs beyond the gate
+            # cost more than any set of pairs within it, and are dropped after)
+            _, col_of, _ = lap.lapjv(np.where(d > gate, GATED_COST, d), extend_cost=True)
             ti = np.flatnonzero(col_of >= 0)
+            ti = ti[d[ti, col_of[ti]] <= gate]
             ci = col_of[ti]
             used[ci] = True
             keep[ti] = True
