@@ -381,7 +381,7 @@ class SafetyFilter:
             elif z.kind == "slowdown" and ttc1 < z.time_s:
                 f = z.factor
             elif z.kind == "approach":
-                f = self._approach_scale(pose, v, w, static, moving, z.time_s)
+                f = self._approach_scale(pose, v, w, static, moving, z.time_s, ttc1)
             else:
                 continue
             if f < best[0]:
@@ -415,22 +415,33 @@ class SafetyFilter:
         static: np.ndarray,
         moving: np.ndarray,
         t_min: float,
+        ttc1: float,
     ) -> float:
-        """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales: the best of a coarse
-        grid, then of a fine grid between it and the next coarse point (two batched passes
-        instead of ``scales`` bisection steps, each a rollout)."""
-        if self.ttc(pose, v, w, static, moving)[0] >= t_min:
+        """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales (``ttc1``: ttc(1), known
+        already): the best of a coarse grid, then of a fine grid between it and the next coarse
+        point (two batched passes instead of ``scales`` bisection steps, each a rollout)."""
+        if ttc1 >= t_min:
             return 1.0
         coarse = 2 ** ((self.cfg.scales + 1) // 2)
         fine = 2**self.cfg.scales // coarse
-        lo = 0.0
-        for grid in (np.arange(coarse) / coarse, None):
-            if grid is None:  # between the best coarse point and the next one
-                grid = lo + np.arange(1, fine) / (coarse * fine)
-            ok = self.ttcs(pose, v, w, grid, static, moving)[0] >= t_min
-            if ok.any():
-                lo = float(grid[np.flatnonzero(ok)[-1]])
-        return lo
+        lo = self._largest_ok(pose, v, w, static, moving, t_min, np.arange(coarse) / coarse, 0.0)
+        between = lo + np.arange(1, fine) / (coarse * fine)
+        return self._largest_ok(pose, v, w, static, moving, t_min, between, lo)
+
+    def _largest_ok(
+        self,
+        pose: tuple[float, float, float],
+        v: float,
+        w: float,
+        static: np.ndarray,
+        moving: np.ndarray,
+        t_min: float,
+        grid: np.ndarray,
+        default: float,
+    ) -> float:
+        """The largest of ``grid``'s scales with ttc >= t_min (``default`` if none)."""
+        ok = self.ttcs(pose, v, w, grid, static, moving)[0] >= t_min
+        return float(grid[np.flatnonzero(ok)[-1]]) if ok.any() else default
 
     def stale(self, cmd_stamp: float, scan_stamp: float | None, odom_stamp: float | None) -> str:
         """The stale-input reason ("" when fresh)."""
