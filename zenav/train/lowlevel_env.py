@@ -312,15 +312,19 @@ class SubgoalVecEnv(VectorEnv):
         near_distance (the sim's truth: a cost, never an input)."""
         cfg = self.cfg
         near = self._nearest <= self.robot.radius + cfg.near_distance
-        ped_gap = self._ped_gap()
-        if cfg.ped_near_distance > 0:
+        # the pedestrians' gaps only when a pedestrian term is on (this runs every tick)
+        ped_terms = cfg.ped_near_distance > 0 or cfg.ped_cost_scale != 1.0
+        ped_gap = self._ped_gap() if ped_terms else None
+        if ped_gap is not None and cfg.ped_near_distance > 0:
             near |= ped_gap <= cfg.ped_near_distance
         contact = self.world.in_collision
         onset = contact & ~self._was_contact
         self._was_contact = contact.copy()
         cost = np.where(contact, cfg.contact_cost, np.where(near, cfg.near_cost, 0.0))
         cost += np.where(onset, cfg.onset_cost, 0.0)
-        return cost * np.where(ped_gap <= cfg.near_distance, cfg.ped_cost_scale, 1.0)
+        if ped_gap is not None:
+            cost *= np.where(ped_gap <= cfg.near_distance, cfg.ped_cost_scale, 1.0)
+        return cost
 
     def _ped_gap(self) -> np.ndarray:
         """Per env: the smallest gap between the robot's and a pedestrian's surface [m]."""
