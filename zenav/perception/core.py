@@ -277,7 +277,7 @@ def _blocked(
     keep = a < first[ray] + reach
     a, ray, hx, hy = a[keep], ray[keep], hx[keep], hy[keep]
     step = dist[1] - dist[0] if nd > 1 else math.inf
-    k0 = np.ceil((a - reach - dist[0]) / step).astype(np.int64) if nd > 1 else 0 * ray
+    k0 = np.ceil((a - reach - dist[0]) / step).astype(np.int64) if nd > 1 else np.zeros_like(ray)
     for off in range(int(2 * reach / step) + 2 if nd > 1 else 1):
         k = k0 + off
         ok = (k >= 0) & (k < nd)

@@ -5,8 +5,8 @@ newest first) as two binary channels each (occupied, unknown), and the goal as (
 clipped to 1, cos theta, sin theta). With ``goal_sigma`` > 0 (an addition to the paper) the
 goal is also drawn into the map as one more plane, a Gaussian of that width at the goal (or
 where its direction leaves the map), so the convolutions see it beside the walls between.
-Encoder: three strided convolutions; the goal joins after them; a hidden layer; dueling heads V(s) and A(s, a) over the 225 sectors, combined as
-Q = V + A - mean(A). Acting is greedy over the allowed sectors only.
+Encoder: three strided convolutions; the goal joins after them; a hidden layer; dueling heads
+V(s) and A(s, a) over the 225 sectors, combined as Q = V + A - mean(A). Acting is greedy over the allowed sectors only.
 
 Model files follow :mod:`zenav.policy.nets` (``.pt`` with metadata, JSON twin); loading
 checks the observation layout (``meta["spec"]``) against the config.
