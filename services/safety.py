@@ -1,9 +1,12 @@
 """Safety filter service: cmd/raw -> cmd/safe, between the controller and the wheels.
 
-Lockstep: joins the command, scan and odometry of a tick by seq. Real time: filters each command
-against the latest scan and odometry (stale ones stop the robot, with the reason), and a
-dead-man timer publishes a stop when commands stop arriving for ``cmd_timeout_s``. Every
-intervention is published on ``safety/event`` and counted.
+The scan's half of the work (clustering, tracking) is done when a scan and its odometry are in,
+while perception and the planners work on the same scan; the command then only meets the zones.
+Lockstep: joins scan and odometry by seq, then the command of that tick. Real time: each scan is
+taken with the latest odometry, each command filtered against the latest scan so taken (stale
+inputs stop the robot, with the reason), and a dead-man timer publishes a stop when commands
+stop arriving for ``cmd_timeout_s``. Every intervention is published on ``safety/event`` and
+counted.
 """
 
 from __future__ import annotations
@@ -11,6 +14,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from typing import Any, Literal
+
+import numpy as np
 
 from zenav import keys
 from zenav.msg import Odom, SafeTwist, SafetyEvent, Scan, Twist
@@ -32,6 +37,22 @@ class SafetyServiceConfig:
     cmd_out: str = keys.CMD_SAFE
     cmd_timeout_s: float = 0.5
     poll_s: float = 0.05
+
+
+@dataclass(frozen=True)
+class Observed:
+    """One scan taken by the filter (:meth:`SafetyFilter.prepare`) at its odometry's pose."""
+
+    seq: int
+    static: np.ndarray
+    moving: np.ndarray
+    pose: tuple[float, float, float]
+    scan_stamp: float
+    odom_stamp: float
+
+
+#: The join slot of the prepared scan (not a topic).
+_OBSERVED = "observed"
 
 
 class SafetyService(Service[SafetyServiceConfig]):
@@ -56,9 +77,11 @@ class SafetyService(Service[SafetyServiceConfig]):
         self.core = SafetyFilter(load_safety_config(self.cfg.safety))
         self.pcfg = load_perception_config(self.cfg.perception)
         self.angles = self.pcfg.angles()
-        self.join = SeqJoin([self.cfg.cmd_in, keys.SCAN, keys.ODOM])
+        self.inputs = SeqJoin([keys.SCAN, keys.ODOM])
+        self.join = SeqJoin([self.cfg.cmd_in, _OBSERVED])
         self.scan: Scan | None = None
         self.odom: Odom | None = None
+        self.observed: Observed | None = None  # real time: the latest scan taken
         self._last_cmd_wall = time.monotonic()
         self._deadman_sent = False
         if self.cfg.mode == "realtime":
@@ -67,47 +90,65 @@ class SafetyService(Service[SafetyServiceConfig]):
     def on_scan(self, m: Scan) -> None:
         self.scan = m
         if self.cfg.mode == "lockstep":
-            self._lockstep(self.join.add(keys.SCAN, m))
+            self._observe(self.inputs.add(keys.SCAN, m))
+        elif self.odom is not None:
+            self.observed = self._take(m, self.odom)
 
     def on_odom(self, m: Odom) -> None:
         self.odom = m
         if self.cfg.mode == "lockstep":
-            self._lockstep(self.join.add(keys.ODOM, m))
+            self._observe(self.inputs.add(keys.ODOM, m))
 
     def on_cmd(self, m: Twist) -> None:
         self._last_cmd_wall = time.monotonic()
         self._deadman_sent = False
         if self.cfg.mode == "lockstep":
             self._lockstep(self.join.add(self.cfg.cmd_in, m))
+        elif self.observed is None or self.odom is None:
+            # nothing to filter against yet: the core names what is missing and stops
+            v = self.core.step(
+                m.v,
+                m.w,
+                m.stamp,
+                None,
+                self.angles,
+                None,
+                self.scan.stamp if self.scan else None,
+                self.odom.stamp if self.odom else None,
+            )
+            self._send(v, m.stamp, m.seq)
         else:
-            self._filter(m, self.scan, self.odom)
+            o, od = self.observed, self.odom
+            pose = (od.x, od.y, od.yaw)  # the newest pose; the returns are in the odom frame
+            v = self.core.decide(
+                m.v, m.w, m.stamp, pose, (o.static, o.moving), o.scan_stamp, od.stamp
+            )
+            self._send(v, m.stamp, m.seq)
+
+    def _take(self, scan: Scan, odom: Odom) -> Observed:
+        ranges, _ = adapt_scan(
+            scan.ranges,
+            scan.angle_min,
+            scan.angle_increment,
+            scan.range_min,
+            scan.range_max,
+            self.pcfg,
+        )
+        pose = (odom.x, odom.y, odom.yaw)
+        static, moving = self.core.prepare(ranges, self.angles, pose, scan.stamp)
+        return Observed(scan.seq, static, moving, pose, scan.stamp, odom.stamp)
+
+    def _observe(self, got: dict[str, Any] | None) -> None:
+        if got is not None:
+            self._lockstep(self.join.add(_OBSERVED, self._take(got[keys.SCAN], got[keys.ODOM])))
 
     def _lockstep(self, got: dict[str, Any] | None) -> None:
-        if got is not None:
-            self._filter(got[self.cfg.cmd_in], got[keys.SCAN], got[keys.ODOM])
-
-    def _filter(self, cmd: Twist, scan: Scan | None, odom: Odom | None) -> None:
-        ranges = pose = None
-        if scan is not None:
-            ranges, _ = adapt_scan(
-                scan.ranges,
-                scan.angle_min,
-                scan.angle_increment,
-                scan.range_min,
-                scan.range_max,
-                self.pcfg,
-            )
-        if odom is not None:
-            pose = (odom.x, odom.y, odom.yaw)
-        v = self.core.step(
-            cmd.v,
-            cmd.w,
-            cmd.stamp,
-            ranges,
-            self.angles,
-            pose,
-            scan.stamp if scan else None,
-            odom.stamp if odom else None,
+        if got is None:
+            return
+        cmd: Twist = got[self.cfg.cmd_in]
+        o: Observed = got[_OBSERVED]
+        v = self.core.decide(
+            cmd.v, cmd.w, cmd.stamp, o.pose, (o.static, o.moving), o.scan_stamp, o.odom_stamp
         )
         self._send(v, cmd.stamp, cmd.seq)
 

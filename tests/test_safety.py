@@ -203,6 +203,31 @@ def test_rollout_pruning_changes_nothing() -> None:
     assert 30 < hits < 270  # both contact and clear rollouts were tested
 
 
+def test_batched_rollouts_near_walls_equal_their_definition() -> None:
+    """The batched rollouts over a grid of speed scales, away from the origin and among dense
+    wall-like returns (where the cells around the path leave most of them out), give each
+    scale's time to contact as testing every return at every step does."""
+    rng = np.random.default_rng(1)
+    f = SafetyFilter(CFG)
+    scales = np.linspace(1.0, 0.0, 9)
+    hits = 0
+    for _ in range(60):
+        x0, y0 = rng.uniform(-50, 50, 2)
+        off = np.array([x0, y0])
+        ends = rng.uniform(-3, 3, (4, 2, 2))  # four walls, 150 returns each
+        t = np.linspace(0, 1, 150)[:, None]
+        pts = np.vstack([e[0] + t * (e[1] - e[0]) for e in ends]) + off
+        movers = np.hstack([rng.uniform(-3, 3, (2, 2)) + off, rng.uniform(-1, 1, (2, 2))])
+        pose = (float(x0), float(y0), float(rng.uniform(-math.pi, math.pi)))
+        v, w = float(rng.uniform(0.2, 1.2)), float(rng.uniform(-1.5, 1.5))
+        got = f.ttcs(pose, v, w, scales, pts, movers)[0]
+        for s, g in zip(scales, got, strict=True):
+            want = _rollout_by_definition(pose, s * v, s * w, pts, movers, math.inf)[0]
+            assert math.isclose(g, want) or g == want == math.inf, (s, g, want)
+            hits += math.isfinite(want)
+    assert 50 < hits < 500
+
+
 def test_clusters_are_runs_of_close_returns() -> None:
     """Two small objects and a wall: two centroids; a lone beam and the wide wall are none."""
     r = np.full(N, np.inf)
@@ -234,3 +259,23 @@ def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> N
     out = tr.update(np.zeros((N, 2)), np.full(N, np.inf), 0.1)  # gate 0.5 + 2.0 * 0.1 = 0.7 m
     assert len(out) == 2  # no track dropped, no new track started
     np.testing.assert_allclose(out[:, 0], [0.3, 1.275])  # each moved halfway (alpha 0.5)
+
+
+def test_prepare_then_decide_is_step() -> None:
+    """The service takes each scan as it arrives (prepare) and filters the command later
+    (decide): on fresh inputs that is the same verdict, tick by tick, as one step call; stale
+    inputs still stop; time running backwards starts afresh in both."""
+    a, b = SafetyFilter(CFG), SafetyFilter(CFG)
+    stamps = [0.1 * k for k in range(12)] + [0.1 * k for k in range(6)]  # then a new episode
+    cmds = [(0.8, 0.0), (0.6, 0.3), (0.3, -0.4)]
+    for k, t in enumerate(stamps):
+        r = scan_with([(2.5 - 1.0 * t, 0.2, 0.25), (1.5, -1.0 + 0.8 * t, 0.25)], 3.0)
+        v, w = cmds[k % 3]
+        want = a.step(v, w, t, r, ANG, (0.0, 0.0, 0.0), t, t)
+        got = b.decide(v, w, t, (0.0, 0.0, 0.0), b.prepare(r, ANG, (0.0, 0.0, 0.0), t), t, t)
+        assert got == want, k
+    assert a.interventions == b.interventions > 0
+    stale = b.decide(
+        0.5, 0.0, 1.0, (0.0, 0.0, 0.0), b.prepare(r, ANG, (0.0, 0.0, 0.0), 0.6), 0.6, 1.0
+    )
+    assert stale.kind == "stale" and stale.v == 0.0 and "scan" in stale.reason

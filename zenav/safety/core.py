@@ -118,6 +118,25 @@ class Verdict:
         return self.kind != ""
 
 
+def _near_samples(
+    pts: np.ndarray, qx: np.ndarray, qy: np.ndarray, x0: float, y0: float, d: float
+) -> np.ndarray:
+    """The points of ``pts`` float[n, 2] that may lie within ``d`` of a sample (x0 + qx,
+    y0 + qy): those in the 3 x 3 cells of side ``d`` around a sample's cell. A point nearer
+    than ``d`` to a sample differs from it by less than one cell in each axis, so none of
+    those is left out (a superset, exact for the rollouts' strict tests)."""
+    if len(pts) == 0 or not d > 0.0 or not math.isfinite(d):
+        return pts
+    q = np.floor(np.stack([qx.ravel(), qy.ravel()], axis=1) / d).astype(np.int64)
+    p = np.floor((pts - (x0, y0)) / d).astype(np.int64)
+    span = int(max(np.abs(q).max(), np.abs(p).max())) + 2
+    width = 2 * span + 1
+    cells = np.unique((q[:, 0] + span) * width + (q[:, 1] + span))
+    ring = (np.arange(-1, 2)[:, None] * width + np.arange(-1, 2)[None, :]).ravel()
+    wanted = np.unique((cells[:, None] + ring[None, :]).ravel())
+    return pts[np.isin((p[:, 0] + span) * width + (p[:, 1] + span), wanted)]
+
+
 def _rollout_ttc(
     x0: float,
     y0: float,
@@ -137,9 +156,11 @@ def _rollout_ttc(
     """For each scale s, the rollout of (s v, s w): (time of first contact or inf, whether it
     ever gets closer than clear0 - eps), float[m] and bool[m].
 
-    Only returns the rollouts can reach matter: none takes the robot farther than
-    max|s v| * horizon from where it is, so a point beyond that plus the contact radius plus
-    clear0 - eps can neither be touched nor come closer than clear0 - eps; it is left out."""
+    Only returns the rollouts can reach matter: a point farther than the contact radius plus
+    clear0 - eps from every sample can neither be touched nor come closer than clear0 - eps. So
+    those beyond max|s v| * horizon plus that from where the robot is are left out, then those
+    outside the cells around the samples (:func:`_near_samples`): along walls and furniture
+    that keeps a few dozen of many hundred returns."""
     sc = np.asarray(scales, np.float64).reshape(-1, 1)
     k = np.arange(steps)
     th = th0 + (sc * w) * dt * k  # heading before each step [m, steps]
@@ -149,10 +170,11 @@ def _rollout_ttc(
     # the nearest squared distance at each step; the square roots come last (m x steps of them)
     best = None
     if len(pts):
-        reach = float(np.abs(sc * v).max()) * steps * dt + r_static
-        if math.isfinite(clear0):
-            reach += max(0.0, clear0 - eps)
+        # a return farther than this from every sample is neither touched nor closer
+        tol = r_static + (max(0.0, clear0 - eps) if math.isfinite(clear0) else 0.0)
+        reach = float(np.abs(sc * v).max()) * steps * dt + tol
         near = pts[(pts[:, 0] - x0) ** 2 + (pts[:, 1] - y0) ** 2 < reach * reach]
+        near = _near_samples(near, xs - x0, ys - y0, x0, y0, tol)
         if len(near):
             dx, dy = near[:, 0] - xs[..., None], near[:, 1] - ys[..., None]
             best = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_static
@@ -475,3 +497,31 @@ class SafetyFilter:
         assert scan_stamp is not None
         static, moving = self.observe(ranges, angles, pose, scan_stamp)
         return self.filter(v, w, pose, static, moving)
+
+    def prepare(
+        self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The scan's half of :meth:`step`, done as soon as scan and odometry are in (before
+        the command): :meth:`observe`, starting afresh when time runs backwards."""
+        last = self.tracker.stamp
+        if last is not None and stamp < last:
+            self.reset()
+        return self.observe(ranges, angles, pose, stamp)
+
+    def decide(
+        self,
+        v: float,
+        w: float,
+        cmd_stamp: float,
+        pose: tuple[float, float, float],
+        observed: tuple[np.ndarray, np.ndarray],
+        scan_stamp: float,
+        odom_stamp: float,
+    ) -> Verdict:
+        """The command's half: staleness, then zones against what :meth:`prepare` returned.
+        ``prepare`` then ``decide`` gives :meth:`step`'s verdict whenever the inputs are fresh."""
+        why = self.stale(cmd_stamp, scan_stamp, odom_stamp)
+        if why:
+            self.interventions += 1
+            return Verdict(0.0, 0.0, 0.0, "stale", -1.0, why)
+        return self.filter(v, w, pose, *observed)
