@@ -53,6 +53,13 @@ class PerceptionService(Service[PerceptionServiceConfig]):
                 f"scan {scan.seq}: {out.invalid_fraction:.0%} of beams unknown",
             )
         t, k = scan.stamp, scan.seq
+        # the planner's inputs first: it runs before the controller, which needs its sub-goal
+        self.publish(
+            keys.CONGESTION,
+            Congestion(
+                congestion=out.congestion, update_distance=out.update_distance, stamp=t, seq=k
+            ),
+        )
         self.publish(
             keys.LOMAP,
             LoMap(
@@ -68,12 +75,6 @@ class PerceptionService(Service[PerceptionServiceConfig]):
         self.publish(
             keys.OBSTACLES,
             Obstacles(pooled=out.pooled, points=out.points, degraded=out.degraded, stamp=t, seq=k),
-        )
-        self.publish(
-            keys.CONGESTION,
-            Congestion(
-                congestion=out.congestion, update_distance=out.update_distance, stamp=t, seq=k
-            ),
         )
 
 

@@ -96,6 +96,42 @@ def test_graph_refuses_duplicate_ids(tmp_path: Path) -> None:
     )
 
 
+def test_graph_composed_process_must_agree(tmp_path: Path) -> None:
+    """Nodes sharing a ``process`` run in one OS process: they must agree on where and how it
+    runs, and a process named after a node must be that node's own."""
+    c = _sim_config(tmp_path)
+    head = "name: t\nexternal: [cmd/safe]\nnodes:\n"
+    ok = load_graph(
+        _graph(
+            tmp_path,
+            head
+            + f"  - {{id: a, service: sim, config: {c}, process: p}}\n"
+            + f"  - {{id: b, service: sim, config: {c}, process: p}}\n",
+        )
+    )
+    assert [n.unit for n in ok.nodes] == ["p", "p"] and "process=p" in describe(ok)
+    with pytest.raises(GraphError) as e:
+        load_graph(
+            _graph(
+                tmp_path,
+                head
+                + f"  - {{id: a, service: sim, config: {c}, process: p}}\n"
+                + f"  - {{id: b, service: sim, config: {c}, process: p, machine: robot}}\n",
+            )
+        )
+    assert e.value.field == "nodes[b].machine" and "same process 'p'" in e.value.reason
+    with pytest.raises(GraphError) as e:
+        load_graph(
+            _graph(
+                tmp_path,
+                head
+                + f"  - {{id: a, service: sim, config: {c}, process: q}}\n"
+                + f"  - {{id: b, service: sim, config: {c}, process: a}}\n",
+            )
+        )
+    assert e.value.field == "nodes[b].process" and "another node's id" in e.value.reason
+
+
 def test_graph_refuses_unfed_input(tmp_path: Path) -> None:
     c = _sim_config(tmp_path)
     g = _graph(tmp_path, f"name: t\nnodes:\n  - {{id: sim, service: sim, config: {c}}}\n")

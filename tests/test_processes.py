@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from zenav import keys
@@ -76,6 +77,7 @@ def _children_of(launcher_pid: int) -> dict[int, str]:
         if (
             b"--watch-parent" in args
             and args[args.index(b"--watch-parent") + 1] == str(launcher_pid).encode()
+            and b"--name" in args
         ):
             name = args[args.index(b"--name") + 1].decode()
             out[int(d.name)] = name
@@ -202,3 +204,64 @@ def test_cli_answers(cmd: list[str]) -> None:
         [sys.executable, "-m", "zenav.cli", *cmd], capture_output=True, text=True, timeout=60
     )
     assert r.returncode == 0 and r.stdout
+
+
+def test_composed_process_hosts_services_that_talk_inside_it(tmp_path: Path, endpoint: str) -> None:
+    """Nodes naming one ``process`` run in one OS process: both tokens come up, perception's
+    output reaches the planner inside it (a sub-goal comes back for the scan's tick), the
+    status table shows both on one pid, and a crash restarts them together."""
+    from zenav.launch.graph import load_graph
+    from zenav.launch.runner import Launcher
+    from zenav.msg import Goal, Subgoal, encode
+    from zenav.sim.robot import load_robot
+    from zenav.testing import Inbox
+
+    graph = tmp_path / "g.yaml"
+    graph.write_text(
+        f"name: t\nnamespace: {NS}\nexternal: [scan, odom, goal]\nready_timeout_s: 120\nnodes:\n"
+        "  - {id: perception, service: perception, process: brain,"
+        " restart: {policy: always, backoff_s: 0.2}}\n"
+        "  - {id: highlevel, service: highlevel, process: brain, args: [--set, policy=direct],"
+        " restart: {policy: always, backoff_s: 0.2}}\n"
+    )
+    g = load_graph(graph)
+    rb = load_robot("sim")
+    with Launcher(g, log_dir=tmp_path / "logs", console=None, connect=[endpoint]) as launcher:
+        launcher.wait_ready()
+        bus = launcher.bus
+        assert bus is not None
+        pids = launcher.pids()
+        assert list(pids) == ["brain"]
+        rows = [r.split() for r in launcher.table().splitlines()[1:]]
+        assert [r[0] for r in rows] == ["perception", "highlevel"]
+        assert rows[0][3] == rows[1][3] == str(pids["brain"])
+        sub = Inbox(bus, keys.key(NS, keys.SUBGOAL), Subgoal)
+
+        def tick(seq: int) -> Subgoal:
+            bus.put(keys.key(NS, keys.GOAL), encode(Goal(x=3.0, y=0.0, id=1)))
+            ranges = np.full(rb.lidar_beams, np.inf, np.float32)
+            bus.put(
+                keys.key(NS, keys.ODOM),
+                encode(Odom(x=0, y=0, yaw=0, v=0, w=0, stamp=0.1 * seq, seq=seq)),
+            )
+            bus.put(keys.key(NS, keys.SCAN), encode(rb.scan_message(ranges, 0.1 * seq, seq)))
+            return sub.wait_for(lambda m: m.seq == seq, timeout=30)
+
+        got = _wait(lambda: _try(tick, 1), 60, "a sub-goal for tick 1")
+        assert got.active and got.x > 0.0
+        os.kill(pids["brain"], signal.SIGKILL)
+        _wait(
+            lambda: launcher.poll() or launcher.pids().get("brain", pids["brain"]) != pids["brain"],
+            30,
+            "restart",
+        )
+        launcher.wait_ready()
+        assert _wait(lambda: _try(tick, 1), 60, "a sub-goal after the restart").active
+        assert (tmp_path / "logs" / "brain.log").read_text().count("--- start") == 2
+
+
+def _try(fn, *args):  # type: ignore[no-untyped-def]
+    try:
+        return fn(*args)
+    except TimeoutError:
+        return None

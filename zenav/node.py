@@ -112,7 +112,12 @@ class Service(Generic[C]):
     config_type: ClassVar[type]
 
     def __init__(
-        self, config: C, bus: Bus, ns: str = keys.DEFAULT_NS, instance: str | None = None
+        self,
+        config: C,
+        bus: Bus,
+        ns: str = keys.DEFAULT_NS,
+        instance: str | None = None,
+        events: queue.SimpleQueue[tuple[Service[Any], int, Any]] | None = None,
     ) -> None:
         self.instance = instance or self.name
         self.cfg = config
@@ -120,7 +125,10 @@ class Service(Generic[C]):
         self.ns = keys.check_ns(ns)
         self.log = logging.getLogger(f"zenav.{self.name}")
         self.counters = Counters()
-        self._events: queue.SimpleQueue[tuple[int, Any]] = queue.SimpleQueue()
+        # shared by the services of one process (see run_services): one thread runs them all
+        self._events: queue.SimpleQueue[tuple[Service[Any], int, Any]] = (
+            events if events is not None else queue.SimpleQueue()
+        )
         self._latest: dict[int, Any] = {}
         self._latest_lock = threading.Lock()
         self._stop = threading.Event()
@@ -169,9 +177,9 @@ class Service(Generic[C]):
                 fresh = index not in self._latest
                 self._latest[index] = item
             if fresh:
-                self._events.put((index, None))
+                self._events.put((self, index, None))
         else:
-            self._events.put((index, item))
+            self._events.put((self, index, item))
 
     def every(self, period: float, fn: Callable[[], None]) -> None:
         """Call ``fn`` every ``period`` seconds of wall time from the service loop."""
@@ -269,13 +277,7 @@ class Service(Generic[C]):
 
         Returns whether an event was processed. Tests over a MemoryBus drive a service with this.
         """
-        wait = min(max(self._run_timers(), 0.0), timeout)
-        try:
-            index, item = self._events.get(timeout=wait) if wait > 0 else self._events.get_nowait()
-        except queue.Empty:
-            return False
-        self._dispatch(index, item)
-        return True
+        return spin_once([self], self._events, timeout)
 
     def spin_pending(self) -> int:
         """Process every queued event; return how many."""
@@ -317,6 +319,35 @@ class Service(Generic[C]):
             h.undeclare()
         self._handles.clear()
         self.teardown()
+
+
+def spin_once(
+    services: Sequence[Service[Any]],
+    events: queue.SimpleQueue[tuple[Service[Any], int, Any]],
+    timeout: float,
+) -> bool:
+    """Run the due timers of ``services``, then at most one event of their shared queue
+    (waiting up to ``timeout``, or less when a timer falls due first)."""
+    wait = min([timeout, *(max(s._run_timers(), 0.0) for s in services)])
+    try:
+        svc, index, item = events.get(timeout=wait) if wait > 0 else events.get_nowait()
+    except queue.Empty:
+        return False
+    svc._dispatch(index, item)
+    return True
+
+
+def run_services(
+    services: Sequence[Service[Any]],
+    events: queue.SimpleQueue[tuple[Service[Any], int, Any]],
+) -> None:
+    """The loop of a process that hosts several services on one queue and one thread (a
+    composed process: their messages to one another are delivered within the process by the
+    shared Zenoh session, and no handler ever runs beside another). Ends when any is stopped."""
+    for s in services:
+        s.log.info("%s running (ns=%s, composed with %d others)", s.name, s.ns, len(services) - 1)
+    while not any(s.stopping for s in services):
+        spin_once(services, events, 0.1)
 
 
 class SeqJoin:
@@ -434,53 +465,76 @@ def setup_logging(level: str) -> None:
 
 def main(cls: type[Service[Any]], argv: Sequence[str] | None = None) -> int:
     """Entry point of a service process: parse args, load config, open Zenoh, run, close."""
+    args = _parser(cls).parse_args(argv)
+    return serve([(cls, args)], args)
+
+
+def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: Any) -> int:
+    """Run one or more services in this process: load and check every config first, open one
+    Zenoh session (``proc``: zenoh, connect, listen, ns, watch_parent, log_level), build the
+    services on one shared queue, run them on one thread until a signal, close.
+
+    Exit codes: 0 stopped cleanly, 2 a config refused, 3 a service could not start."""
     from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
 
-    args = _parser(cls).parse_args(argv)
-    setup_logging(args.log_level)
-    log = logging.getLogger(f"zenav.{cls.name}")
+    setup_logging(proc.log_level)
+    logs = [logging.getLogger(f"zenav.{cls.name}") for cls, _ in specs]
+    cfgs = []
+    for (cls, args), log in zip(specs, logs, strict=True):
+        try:
+            cfgs.append(load_service_config(cls, project_path(args.config), args.set))
+        except ConfigError as e:
+            log.error("refused config: %s", e)
+            return 2
+        log.info("effective config: %s", json.dumps(to_dict(cfgs[-1]), sort_keys=True))
     try:
-        cfg = load_service_config(cls, project_path(args.config), args.set)
-        zconf = zenoh_config(args.zenoh, connect=args.connect, listen=args.listen)
+        zconf = zenoh_config(proc.zenoh, connect=proc.connect, listen=proc.listen)
     except ConfigError as e:
-        log.error("refused config: %s", e)
+        logs[0].error("refused config: %s", e)
         return 2
-    log.info("effective config: %s", json.dumps(to_dict(cfg), sort_keys=True))
     stop = threading.Event()
-    svc: Service[Any] | None = None
+    svcs: list[Service[Any]] = []
 
     def on_signal(signum: int, _frame: object) -> None:
         stop.set()
-        if svc is not None:
-            svc.stop()
+        for s in svcs:
+            s.stop()
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    events: queue.SimpleQueue[tuple[Service[Any], int, Any]] = queue.SimpleQueue()
     with ZenohBus(zconf) as bus:
         try:
-            svc = cls(cfg, bus, args.ns, args.name)
+            for (cls, args), cfg in zip(specs, cfgs, strict=True):
+                svcs.append(cls(cfg, bus, proc.ns, args.name, events))
         except ZenavError as e:
-            log.error("cannot start: %s", e)
+            logs[len(svcs)].error("cannot start: %s", e)
+            for s in svcs:
+                s.close()
             return 3
         if stop.is_set():
-            svc.stop()
-        if args.watch_parent:
-            parent = args.watch_parent
+            svcs[0].stop()
+        if proc.watch_parent:
+            parent = proc.watch_parent
 
             def check_parent() -> None:
                 if os.getppid() != parent:
-                    log.warning("launcher (pid %d) is gone: stopping", parent)
-                    assert svc is not None
-                    svc.stop()
+                    logs[0].warning("launcher (pid %d) is gone: stopping", parent)
+                    svcs[0].stop()
 
-            svc.every(0.5, check_parent)
+            svcs[0].every(0.5, check_parent)
         try:
-            svc.run()
+            if len(svcs) == 1:
+                svcs[0].run()
+            else:
+                run_services(svcs, events)
         finally:
-            with contextlib.suppress(Exception):
-                svc.publish_status("stopping")
-            svc.close()
-    log.info("%s stopped", cls.name)
+            for s in svcs:
+                with contextlib.suppress(Exception):
+                    s.publish_status("stopping")
+                s.close()
+    for log, (cls, _) in zip(logs, specs, strict=True):
+        log.info("%s stopped", cls.name)
     return 0
 
 

@@ -39,7 +39,9 @@ class Restart:
 
 @dataclass(frozen=True)
 class Node:
-    """One process of a graph."""
+    """One service of a graph. ``process``: nodes that name the same process run composed in
+    one OS process on one Zenoh session (they must agree on machine, zenoh, restart and env);
+    empty: a process of its own."""
 
     id: str
     service: str
@@ -49,6 +51,20 @@ class Node:
     restart: Restart = field(default_factory=Restart)
     env: dict[str, str] = field(default_factory=dict)
     args: list[str] = field(default_factory=list)
+    process: str = ""
+
+    @property
+    def unit(self) -> str:
+        """The name of the OS process this node runs in."""
+        return self.process or self.id
+
+
+def processes(nodes: list[Node]) -> dict[str, list[Node]]:
+    """The nodes grouped by the OS process they run in, in graph order."""
+    out: dict[str, list[Node]] = {}
+    for n in nodes:
+        out.setdefault(n.unit, []).append(n)
+    return out
 
 
 @dataclass(frozen=True)
@@ -198,6 +214,19 @@ def validate(g: Graph) -> dict[str, NodeIO]:
             v = getattr(n, fld)
             if v and not project_path(v).exists():
                 raise GraphError(src, f"nodes[{n.id}].{fld}", f"file not found: {v}")
+    for unit, members in processes(g.nodes).items():
+        if unit in seen and unit not in {n.id for n in members}:
+            raise GraphError(
+                src, f"nodes[{members[0].id}].process", f"{unit!r} is another node's id"
+            )
+        for n in members[1:]:
+            for fld in ("machine", "zenoh", "restart", "env"):
+                if getattr(n, fld) != getattr(members[0], fld):
+                    raise GraphError(
+                        src,
+                        f"nodes[{n.id}].{fld}",
+                        f"differs from {members[0].id}'s, which runs in the same process {unit!r}",
+                    )
     for fld in ("zenoh", "router"):
         v = getattr(g, fld)
         if v and not project_path(v).exists():
@@ -231,6 +260,7 @@ def describe(g: Graph, ios: dict[str, NodeIO] | None = None) -> str:
         io = ios[n.id]
         lines.append(
             f"  {n.id:<{width}}  service={n.service} machine={n.machine} restart={n.restart.policy}"
+            + (f" process={n.process}" if n.process else "")
         )
         for t in io.inputs:
             src = [m for m, o in ios.items() if t in o.outputs] or ["external"]

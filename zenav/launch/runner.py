@@ -1,6 +1,7 @@
 """Start a graph's services as subprocesses, watch them, restart them, stop them all.
 
-Each child runs ``python -m services.<service>`` in its own process group (so a stop signal
+Each child runs ``python -m services.<service>`` (or, for the nodes that share a ``process``,
+``python -m zenav.launch.compose`` hosting them all) in its own process group (so a stop signal
 reaches everything it started), connects to the launcher's Zenoh endpoint, and exits by itself
 if the launcher vanishes (``--watch-parent``). The launcher never forks after opening Zenoh:
 children are started with ``subprocess`` (fork + exec).
@@ -9,6 +10,7 @@ children are started with ``subprocess`` (fork + exec).
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import socket
@@ -25,7 +27,7 @@ from zenav import keys
 from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
 from zenav.config import ROOT, project_path
 from zenav.errors import ServiceError
-from zenav.launch.graph import Graph, Node
+from zenav.launch.graph import Graph, Node, processes
 from zenav.msg import ServiceStatus, decode
 
 #: Lines of a child's log kept in memory for error messages.
@@ -65,18 +67,28 @@ def connect_endpoints(graph: Graph, given: list[str] | None) -> list[str]:
 
 @dataclass
 class Child:
-    """Runtime state of one node's process."""
+    """Runtime state of one OS process: one node's, or the composed nodes of a ``process``."""
 
-    node: Node
+    name: str
+    nodes: list[Node]
     proc: subprocess.Popen[str] | None = None
     restarts: int = 0
     state: str = "pending"  # pending, starting, up, exited, failed, backoff, stopped
-    alive: bool = False
+    up: dict[str, bool] = field(default_factory=dict)  # node id -> liveliness token seen
     next_start: float = 0.0
     exit_code: int | None = None
     tail: deque[str] = field(default_factory=lambda: deque(maxlen=LOG_TAIL_LINES))
-    status: ServiceStatus | None = None
+    status: dict[str, ServiceStatus] = field(default_factory=dict)  # node id -> last status
     reader: threading.Thread | None = None
+
+    @property
+    def node(self) -> Node:
+        """The first node (its machine, zenoh, restart and env hold for all of them)."""
+        return self.nodes[0]
+
+    @property
+    def alive(self) -> bool:
+        return all(self.up.get(n.id, False) for n in self.nodes)
 
 
 class Launcher:
@@ -114,7 +126,8 @@ class Launcher:
         self.connect = connect_endpoints(graph, connect)
         self.listen = list(listen if listen is not None else graph.listen)
         self.extra_args = dict(extra_args or {})
-        self.children = {n.id: Child(n) for n in self.nodes}
+        self.children = {u: Child(u, ns) for u, ns in processes(self.nodes).items()}
+        self._unit = {n.id: n.unit for n in self.nodes}
         self._lock = threading.Lock()
         self._console_lock = threading.Lock()
         self.bus: ZenohBus | None = None
@@ -145,10 +158,10 @@ class Launcher:
     def _on_alive(self, key: str, is_alive: bool) -> None:
         name = keys.service_of_alive(key)
         with self._lock:
-            c = self.children.get(name)
+            c = self.children.get(self._unit.get(name, ""))
             if c is not None:
-                c.alive = is_alive
-                if is_alive and c.state == "starting":
+                c.up[name] = is_alive
+                if c.alive and c.state == "starting":
                     c.state = "up"
 
     def _on_status(self, key: str, payload: bytes) -> None:
@@ -158,20 +171,30 @@ class Launcher:
         except Exception:
             return
         with self._lock:
-            c = self.children.get(name)
+            c = self.children.get(self._unit.get(name, ""))
             if c is not None:
-                c.status = st
+                c.status[name] = st
 
-    def _command(self, n: Node) -> list[str]:
-        cmd = [sys.executable, "-u", "-m", f"services.{n.service}"]
-        if n.config:
-            cmd += ["--config", str(project_path(n.config))]
+    def _service_args(self, n: Node) -> list[str]:
+        """A node's own arguments: its config, overrides and extra arguments."""
+        cmd = ["--config", str(project_path(n.config))] if n.config else []
+        return cmd + list(n.args) + list(self.extra_args.get(n.id, []))
+
+    def _command(self, c: Child) -> list[str]:
+        n = c.node
+        cmd = [sys.executable, "-u", "-m"]
+        if len(c.nodes) == 1 and not n.process:
+            cmd += [f"services.{n.service}", "--name", n.id, *self._service_args(n)]
+        else:
+            cmd += ["zenav.launch.compose"]
+            for m in c.nodes:
+                spec = {"id": m.id, "service": m.service, "argv": self._service_args(m)}
+                cmd += ["--node", json.dumps(spec)]
         cmd += ["--zenoh", str(project_path(n.zenoh or self.graph.zenoh))]
         # behind a router, nodes reach the other half through it, never directly
         for ep in [self.endpoint] if self.graph.router else [self.endpoint, *self.connect]:
             cmd += ["--connect", ep]
-        cmd += ["--ns", self.graph.namespace, "--name", n.id, "--watch-parent", str(os.getpid())]
-        return cmd + list(n.args) + list(self.extra_args.get(n.id, []))
+        return [*cmd, "--ns", self.graph.namespace, "--watch-parent", str(os.getpid())]
 
     def _spawn(self, c: Child) -> None:
         n = c.node
@@ -181,12 +204,12 @@ class Launcher:
         env.setdefault("OMP_NUM_THREADS", "1")
         env.setdefault("MKL_NUM_THREADS", "1")
         env.setdefault("NUMBA_NUM_THREADS", "1")
-        log_path = self.log_dir / f"{n.id}.log"
+        log_path = self.log_dir / f"{c.name}.log"
         logf = log_path.open("a")
         logf.write(f"--- start {time.strftime('%Y-%m-%d %H:%M:%S')} (restart {c.restarts})\n")
         logf.flush()
         c.proc = subprocess.Popen(
-            self._command(n),
+            self._command(c),
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
@@ -199,7 +222,7 @@ class Launcher:
         c.state = "starting"
         c.exit_code = None
         c.reader = threading.Thread(
-            target=self._pump, args=(c, c.proc.stdout, logf), name=f"log-{n.id}", daemon=True
+            target=self._pump, args=(c, c.proc.stdout, logf), name=f"log-{c.name}", daemon=True
         )
         c.reader.start()
 
@@ -212,14 +235,14 @@ class Launcher:
                 c.tail.append(line.rstrip("\n"))
                 if self.console is not None:
                     with self._console_lock:
-                        self.console.write(f"[{c.node.id}] {line}")
+                        self.console.write(f"[{c.name}] {line}")
                         self.console.flush()
         finally:
             logf.close()
             stream.close()
 
     def pids(self) -> dict[str, int]:
-        """Current pid of each running child."""
+        """Current pid of each running child, by process name (a node's id unless composed)."""
         return {i: c.proc.pid for i, c in self.children.items() if c.proc and c.proc.poll() is None}
 
     def wait_ready(
@@ -246,16 +269,12 @@ class Launcher:
             time.sleep(0.05)
         with self._lock:
             missing = [c for c in self.children.values() if not c.alive]
+            down = [n.id for c in missing for n in c.nodes if not c.up.get(n.id, False)]
         parts = []
         for c in missing:
             tail = "\n    ".join(list(c.tail)[-10:]) or "(no output)"
-            parts.append(f"{c.node.id} ({c.state}, exit {c.exit_code}):\n    {tail}")
-        raise ServiceError(
-            "services did not come up: "
-            + "; ".join(c.node.id for c in missing)
-            + "\n"
-            + "\n".join(parts)
-        )
+            parts.append(f"{c.name} ({c.state}, exit {c.exit_code}):\n    {tail}")
+        raise ServiceError("services did not come up: " + "; ".join(down) + "\n" + "\n".join(parts))
 
     def poll(self) -> None:
         """Reap exited children and restart them per their policy (call regularly)."""
@@ -274,17 +293,17 @@ class Launcher:
                 continue
             c.exit_code = rc
             with self._lock:
-                c.alive = False
+                c.up.clear()
             pol = c.node.restart
             again = pol.policy == "always" or (pol.policy == "on-failure" and rc != 0)
             if again and c.restarts < pol.max_restarts:
                 delay = min(pol.backoff_s * (2**c.restarts), pol.backoff_max_s)
                 c.state = "backoff"
                 c.next_start = now + delay
-                self._say(f"{c.node.id} exited with {rc}; restarting in {delay:.1f} s")
+                self._say(f"{c.name} exited with {rc}; restarting in {delay:.1f} s")
             else:
                 c.state = "failed" if rc != 0 else "exited"
-                self._say(f"{c.node.id} exited with {rc}; not restarting ({c.state})")
+                self._say(f"{c.name} exited with {rc}; not restarting ({c.state})")
 
     def _say(self, text: str) -> None:
         if self.console is not None:
@@ -311,23 +330,24 @@ class Launcher:
         ]
         with self._lock:
             for c in self.children.values():
-                st = c.status
                 pid = str(c.proc.pid) if c.proc and c.proc.poll() is None else "-"
-                rows.append(
-                    (
-                        c.node.id,
-                        c.node.service,
-                        c.node.machine,
-                        pid,
-                        c.state,
-                        "yes" if c.alive else "no",
-                        str(c.restarts),
-                        str(st.received) if st else "-",
-                        str(st.published) if st else "-",
-                        str(st.dropped) if st else "-",
-                        (st.last_error[:40] if st else ""),
+                for n in c.nodes:
+                    st = c.status.get(n.id)
+                    rows.append(
+                        (
+                            n.id,
+                            n.service,
+                            n.machine,
+                            pid,
+                            c.state,
+                            "yes" if c.up.get(n.id, False) else "no",
+                            str(c.restarts),
+                            str(st.received) if st else "-",
+                            str(st.published) if st else "-",
+                            str(st.dropped) if st else "-",
+                            (st.last_error[:40] if st else ""),
+                        )
                     )
-                )
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         return "\n".join(
             "  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip() for r in rows
