@@ -1,7 +1,8 @@
 """High-level planner service: goal in, sub-goal and navigation status out, every tick.
 
-Joins lomap, congestion and odom by seq; runs the paper's update rule with the configured
-sub-goal policy; re-emits the current sub-goal on ticks without a decision (lockstep protocol).
+Joins congestion and odom by seq and runs the paper's update rule on them; only a tick that is
+due a new sub-goal waits for its LOMap (perception publishes the maps last). Re-emits the
+current sub-goal on ticks without a decision (lockstep protocol).
 """
 
 from __future__ import annotations
@@ -53,7 +54,9 @@ class HighLevelService(Service[HighLevelServiceConfig]):
             hcfg = dataclasses.replace(hcfg, policy=self.cfg.policy)
         pcfg = load_perception_config(self.cfg.perception)
         self.core = HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg, pcfg))
-        self.join = SeqJoin([keys.LOMAP, keys.CONGESTION, keys.ODOM])
+        self.join = SeqJoin([keys.CONGESTION, keys.ODOM])
+        self.maps: dict[int, LoMap] = {}  # the latest ticks' LOMaps, by seq
+        self.waiting: dict[int, dict[str, Any]] = {}  # ticks due a sub-goal, awaiting their map
 
     def on_goal(self, g: Goal) -> None:
         if g.id != self.core.goal_id or self.core.goal is None:
@@ -61,7 +64,12 @@ class HighLevelService(Service[HighLevelServiceConfig]):
             self.core.set_goal(g.x, g.y, g.id)
 
     def on_lomap(self, m: LoMap) -> None:
-        self._tick(self.join.add(keys.LOMAP, m))
+        self.maps[m.seq] = m
+        for old in [k for k in self.maps if k < m.seq - self.join.window or k > m.seq]:
+            del self.maps[old]  # older ticks, or a previous episode's
+        got = self.waiting.pop(m.seq, None)
+        if got is not None:
+            self._decide(got, m)
 
     def on_congestion(self, m: Congestion) -> None:
         self._tick(self.join.add(keys.CONGESTION, m))
@@ -70,13 +78,32 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         self._tick(self.join.add(keys.ODOM, m))
 
     def _tick(self, got: dict[str, Any] | None) -> None:
+        """A tick's congestion and odometry are in: answer now unless the update rule wants a
+        new sub-goal, which waits for the tick's map (the maps come after, off this path)."""
         if got is None:
             return
-        lomap: LoMap = got[keys.LOMAP]
+        odom: Odom = got[keys.ODOM]
+        cong: Congestion = got[keys.CONGESTION]
+        if not self.core.needs_map(odom.stamp, (odom.x, odom.y, odom.yaw), cong.update_distance):
+            self._decide(got, None)
+            return
+        lomap = self.maps.get(odom.seq)
+        if lomap is not None:
+            self._decide(got, lomap)
+            return
+        self.waiting[odom.seq] = got
+        for old in [k for k in self.waiting if k < odom.seq - self.join.window or k > odom.seq]:
+            del self.waiting[old]  # their maps never came: those ticks get no sub-goal
+
+    def _decide(self, got: dict[str, Any], lomap: LoMap | None) -> None:
         odom: Odom = got[keys.ODOM]
         cong: Congestion = got[keys.CONGESTION]
         d = self.core.step(
-            odom.stamp, (odom.x, odom.y, odom.yaw), lomap.grids[0], lomap.mask, cong.update_distance
+            odom.stamp,
+            (odom.x, odom.y, odom.yaw),
+            lomap.grids[0] if lomap else None,
+            lomap.mask if lomap else None,
+            cong.update_distance,
         )
         if d.new:
             self.log.info(

@@ -1,6 +1,7 @@
 """Perception service: scan -> LOMap + sector mask, obstacle encoding, congestion.
 
-One output of each kind per scan, stamped with the scan's seq. A scan that does not decode is
+One output of each kind per scan, stamped with the scan's seq: congestion and obstacles first,
+then the maps. A scan that does not decode is
 counted and dropped (no output); a scan with too many unknown beams is published flagged
 ``degraded``.
 """
@@ -12,7 +13,7 @@ from dataclasses import dataclass
 from zenav import keys
 from zenav.msg import Congestion, LoMap, Obstacles, Scan
 from zenav.node import In, Out, Service, main
-from zenav.perception.core import Perception, load_perception_config
+from zenav.perception.core import Perception, PerceptionFront, load_perception_config
 
 
 @dataclass(frozen=True)
@@ -43,38 +44,42 @@ class PerceptionService(Service[PerceptionServiceConfig]):
         self.core = Perception(load_perception_config(self.cfg.perception))
 
     def on_scan(self, scan: Scan) -> None:
-        out = self.core.process(
+        f = self.core.front(
             scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max
         )
-        if out.degraded:
+        if f.degraded:
             self.note_error(
                 self.cfg.scan_topic,
                 "degraded",
-                f"scan {scan.seq}: {out.invalid_fraction:.0%} of beams unknown",
+                f"scan {scan.seq}: {f.invalid_fraction:.0%} of beams unknown",
             )
         t, k = scan.stamp, scan.seq
-        # the planner's inputs first: it runs before the controller, which needs its sub-goal
+        # what the planners need on every tick first; the maps (the planner needs them only to
+        # choose a sub-goal) once nothing else waits: in a composed process the planners' own
+        # handlers of this tick go first
         self.publish(
             keys.CONGESTION,
-            Congestion(
-                congestion=out.congestion, update_distance=out.update_distance, stamp=t, seq=k
-            ),
-        )
-        self.publish(
-            keys.LOMAP,
-            LoMap(
-                grids=out.lomap[None],
-                resolution=self.core.cfg.lomap_resolution,
-                mask=out.mask,
-                invalid_fraction=out.invalid_fraction,
-                degraded=out.degraded,
-                stamp=t,
-                seq=k,
-            ),
+            Congestion(congestion=f.congestion, update_distance=f.update_distance, stamp=t, seq=k),
         )
         self.publish(
             keys.OBSTACLES,
-            Obstacles(pooled=out.pooled, points=out.points, degraded=out.degraded, stamp=t, seq=k),
+            Obstacles(pooled=f.pooled, points=f.points, degraded=f.degraded, stamp=t, seq=k),
+        )
+        self.when_idle(lambda: self._maps(f, t, k))
+
+    def _maps(self, f: PerceptionFront, t: float, k: int) -> None:
+        lomap, mask = self.core.maps(f.ranges)
+        self.publish(
+            keys.LOMAP,
+            LoMap(
+                grids=lomap[None],
+                resolution=self.core.cfg.lomap_resolution,
+                mask=mask,
+                invalid_fraction=f.invalid_fraction,
+                degraded=f.degraded,
+                stamp=t,
+                seq=k,
+            ),
         )
 
 

@@ -70,3 +70,69 @@ def test_undeclared_output_is_a_programming_error() -> None:
     svc = Echo(EchoConfig(), MemoryBus())
     with pytest.raises(ZenavError, match="not a declared output"):
         svc.publish("cmd/safe", Twist(v=0, w=0, stamp=0, seq=0))
+
+
+def test_local_zenoh_bus_delivers_in_order_on_the_putting_thread(endpoint: str) -> None:
+    """A composed process's bus: its own subscribers get each put once, before put returns,
+    on the putting thread; another session's puts still arrive; undeclaring stops both."""
+    import threading
+    import time
+
+    from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
+
+    got: list[tuple[str, bytes, str]] = []
+    remote = threading.Event()
+
+    def cb(key: str, payload: bytes) -> None:
+        got.append((key, payload, threading.current_thread().name))
+        if payload == b"remote":
+            remote.set()
+
+    with (
+        ZenohBus(zenoh_config(listen=[endpoint]), local=True) as bus,
+        ZenohBus(zenoh_config(connect=[endpoint], listen=[])) as other,
+    ):
+        sub = bus.subscribe("zenav/t/*", cb)
+        bus.put("zenav/t/a", b"1")
+        bus.put("zenav/t/b", b"2")
+        bus.put("zenav/u/a", b"3")  # matches no subscription
+        me = threading.current_thread().name
+        assert got == [("zenav/t/a", b"1", me), ("zenav/t/b", b"2", me)]
+        deadline = time.monotonic() + 10
+        while not remote.is_set() and time.monotonic() < deadline:
+            other.put("zenav/t/c", b"remote")  # until the sessions have met
+            remote.wait(0.2)
+        assert remote.is_set() and got[2][2] != me
+        time.sleep(0.3)  # a duplicate of a local put would have come by now
+        assert [p for _, p, _ in got].count(b"1") == 1
+        sub.undeclare()
+        n = len(got)
+        bus.put("zenav/t/a", b"4")
+        assert len(got) == n
+
+
+def test_idle_work_waits_for_waiting_events() -> None:
+    """when_idle work runs only once no event is waiting: the events queued first go first."""
+    bus = MemoryBus()
+    order: list[str] = []
+
+    class Idle(Service[EchoConfig]):
+        name = "idle"
+        config_type = EchoConfig
+
+        @classmethod
+        def ports(cls, cfg: EchoConfig):  # type: ignore[no-untyped-def]
+            return [In("odom", Odom, "on_odom")], []
+
+        def on_odom(self, m: Odom) -> None:
+            order.append(f"odom {m.seq}")
+            if m.seq == 0:
+                self.when_idle(lambda: order.append("idle"))
+
+    svc = Idle(EchoConfig(), bus, "t")
+    for k in range(3):
+        bus.put(
+            keys.key("t", "odom"), encode(Odom(x=0, y=0, yaw=0, v=0, w=0, stamp=0.1 * k, seq=k))
+        )
+    assert svc.spin_pending() == 4
+    assert order == ["odom 0", "odom 1", "odom 2", "idle"]

@@ -187,3 +187,23 @@ def test_metrics_on_hand_made_episodes() -> None:
     assert math.isclose(m["SNT"], 100 * (1 + 0.25 + 0 + 0.5) / 4)
     with pytest.raises(ValueError):
         summarize([])
+
+
+def test_needs_map_says_when_step_chooses() -> None:
+    """needs_map is true exactly on the ticks step chooses a sub-goal on; on the others step
+    runs without the maps; a tick that chooses without them is refused."""
+    hl = _hl(time_limit_s=50.0)
+    assert not hl.needs_map(0.0, (0.0, 0.0, 0.0), 0.5)  # no goal yet
+    hl.set_goal(10.0, 0.0, 1)
+    ticks = [(0.1 * k, (0.15 * k, 0.0, 0.0)) for k in range(40)] + [(45.0, (6.0, 0.0, 0.0))]
+    ticks += [(80.0, (6.0, 0.0, 0.0))]  # past the time limit: failed, nothing to choose
+    news = 0
+    for t, pose in ticks:
+        need = hl.needs_map(t, pose, 0.5)
+        d = hl.step(t, pose, FREE_MAP if need else None, MASK if need else None, 0.5)
+        assert need == d.new, (t, pose)
+        news += d.new
+    assert news >= 3 and d.state == "failed"
+    hl.set_goal(12.0, 0.0, 2)
+    with pytest.raises(ValueError, match="LOMap"):
+        hl.step(90.0, (6.0, 0.0, 0.0), None, None, 0.5)

@@ -113,28 +113,28 @@ def test_oracle_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[
     assert not bad.ok and "nowhere" in bad.error
 
 
-def _hl_tick(zbus: ZenohBus, seq: int, t: float, x: float, d_u: float = 0.5) -> None:
+def _hl_tick(
+    zbus: ZenohBus, seq: int, t: float, x: float, d_u: float = 0.5, with_map: bool = True
+) -> None:
+    """One tick of perception and odometry, in perception's order (the map last)."""
     pcfg = load_perception_config()
     free = np.zeros((1, pcfg.lomap_size, pcfg.lomap_size), np.uint8)
-    zbus.put(
-        K(keys.LOMAP),
-        encode(
-            LoMap(
-                grids=free,
-                resolution=pcfg.lomap_resolution,
-                mask=np.ones(225, bool),
-                invalid_fraction=0.0,
-                degraded=False,
-                stamp=t,
-                seq=seq,
-            )
-        ),
-    )
     zbus.put(
         K(keys.CONGESTION),
         encode(Congestion(congestion=1.0, update_distance=d_u, stamp=t, seq=seq)),
     )
     zbus.put(K(keys.ODOM), encode(Odom(x=x, y=0.0, yaw=0.0, v=0.0, w=0.0, stamp=t, seq=seq)))
+    if with_map:
+        lomap = LoMap(
+            grids=free,
+            resolution=pcfg.lomap_resolution,
+            mask=np.ones(225, bool),
+            invalid_fraction=0.0,
+            degraded=False,
+            stamp=t,
+            seq=seq,
+        )
+        zbus.put(K(keys.LOMAP), encode(lomap))
 
 
 def test_highlevel_service_update_rule(zbus: ZenohBus, start_service, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -156,7 +156,8 @@ def test_highlevel_service_update_rule(zbus: ZenohBus, start_service, tmp_path) 
         and s.x == pytest.approx(6.0)
     )
     assert nav.get().state == "navigating"
-    _hl_tick(zbus, 1, 0.1, 5.0)  # 1 m from the sub-goal, d_u 0.5: hold
+    # 1 m from the sub-goal, d_u 0.5: hold, answered from congestion and odometry alone
+    _hl_tick(zbus, 1, 0.1, 5.0, with_map=False)
     s = sub.get()
     assert s.seq == 1 and s.reason == "hold" and s.x == pytest.approx(6.0)
     _hl_tick(zbus, 2, 0.2, 5.6)  # 0.4 m < d_u: a new one

@@ -269,7 +269,8 @@ class LatencyBenchConfig:
     highlevel, lowlevel and safety nodes are started; this process plays the sim); ticks: timed
     ticks; warmup: untimed ones; rate_hz: publishing rate (the lidar's); goal_ahead: the goal
     sits this far ahead of the start [m]; seed. split_robot, split_laptop: the two halves of
-    ``zenav bench split``."""
+    ``zenav bench split``. composed: the same graph with nodes composed in one process, timed
+    after it in the same run (empty: not timed)."""
 
     scenario: str = "restaurant"
     graph: str = "launch/sim.yaml"
@@ -280,6 +281,7 @@ class LatencyBenchConfig:
     seed: int = 0
     split_robot: str = "launch/robot.yaml"
     split_laptop: str = "launch/laptop.yaml"
+    composed: str = "launch/sim_composed.yaml"
 
 
 def _proc_stats(pid: int) -> tuple[float, float]:
@@ -427,112 +429,135 @@ def bench_latency(
             inproc.append((time.perf_counter() - t0) * 1e3)
 
     # through the graph: every stage but the sim as processes; this process plays the sim
-    stages = ("perception", "highlevel", "lowlevel", "safety")
-    arrivals: dict[str, dict[int, float]] = {
-        t: {} for t in (keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
-    }
-    done: queue.SimpleQueue[int] = queue.SimpleQueue()
-    import msgpack
+    def through(graph_file: str, split: bool) -> dict[str, Any]:
+        """Time the ticks through one launched graph (or the split halves)."""
+        stages = ("perception", "highlevel", "lowlevel", "safety")
+        arrivals: dict[str, dict[int, float]] = {
+            t: {} for t in (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
+        }
+        done: queue.SimpleQueue[int] = queue.SimpleQueue()
+        import msgpack
 
-    def on(topic: str, _k: str, payload: bytes) -> None:
-        now = time.perf_counter()  # on the Zenoh thread: stamp and hand over only
-        seq = int(msgpack.unpackb(payload, raw=False)["seq"])
-        arrivals[topic][seq] = now
-        if topic == keys.CMD_SAFE:
-            done.put(seq)
+        def on(topic: str, _k: str, payload: bytes) -> None:
+            now = time.perf_counter()  # on the Zenoh thread: stamp and hand over only
+            seq = int(msgpack.unpackb(payload, raw=False)["seq"])
+            arrivals[topic][seq] = now
+            if topic == keys.CMD_SAFE:
+                done.put(seq)
 
-    sent: dict[int, float] = {}
-    stats_before: dict[str, tuple[float, float]] = {}
-    peak: dict[str, float] = {}
-    import functools
-    import tempfile
+        sent: dict[int, float] = {}
+        stats_before: dict[str, tuple[float, float]] = {}
+        peak: dict[str, float] = {}
+        import functools
+        import tempfile
 
-    log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
-    with contextlib.ExitStack() as halves:
-        if split:
-            # the robot half (safety; this process plays the sim through its router) and the
-            # laptop half, on this machine, over TLS with throw-away keys
-            from zenav.bus.zenoh_bus import CERTS_ENV
-            from zenav.certs import CertsConfig, make_certs
-            from zenav.launch.runner import free_port
+        log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
+        with contextlib.ExitStack() as halves:
+            if split:
+                # the robot half (safety; this process plays the sim through its router) and the
+                # laptop half, on this machine, over TLS with throw-away keys
+                from zenav.bus.zenoh_bus import CERTS_ENV
+                from zenav.certs import CertsConfig, make_certs
+                from zenav.launch.runner import free_port
 
-            make_certs(CertsConfig(identities=["robot", "laptop"]), log_dir / "certs")
-            halves.enter_context(mock.patch.dict(os.environ, {CERTS_ENV: str(log_dir / "certs")}))
-
-            def half(g: Graph, **where: Any) -> Launcher:
-                own = [nd for nd in g.nodes if nd.service in stages]
-                return halves.enter_context(
-                    Launcher(g, own, log_dir=log_dir / g.name, console=None, **where)
+                make_certs(CertsConfig(identities=["robot", "laptop"]), log_dir / "certs")
+                halves.enter_context(
+                    mock.patch.dict(os.environ, {CERTS_ENV: str(log_dir / "certs")})
                 )
 
-            link = f"tls/localhost:{free_port()}"
-            graph = load_graph(ROOT / cfg.split_robot)
-            launcher = half(graph, listen=[link])
-            laptop = half(
-                load_graph(ROOT / cfg.split_laptop),
-                connect=[link],
-                endpoint=f"tcp/127.0.0.1:{free_port()}",
-            )
-            laptop.wait_ready()
-        else:
-            graph = load_graph(ROOT / cfg.graph)
-            nodes = [nd for nd in graph.nodes if nd.service in stages]
-            launcher = halves.enter_context(Launcher(graph, nodes, log_dir=log_dir, console=None))
-        launcher.wait_ready()
-        bus = launcher.bus
-        assert bus is not None
-        ns = graph.namespace
-        for topic in arrivals:
-            bus.subscribe(keys.key(ns, topic), functools.partial(on, topic))
-        time.sleep(1.0)
-        for _ in range(5):
-            bus.put(keys.key(ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=1)))
-            time.sleep(0.1)
-        pids = launcher.pids()
-        if split:
-            pids.update(laptop.pids())
-        t_start = time.perf_counter()
-        for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
-            if k == cfg.warmup:
-                stats_before = {nid: _proc_stats(pid) for nid, pid in pids.items()}
-                t_meas = time.perf_counter()
-            _sleep_until(t_start + k * period)
-            odom = encode(Odom(x=x, y=y, yaw=yaw, v=v, w=om, stamp=t, seq=k))
-            scan = encode(rb.scan_message(ranges, t, k))
-            bus.put(keys.key(ns, keys.ODOM), odom)
-            sent[k] = time.perf_counter()
-            bus.put(keys.key(ns, keys.SCAN), scan)
-            if k % 10 == 0:
-                for nid, pid in pids.items():
-                    peak[nid] = max(peak.get(nid, 0.0), _proc_stats(pid)[1])
-        deadline = time.perf_counter() + 5.0
-        while len(arrivals[keys.CMD_SAFE]) < n and time.perf_counter() < deadline:
-            time.sleep(0.05)
-        wall = time.perf_counter() - t_meas
-        after = {nid: _proc_stats(pid) for nid, pid in pids.items()}
-    cpu = {nid: 100.0 * (after[nid][0] - stats_before[nid][0]) / wall for nid in pids}
-    for nid in pids:
-        peak[nid] = max(peak.get(nid, 0.0), after[nid][1])
-    meas = [k for k in range(cfg.warmup, n) if k in arrivals[keys.CMD_SAFE]]
-    lost = (n - cfg.warmup) - len(meas)
-    a = arrivals
-    graph_ms = [(a[keys.CMD_SAFE][k] - sent[k]) * 1e3 for k in meas]
-    hops = {
-        "perception": [(a[keys.LOMAP][k] - sent[k]) * 1e3 for k in meas if k in a[keys.LOMAP]],
-        "highlevel": [
-            (a[keys.SUBGOAL][k] - a[keys.LOMAP][k]) * 1e3
-            for k in meas
-            if k in a[keys.SUBGOAL] and k in a[keys.LOMAP]
-        ],
-        "lowlevel": [
-            (a[keys.CMD_RAW][k] - a[keys.SUBGOAL][k]) * 1e3
-            for k in meas
-            if k in a[keys.CMD_RAW] and k in a[keys.SUBGOAL]
-        ],
-        "safety": [
-            (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3 for k in meas if k in a[keys.CMD_RAW]
-        ],
-    }
+                def half(g: Graph, **where: Any) -> Launcher:
+                    own = [nd for nd in g.nodes if nd.service in stages]
+                    return halves.enter_context(
+                        Launcher(g, own, log_dir=log_dir / g.name, console=None, **where)
+                    )
+
+                link = f"tls/localhost:{free_port()}"
+                graph = load_graph(ROOT / cfg.split_robot)
+                launcher = half(graph, listen=[link])
+                laptop = half(
+                    load_graph(ROOT / cfg.split_laptop),
+                    connect=[link],
+                    endpoint=f"tcp/127.0.0.1:{free_port()}",
+                )
+                laptop.wait_ready()
+            else:
+                graph = load_graph(ROOT / graph_file)
+                nodes = [nd for nd in graph.nodes if nd.service in stages]
+                launcher = halves.enter_context(
+                    Launcher(graph, nodes, log_dir=log_dir, console=None)
+                )
+            launcher.wait_ready()
+            bus = launcher.bus
+            assert bus is not None
+            ns = graph.namespace
+            for topic in arrivals:
+                bus.subscribe(keys.key(ns, topic), functools.partial(on, topic))
+            time.sleep(1.0)
+            for _ in range(5):
+                bus.put(keys.key(ns, keys.GOAL), encode(Goal(x=goal[0], y=goal[1], id=1)))
+                time.sleep(0.1)
+            pids = launcher.pids()
+            if split:
+                pids.update(laptop.pids())
+            t_start = time.perf_counter()
+            for k, (ranges, (x, y, yaw, v, om), t) in enumerate(frames):
+                if k == cfg.warmup:
+                    stats_before = {nid: _proc_stats(pid) for nid, pid in pids.items()}
+                    t_meas = time.perf_counter()
+                _sleep_until(t_start + k * period)
+                odom = encode(Odom(x=x, y=y, yaw=yaw, v=v, w=om, stamp=t, seq=k))
+                scan = encode(rb.scan_message(ranges, t, k))
+                bus.put(keys.key(ns, keys.ODOM), odom)
+                sent[k] = time.perf_counter()
+                bus.put(keys.key(ns, keys.SCAN), scan)
+                if k % 10 == 0:
+                    for nid, pid in pids.items():
+                        peak[nid] = max(peak.get(nid, 0.0), _proc_stats(pid)[1])
+            deadline = time.perf_counter() + 5.0
+            while len(arrivals[keys.CMD_SAFE]) < n and time.perf_counter() < deadline:
+                time.sleep(0.05)
+            wall = time.perf_counter() - t_meas
+            after = {nid: _proc_stats(pid) for nid, pid in pids.items()}
+        cpu = {nid: 100.0 * (after[nid][0] - stats_before[nid][0]) / wall for nid in pids}
+        for nid in pids:
+            peak[nid] = max(peak.get(nid, 0.0), after[nid][1])
+        meas = [k for k in range(cfg.warmup, n) if k in arrivals[keys.CMD_SAFE]]
+        lost = (n - cfg.warmup) - len(meas)
+        a = arrivals
+        graph_ms = [(a[keys.CMD_SAFE][k] - sent[k]) * 1e3 for k in meas]
+        # each stage from the arrival of its input here to that of its output (the planner's
+        # input is the congestion; the maps come after it, needed only on ticks that choose)
+        hops = {
+            "perception": [
+                (a[keys.CONGESTION][k] - sent[k]) * 1e3 for k in meas if k in a[keys.CONGESTION]
+            ],
+            "perception maps (off the path)": [
+                (a[keys.LOMAP][k] - sent[k]) * 1e3 for k in meas if k in a[keys.LOMAP]
+            ],
+            "highlevel": [
+                (a[keys.SUBGOAL][k] - a[keys.CONGESTION][k]) * 1e3
+                for k in meas
+                if k in a[keys.SUBGOAL] and k in a[keys.CONGESTION]
+            ],
+            "lowlevel": [
+                (a[keys.CMD_RAW][k] - a[keys.SUBGOAL][k]) * 1e3
+                for k in meas
+                if k in a[keys.CMD_RAW] and k in a[keys.SUBGOAL]
+            ],
+            "safety": [
+                (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3
+                for k in meas
+                if k in a[keys.CMD_RAW]
+            ],
+        }
+        return {"graph_ms": graph_ms, "hops": hops, "cpu": cpu, "peak": peak, "lost": lost}
+
+    main = through(cfg.graph, split)
+    # the same graph with perception and the planners composed in one process, in the same run
+    comp = through(cfg.composed, False) if cfg.composed and not split else None
+    graph_ms, hops, cpu, peak, lost = (main[k] for k in ("graph_ms", "hops", "cpu", "peak", "lost"))
+    meas = graph_ms
+
     floor = stats(
         zenoh_hop_floor(
             "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, len(frames[0][0]) * 4
@@ -553,6 +578,21 @@ def bench_latency(
         "lost": lost,
         "rate_hz": cfg.rate_hz,
     }
+    comp_rows: list[str] = []
+    if comp is not None:
+        sc = stats(comp["graph_ms"])
+        res["composed"] = {
+            "graph": cfg.composed,
+            "latency_ms": {"p50": sc["median"], "p99": sc["p99"], **sc},
+            "overhead_p50_ms": sc["median"] - si["median"],
+            "hops_ms": {h: stats(v) for h, v in comp["hops"].items() if v},
+            "rss_mb": comp["peak"],
+            "cpu_percent": comp["cpu"],
+            "lost": comp["lost"],
+        }
+        comp_rows = [
+            f"| through `{cfg.composed}` (perception and both planners in one process) | {sc['min']:.2f} | {sc['median']:.2f} | {sc['p99']:.2f} (overhead {sc['median'] - si['median']:.2f}) |",
+        ]
     lines = [
         f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel ({load_highlevel_config().policy}), lowlevel ({load_lowlevel_config().policy}) and safety services on loopback; "
         + (
@@ -567,18 +607,33 @@ def bench_latency(
         f"| through the graph | {sg['min']:.2f} | {sg['median']:.2f} | **{sg['p99']:.2f}** (target p99 <= 5) |",
         f"| the same cores in one process | {si['min']:.2f} | {si['median']:.2f} | {si['p99']:.2f} |",
         f"| graph overhead at p50 | | **{res['overhead_p50_ms']:.2f}** (target <= 1.5) | |",
+        *comp_rows,
         "",
-        "| hop [ms] | min | median | p99 |",
-        "|---|---|---|---|",
+        "| hop [ms] | min | median | p99 |" + (" composed: median | p99 |" if comp else ""),
+        "|---|---|---|---|" + ("---|---|" if comp else ""),
         *[
             f"| {h} | {st['min']:.2f} | {st['median']:.2f} | {st['p99']:.2f} |"
+            + (
+                f" {res['composed']['hops_ms'][h]['median']:.2f} | {res['composed']['hops_ms'][h]['p99']:.2f} |"
+                if comp and h in res["composed"]["hops_ms"]
+                else ""
+            )
             for h, st in res["hops_ms"].items()
         ],
         f"| one bare Zenoh hop (echo process, same rate and scan size) | {floor['min']:.2f} | {floor['median']:.2f} | {floor['p99']:.2f} |",
         "",
         "| service | CPU % | peak RSS [MB] |",
         "|---|---|---|",
-        *[f"| {nid} | {cpu[nid]:.0f} | {peak[nid]:.0f} |" for nid in pids],
+        *[f"| {nid} | {cpu[nid]:.0f} | {peak[nid]:.0f} |" for nid in cpu],
+        *(
+            [
+                f"| {nid} (composed) | {comp['cpu'][nid]:.0f} | {comp['peak'][nid]:.0f} |"
+                for nid in comp["cpu"]
+                if nid not in cpu
+            ]
+            if comp
+            else []
+        ),
         "",
         "Targets: no service above 400 MB RSS, the non-torch services below 150 MB.",
     ]

@@ -33,6 +33,7 @@ Minimal example (the shape of every service in ``services/``)::
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import dataclasses
 import functools
@@ -133,6 +134,7 @@ class Service(Generic[C]):
         self._latest_lock = threading.Lock()
         self._stop = threading.Event()
         self._timers: list[tuple[float, int, float, Callable[[], None]]] = []
+        self._idle: collections.deque[Callable[[], None]] = collections.deque()
         self._timer_id = 0
         self._seen_errors: set[tuple[str, str]] = set()
         self._t0 = time.monotonic()
@@ -185,6 +187,21 @@ class Service(Generic[C]):
         """Call ``fn`` every ``period`` seconds of wall time from the service loop."""
         self._timer_id += 1
         heapq.heappush(self._timers, (time.monotonic() + period, self._timer_id, period, fn))
+
+    def when_idle(self, fn: Callable[[], None]) -> None:
+        """Call ``fn`` from the loop once no event is waiting (work the tick's critical path
+        does not need: in a composed process the other services' handlers go first)."""
+        self._idle.append(fn)
+
+    def _run_idle(self) -> bool:
+        if not self._idle:
+            return False
+        fn = self._idle.popleft()
+        try:
+            fn()
+        except Exception as e:
+            self._handler_failed(f"idle:{getattr(fn, '__name__', 'fn')}", e)
+        return True
 
     def publish(self, topic: str, msg: Message) -> None:
         """Publish ``msg`` on one of the declared output topics."""
@@ -326,13 +343,19 @@ def spin_once(
     events: queue.SimpleQueue[tuple[Service[Any], int, Any]],
     timeout: float,
 ) -> bool:
-    """Run the due timers of ``services``, then at most one event of their shared queue
-    (waiting up to ``timeout``, or less when a timer falls due first)."""
+    """Run the due timers of ``services``, then at most one event of their shared queue, or,
+    when none is waiting, one of their idle tasks (:meth:`Service.when_idle`); else wait for an
+    event up to ``timeout`` (or less when a timer falls due first)."""
     wait = min([timeout, *(max(s._run_timers(), 0.0) for s in services)])
     try:
-        svc, index, item = events.get(timeout=wait) if wait > 0 else events.get_nowait()
+        svc, index, item = events.get_nowait()
     except queue.Empty:
-        return False
+        if any(s._run_idle() for s in services):
+            return True
+        try:
+            svc, index, item = events.get(timeout=wait) if wait > 0 else events.get_nowait()
+        except queue.Empty:
+            return False
     svc._dispatch(index, item)
     return True
 
@@ -503,7 +526,7 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     events: queue.SimpleQueue[tuple[Service[Any], int, Any]] = queue.SimpleQueue()
-    with ZenohBus(zconf) as bus:
+    with ZenohBus(zconf, local=len(specs) > 1) as bus:
         try:
             for (cls, args), cfg in zip(specs, cfgs, strict=True):
                 svcs.append(cls(cfg, bus, proc.ns, args.name, events))

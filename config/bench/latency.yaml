@@ -6,3 +6,4 @@ warmup: 30               # untimed first ticks (numba compiles, Zenoh routes set
 rate_hz: 10.0            # the lidar rate
 goal_ahead: 8.0          # [m] the goal sits ahead of the start
 seed: 0
+composed: launch/sim_composed.yaml  # the same graph, perception and both planners in one process; timed after it

@@ -117,15 +117,34 @@ class _Undeclarer:
             self._obj = None
 
 
-class ZenohBus(Bus):
-    """A :class:`Bus` over one Zenoh session."""
+class _LocalSub:
+    """A subscriber of a ``local`` bus: the Zenoh one (remote samples) and its local route."""
 
-    def __init__(self, config: zenoh.Config) -> None:
+    def __init__(self, bus: ZenohBus, entry: tuple[zenoh.KeyExpr, SampleCallback], sub: Any):
+        self._bus, self._entry, self._sub = bus, entry, sub
+
+    def undeclare(self) -> None:
+        self._bus._drop_local(self._entry)
+        self._sub.undeclare()
+
+
+class ZenohBus(Bus):
+    """A :class:`Bus` over one Zenoh session.
+
+    ``local=True`` (a composed process): a put reaches this session's own subscribers
+    synchronously, on the putting thread, and Zenoh delivers only what other sessions put to
+    them; so the services of one process hand each other messages in the order they publish,
+    without a thread hop. Their callbacks only enqueue, as bus callbacks must."""
+
+    def __init__(self, config: zenoh.Config, local: bool = False) -> None:
         self.session = zenoh.open(config)
         self._pubs: dict[str, zenoh.Publisher] = {}
         self._lock = threading.Lock()
         self._decls: list[_Undeclarer] = []
         self._closed = False
+        self._local = local
+        self._subs: list[tuple[zenoh.KeyExpr, SampleCallback]] = []
+        self._routes: dict[str, list[SampleCallback]] = {}  # key -> this session's subscribers
 
     def _keep(self, obj: Any) -> _Undeclarer:
         u = _Undeclarer(obj)
@@ -138,12 +157,33 @@ class ZenohBus(Bus):
             if pub is None:
                 pub = self._pubs[key] = self.session.declare_publisher(key)
         pub.put(payload, attachment=attachment)
+        if self._local:
+            with self._lock:
+                route = self._routes.get(key)
+                if route is None:
+                    ke = zenoh.KeyExpr(key)
+                    route = self._routes[key] = [cb for k, cb in self._subs if k.intersects(ke)]
+            for cb in route:
+                cb(key, payload)
 
     def subscribe(self, key: str, callback: SampleCallback) -> _Undeclarer:
         def on_sample(s: zenoh.Sample) -> None:
             callback(str(s.key_expr), s.payload.to_bytes())
 
-        return self._keep(self.session.declare_subscriber(key, on_sample))
+        if not self._local:
+            return self._keep(self.session.declare_subscriber(key, on_sample))
+        entry = (zenoh.KeyExpr(key), callback)
+        sub = self.session.declare_subscriber(key, on_sample, allowed_origin=zenoh.Locality.REMOTE)
+        with self._lock:
+            self._subs.append(entry)
+            self._routes.clear()
+        return self._keep(_LocalSub(self, entry, sub))
+
+    def _drop_local(self, entry: tuple[zenoh.KeyExpr, SampleCallback]) -> None:
+        with self._lock:
+            if entry in self._subs:
+                self._subs.remove(entry)
+            self._routes.clear()
 
     def queryable(self, key: str, callback: QueryCallback) -> _Undeclarer:
         return self._keep(self.session.declare_queryable(key, lambda q: callback(_ZQuery(q))))

@@ -395,6 +395,20 @@ class PerceptionOutput:
     degraded: bool
 
 
+@dataclass(frozen=True)
+class PerceptionFront:
+    """What perception derives from a scan before the maps: the controller's obstacle
+    encoding and the update rule's congestion (cheap; the service publishes it first)."""
+
+    ranges: np.ndarray  # float32[beams] policy-geometry ranges
+    pooled: np.ndarray  # float32[36]
+    points: np.ndarray  # float32[k, 2] threat-sorted obstacles within d_s
+    congestion: float
+    update_distance: float  # [m]
+    invalid_fraction: float
+    degraded: bool
+
+
 class Perception:
     """The perception core the service and the in-process evaluation both call."""
 
@@ -421,14 +435,35 @@ class Perception:
         range_min: float,
         range_max: float,
     ) -> PerceptionOutput:
+        f = self.front(ranges, angle_min, angle_increment, range_min, range_max)
+        lomap, mask = self.maps(f.ranges)
+        return PerceptionOutput(
+            ranges=f.ranges,
+            lomap=lomap,
+            mask=mask,
+            pooled=f.pooled,
+            points=f.points,
+            congestion=f.congestion,
+            update_distance=f.update_distance,
+            invalid_fraction=f.invalid_fraction,
+            degraded=f.degraded,
+        )
+
+    def front(
+        self,
+        ranges: np.ndarray,
+        angle_min: float,
+        angle_increment: float,
+        range_min: float,
+        range_max: float,
+    ) -> PerceptionFront:
+        """The first half of :meth:`process`: scan adaptation, obstacle encoding, congestion."""
         cfg = self.cfg
         r, invalid = adapt_scan(ranges, angle_min, angle_increment, range_min, range_max, cfg)
         pooled, bearings = min_pool(r, cfg)
         c = congestion(r, cfg)
-        return PerceptionOutput(
+        return PerceptionFront(
             ranges=r,
-            lomap=self.rays.lomap(r),
-            mask=sector_mask(r, cfg, self.polar),
             pooled=pooled,
             points=obstacle_list(pooled, bearings, cfg),
             congestion=c,
@@ -436,6 +471,11 @@ class Perception:
             invalid_fraction=invalid,
             degraded=invalid > cfg.max_invalid_fraction,
         )
+
+    def maps(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The second half: (LOMap uint8[H, W], sector mask bool[225]) of :meth:`front`'s
+        ranges; the planner needs them only when it chooses a sub-goal."""
+        return self.rays.lomap(ranges), sector_mask(ranges, self.cfg, self.polar)
 
 
 def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:

@@ -222,15 +222,40 @@ class HighLevel:
         self.count += 1
         return reason
 
+    def _due(self, t: float, pose: tuple[float, float, float], update_distance: float) -> str:
+        """Why a new sub-goal is due now by the update rule ("" when none is), goal active."""
+        if self.subgoal is None:
+            return "new_goal"
+        if (
+            not self.final
+            and math.hypot(self.subgoal[0] - pose[0], self.subgoal[1] - pose[1]) < update_distance
+        ):
+            return "reached"
+        if t - self.chosen_at >= self.cfg.forced_update_s:
+            return "timeout"
+        return ""
+
+    def needs_map(self, t: float, pose: tuple[float, float, float], update_distance: float) -> bool:
+        """Whether :meth:`step` at this tick would choose a sub-goal, and so needs the tick's
+        LOMap and mask (otherwise it may be called with None for both). Changes nothing."""
+        if self.goal is None or self.state in ("reached", "failed"):
+            return False
+        if math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1]) < self.cfg.goal_tolerance:
+            return False
+        if self.goal_at is not None and t - self.goal_at > self.time_limit:
+            return False
+        return bool(self._due(t, pose, update_distance))
+
     def step(
         self,
         t: float,
         pose: tuple[float, float, float],
-        lomap: np.ndarray,
-        mask: np.ndarray,
+        lomap: np.ndarray | None,
+        mask: np.ndarray | None,
         update_distance: float,
     ) -> Decision:
-        """One tick at sim time ``t`` [s] with the robot's odom pose and this tick's perception."""
+        """One tick at sim time ``t`` [s] with the robot's odom pose and this tick's perception
+        (the maps may be None on a tick :meth:`needs_map` says does not need them)."""
         if self.goal is None or self.state in ("reached", "failed"):
             x, y = self.subgoal or (pose[0], pose[1])
             dist = math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1]) if self.goal else 0.0
@@ -246,19 +271,13 @@ class HighLevel:
         if t - self.goal_at > self.time_limit:
             self.state = "failed"
             return Decision(pose[0], pose[1], -1, "hold", False, "failed", dist, self.count, False)
-        reason = ""
-        if self.subgoal is None:
-            reason = "new_goal"
-        elif (
-            not self.final
-            and math.hypot(self.subgoal[0] - pose[0], self.subgoal[1] - pose[1]) < update_distance
-        ):
-            reason = "reached"
-        elif t - self.chosen_at >= self.cfg.forced_update_s:
-            reason = "timeout"
+        reason = self._due(t, pose, update_distance)
+        if reason == "timeout":
             self.final = False
         new = bool(reason)
         if new:
+            if lomap is None or mask is None:
+                raise ValueError("a sub-goal is due: this tick's LOMap and mask are needed")
             reason = self._choose(t, pose, lomap, mask, reason)
         assert self.subgoal is not None
         return Decision(
