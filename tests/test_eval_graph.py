@@ -48,3 +48,23 @@ def test_consecutive_graph_episodes_match_in_process_ones() -> None:
             ref.time,
             ref.interventions,
         )
+
+
+def test_composed_graph_with_the_learned_policies_matches_in_process() -> None:
+    """The shipped hierarchy (DDQN sub-goals, CPO controller) with perception and both planners
+    composed in one process: ticks that choose a sub-goal wait for their map, the others do
+    not, and the episode is the in-process one."""
+    cfg = load_eval_config()
+    oracle = Oracle(load_oracle_config())
+    world = make_world("fast", load_scenario("home1"), load_sim_config())
+    trace = Trace()
+    ref = run_episode(
+        world, make_stack("ddqn", "cpo", safety=True), oracle, cfg, 0, 5, task=0, trace=trace
+    )
+    world.close()
+    with GraphEvaluator("ddqn", "cpo", safety=True, graph="launch/sim_composed.yaml") as ge:
+        ep, traj = ge.run("home1", oracle, cfg, 0, 5, task=0)
+    mine = np.array(trace.poses)[:, :2]
+    assert ref.success and ep.success and ref.subgoals >= 2
+    assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
+    assert (ep.collisions, ep.time, ep.subgoals) == (ref.collisions, ref.time, ref.subgoals)

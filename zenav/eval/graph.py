@@ -169,7 +169,7 @@ class GraphEvaluator:
         gaps: dict[int, float] = {}
         rb = load_robot("sim")
         ped_r = sc.pedestrians.radius
-        collisions, interventions, state, t_sim = 0, 0, "navigating", 0.0
+        collisions, interventions, state, t_sim, subgoals = 0, 0, "navigating", 0.0, 0
         deadline = time.monotonic() + wall_timeout_s
         while time.monotonic() < deadline:
             try:
@@ -195,6 +195,8 @@ class GraphEvaluator:
                 interventions = max(interventions, decode(payload, SafetyEvent).count)
             else:
                 st = decode(payload, NavStatus)
+                if st.goal_id == self._goal_id:
+                    subgoals = max(subgoals, st.subgoals)
                 if st.goal_id == self._goal_id and st.state in ("reached", "failed"):
                     state = st.state
                     t_sim = st.stamp
@@ -227,6 +229,7 @@ class GraphEvaluator:
             reason="reached" if state == "reached" else "time limit",
             min_ped_distance=min_gap,
             stuck_time=stuck,
+            subgoals=subgoals,
         )
         return ep, traj
 
