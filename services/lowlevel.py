@@ -16,7 +16,7 @@ import numpy as np
 from zenav import keys
 from zenav.msg import Obstacles, Odom, Scan, Subgoal, Twist
 from zenav.node import In, Out, SeqJoin, Service, main
-from zenav.perception.core import adapt_scan, load_perception_config, min_pool, obstacle_list
+from zenav.perception.core import adapt_scan_msg, load_perception_config, min_pool, obstacle_list
 from zenav.policy.lowlevel import (
     LowLevelObs,
     load_lowlevel_config,
@@ -91,14 +91,7 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         v = w = 0.0
         if self.sensor == keys.SCAN:
             scan: Scan = got[keys.SCAN]
-            ranges, invalid = adapt_scan(
-                scan.ranges,
-                scan.angle_min,
-                scan.angle_increment,
-                scan.range_min,
-                scan.range_max,
-                self.pcfg,
-            )
+            ranges, invalid = adapt_scan_msg(scan, self.pcfg)
             degraded = invalid > self.pcfg.max_invalid_fraction
             pooled, bearings = min_pool(ranges, self.pcfg)
             points = obstacle_list(pooled, bearings, self.pcfg)

@@ -20,7 +20,7 @@ import numpy as np
 from zenav import keys
 from zenav.msg import Odom, SafeTwist, SafetyEvent, Scan, Twist
 from zenav.node import In, Out, SeqJoin, Service, main
-from zenav.perception.core import adapt_scan, load_perception_config
+from zenav.perception.core import adapt_scan_msg, load_perception_config
 from zenav.safety.core import SafetyFilter, Verdict, load_safety_config
 
 
@@ -126,14 +126,7 @@ class SafetyService(Service[SafetyServiceConfig]):
             self._send(v, m.stamp, m.seq)
 
     def _take(self, scan: Scan, odom: Odom) -> Observed:
-        ranges, _ = adapt_scan(
-            scan.ranges,
-            scan.angle_min,
-            scan.angle_increment,
-            scan.range_min,
-            scan.range_max,
-            self.pcfg,
-        )
+        ranges, _ = adapt_scan_msg(scan, self.pcfg)
         pose = (odom.x, odom.y, odom.yaw)
         static, moving = self.core.prepare(ranges, self.angles, pose, scan.stamp)
         return Observed(scan.seq, static, moving, pose, scan.stamp, odom.stamp)

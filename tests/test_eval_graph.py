@@ -11,18 +11,23 @@ from zenav.sim.world import load_sim_config, make_world
 from zenav.worlds.scenario import load_scenario
 
 
-def test_graph_and_in_process_episodes_match() -> None:
+def _both(scenario: str, highlevel: str, lowlevel: str, seed: int, **graph: str):  # type: ignore[no-untyped-def]
+    """One seeded episode in one process and through the launched graph: (in-process
+    episode, its positions, graph episode, its positions)."""
     cfg = load_eval_config()
     oracle = Oracle(load_oracle_config())
-    world = make_world("fast", load_scenario("restaurant"), load_sim_config())
+    world = make_world("fast", load_scenario(scenario), load_sim_config())
     trace = Trace()
-    ref = run_episode(
-        world, make_stack("direct", "dwa", safety=True), oracle, cfg, 0, 11, task=0, trace=trace
-    )
+    stack = make_stack(highlevel, lowlevel, safety=True)
+    ref = run_episode(world, stack, oracle, cfg, 0, seed, task=0, trace=trace)
     world.close()
-    with GraphEvaluator("direct", "dwa", safety=True) as ge:
-        ep, traj = ge.run("restaurant", oracle, cfg, 0, 11, task=0)
-    mine = np.array(trace.poses)[:, :2]
+    with GraphEvaluator(highlevel, lowlevel, safety=True, **graph) as ge:
+        ep, traj = ge.run(scenario, oracle, cfg, 0, seed, task=0)
+    return ref, np.array(trace.poses)[:, :2], ep, traj
+
+
+def test_graph_and_in_process_episodes_match() -> None:
+    ref, mine, ep, traj = _both("restaurant", "direct", "dwa", 11)
     assert ref.success and ep.success
     assert len(traj) == len(mine)
     assert np.allclose(traj, mine, atol=1e-9)
@@ -54,17 +59,7 @@ def test_composed_graph_with_the_learned_policies_matches_in_process() -> None:
     """The shipped hierarchy (DDQN sub-goals, CPO controller) with perception and both planners
     composed in one process: ticks that choose a sub-goal wait for their map, the others do
     not, and the episode is the in-process one."""
-    cfg = load_eval_config()
-    oracle = Oracle(load_oracle_config())
-    world = make_world("fast", load_scenario("home1"), load_sim_config())
-    trace = Trace()
-    ref = run_episode(
-        world, make_stack("ddqn", "cpo", safety=True), oracle, cfg, 0, 5, task=0, trace=trace
-    )
-    world.close()
-    with GraphEvaluator("ddqn", "cpo", safety=True, graph="launch/sim_composed.yaml") as ge:
-        ep, traj = ge.run("home1", oracle, cfg, 0, 5, task=0)
-    mine = np.array(trace.poses)[:, :2]
+    ref, mine, ep, traj = _both("home1", "ddqn", "cpo", 5, graph="launch/sim_composed.yaml")
     assert ref.success and ep.success and ref.subgoals >= 2
     assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
     assert (ep.collisions, ep.time, ep.subgoals) == (ref.collisions, ref.time, ref.subgoals)

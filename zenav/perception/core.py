@@ -11,9 +11,10 @@ column index grows to the *left* (+y): cell (i, j) centre = ((i - H/2 + 0.5) res
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -85,6 +86,13 @@ def load_perception_config(path: str = "config/perception.yaml") -> PerceptionCo
 
 
 # -- scan adapter ----------------------------------------------------------------------------
+
+
+def adapt_scan_msg(scan: Any, cfg: PerceptionConfig) -> tuple[np.ndarray, float]:
+    """:func:`adapt_scan` of a ``Scan`` message (anything with its geometry fields)."""
+    return adapt_scan(
+        scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max, cfg
+    )
 
 
 def adapt_scan(
@@ -381,21 +389,6 @@ def update_distance(c: float, cfg: PerceptionConfig) -> float:
 
 
 @dataclass(frozen=True)
-class PerceptionOutput:
-    """Everything perception derives from one scan (robot frame)."""
-
-    ranges: np.ndarray  # float32[beams] policy-geometry ranges
-    lomap: np.ndarray  # uint8[H, W]
-    mask: np.ndarray  # bool[225]
-    pooled: np.ndarray  # float32[36]
-    points: np.ndarray  # float32[k, 2] threat-sorted obstacles within d_s
-    congestion: float
-    update_distance: float  # [m]
-    invalid_fraction: float
-    degraded: bool
-
-
-@dataclass(frozen=True)
 class PerceptionFront:
     """What perception derives from a scan before the maps: the controller's obstacle
     encoding and the update rule's congestion (cheap; the service publishes it first)."""
@@ -407,6 +400,14 @@ class PerceptionFront:
     update_distance: float  # [m]
     invalid_fraction: float
     degraded: bool
+
+
+@dataclass(frozen=True)
+class PerceptionOutput(PerceptionFront):
+    """Everything perception derives from one scan (robot frame): the front and the maps."""
+
+    lomap: np.ndarray  # uint8[H, W]
+    mask: np.ndarray  # bool[225]
 
 
 class Perception:
@@ -437,17 +438,8 @@ class Perception:
     ) -> PerceptionOutput:
         f = self.front(ranges, angle_min, angle_increment, range_min, range_max)
         lomap, mask = self.maps(f.ranges)
-        return PerceptionOutput(
-            ranges=f.ranges,
-            lomap=lomap,
-            mask=mask,
-            pooled=f.pooled,
-            points=f.points,
-            congestion=f.congestion,
-            update_distance=f.update_distance,
-            invalid_fraction=f.invalid_fraction,
-            degraded=f.degraded,
-        )
+        front = {fld.name: getattr(f, fld.name) for fld in dataclasses.fields(f)}
+        return PerceptionOutput(**front, lomap=lomap, mask=mask)
 
     def front(
         self,
