@@ -353,6 +353,18 @@ def zenoh_hop_floor(zenoh_cfg: str, n: int, period: float, size: int) -> list[fl
     return out
 
 
+def _await_seq(done: Any, seq: int, until: float) -> None:
+    """Block on the queue of completed ticks until ``seq`` is among them or ``until`` passes."""
+    import queue
+
+    while (left := until - time.perf_counter()) > 0:
+        try:
+            if done.get(timeout=left) >= seq:
+                return
+        except queue.Empty:
+            return
+
+
 def _sleep_until(target: float) -> None:
     """Sleep to a perf_counter time (short sleeps at the end: no overshoot of a whole tick)."""
     while time.perf_counter() < target:
@@ -510,6 +522,10 @@ def bench_latency(
                 bus.put(keys.key(ns, keys.ODOM), odom)
                 sent[k] = time.perf_counter()
                 bus.put(keys.key(ns, keys.SCAN), scan)
+                # this process stays off the CPU and the GIL until the tick's safe command is in
+                # (the arrivals are stamped on Zenoh's threads): the sim must not slow the graph
+                # it times; the memory samples come after, between ticks
+                _await_seq(done, k, sent[k] + period)
                 if k % 10 == 0:
                     for nid, pid in pids.items():
                         peak[nid] = max(peak.get(nid, 0.0), _proc_stats(pid)[1])
