@@ -21,13 +21,17 @@ from zenav.viz.frames import ViewerState, frame_data, to_foxglove
 @dataclass(frozen=True)
 class ViewerServiceConfig:
     """host, port: the WebSocket server. rate_hz: frames sent per second. perception: config
-    (sector geometry). robot_radius: drawn footprint [m]."""
+    (sector geometry). robot_radius: drawn footprint [m]. sdk_log_level: the level from which
+    the Foxglove SDK's own log lines reach Python logging (CRITICAL: none; they are forwarded
+    from its threads, which then wait for the interpreter lock, and a server stopping while
+    one waits can hang)."""
 
     host: str = "127.0.0.1"
     port: int = 8765
     rate_hz: float = 10.0
     perception: str = "config/perception.yaml"
     robot_radius: float = 0.2
+    sdk_log_level: str = "CRITICAL"
 
 
 class ViewerService(Service[ViewerServiceConfig]):
@@ -55,6 +59,7 @@ class ViewerService(Service[ViewerServiceConfig]):
 
         self.pcfg = load_perception_config(self.cfg.perception)
         self.state = ViewerState()
+        foxglove.set_log_level(self.cfg.sdk_log_level)  # before any sink: only then it holds
         self.server = foxglove.start_server(name="zenav", host=self.cfg.host, port=self.cfg.port)
         self.channels: dict[str, Any] = {}
         self.log.info("Foxglove WebSocket server on ws://%s:%d", self.cfg.host, self.server.port)

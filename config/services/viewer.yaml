@@ -4,3 +4,4 @@ port: 8765
 rate_hz: 10.0
 perception: config/perception.yaml
 robot_radius: 0.2   # [m] drawn footprint
+sdk_log_level: CRITICAL  # the Foxglove SDK's own log lines: none (they can hang a stopping server)
