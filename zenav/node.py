@@ -6,7 +6,10 @@ config, and implements one handler per input. The runtime:
 - loads and validates the config from YAML and logs the effective values;
 - opens the bus (Zenoh from ``config/zenoh/*.json5`` plus command-line overrides);
 - subscribes its inputs; bus callbacks only enqueue, the service's own loop decodes and calls
-  the handlers (one thread, no locks in service code);
+  the handlers (one thread, no locks in service code); work the tick's critical path does not
+  need waits with :meth:`Service.when_idle` until no event does;
+- runs alone in its process (:func:`main`) or composed with others on one bus, one queue and
+  one loop thread (:func:`serve`, started by ``zenav.launch.compose``);
 - counts and drops payloads that do not decode (logged once per key and field), keeps running;
 - declares the liveliness token ``zenav/{ns}/alive/{service}`` once set up;
 - publishes :class:`~zenav.msg.ServiceStatus` periodically on ``zenav/{ns}/status/{service}``;
