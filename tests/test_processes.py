@@ -265,3 +265,37 @@ def _try(fn, *args):  # type: ignore[no-untyped-def]
         return fn(*args)
     except TimeoutError:
         return None
+
+
+def test_composed_process_refuses_a_bad_node(tmp_path: Path, endpoint: str) -> None:
+    """A composed process checks every node before it opens Zenoh: a config that does not load
+    or an unknown service ends it with the node named, and nothing starts."""
+    import json
+
+    bad = tmp_path / "perception.yaml"
+    bad.write_text("lomap_resolution: fine\n")
+    good = {"id": "highlevel", "service": "highlevel", "argv": ["--set", "policy=direct"]}
+    base = [sys.executable, "-m", "zenav.launch.compose", "--connect", endpoint]
+    r = subprocess.run(
+        [
+            *base,
+            "--node",
+            json.dumps(
+                {"id": "perception", "service": "perception", "argv": ["--config", str(bad)]}
+            ),
+            "--node",
+            json.dumps(good),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and str(bad) in r.stderr and "lomap_resolution" in r.stderr
+    assert "running" not in r.stderr
+    r = subprocess.run(
+        [*base, "--node", json.dumps({"id": "x", "service": "nosuch"}), "--node", json.dumps(good)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode != 0 and "unknown service 'nosuch'" in r.stderr
