@@ -65,8 +65,7 @@ class HighLevelService(Service[HighLevelServiceConfig]):
 
     def on_lomap(self, m: LoMap) -> None:
         self.maps[m.seq] = m
-        for old in [k for k in self.maps if k < m.seq - self.join.window or k > m.seq]:
-            del self.maps[old]  # older ticks, or a previous episode's
+        self._forget(self.maps, m.seq)
         got = self.waiting.pop(m.seq, None)
         if got is not None:
             self._decide(got, m)
@@ -92,8 +91,12 @@ class HighLevelService(Service[HighLevelServiceConfig]):
             self._decide(got, lomap)
             return
         self.waiting[odom.seq] = got
-        for old in [k for k in self.waiting if k < odom.seq - self.join.window or k > odom.seq]:
-            del self.waiting[old]  # their maps never came: those ticks get no sub-goal
+        self._forget(self.waiting, odom.seq)  # older ticks' maps never came: no sub-goal there
+
+    def _forget(self, by_seq: dict[int, Any], seq: int) -> None:
+        """Drop the entries of ticks older than the join's window, or a previous episode's."""
+        for old in [k for k in by_seq if k < seq - self.join.window or k > seq]:
+            del by_seq[old]
 
     def _decide(self, got: dict[str, Any], lomap: LoMap | None) -> None:
         odom: Odom = got[keys.ODOM]

@@ -104,24 +104,18 @@ class SafetyService(Service[SafetyServiceConfig]):
         self._deadman_sent = False
         if self.cfg.mode == "lockstep":
             self._lockstep(self.join.add(self.cfg.cmd_in, m))
-        elif self.observed is None or self.odom is None:
-            # nothing to filter against yet: the core names what is missing and stops
-            v = self.core.step(
+        else:
+            # against the latest scan taken, from the newest pose (the returns are in the odom
+            # frame); with nothing taken yet the core names what is missing and stops
+            o, od = self.observed, self.odom
+            v = self.core.decide(
                 m.v,
                 m.w,
                 m.stamp,
-                None,
-                self.angles,
-                None,
+                (od.x, od.y, od.yaw) if od else None,
+                (o.static, o.moving) if o else None,
                 self.scan.stamp if self.scan else None,
-                self.odom.stamp if self.odom else None,
-            )
-            self._send(v, m.stamp, m.seq)
-        else:
-            o, od = self.observed, self.odom
-            pose = (od.x, od.y, od.yaw)  # the newest pose; the returns are in the odom frame
-            v = self.core.decide(
-                m.v, m.w, m.stamp, pose, (o.static, o.moving), o.scan_stamp, od.stamp
+                od.stamp if od else None,
             )
             self._send(v, m.stamp, m.seq)
 

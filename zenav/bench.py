@@ -380,7 +380,10 @@ def bench_latency(
     (``split_robot``, ``split_laptop``) with their routers and TLS link between them, the scan
     published and the safe command received at the robot's router."""
     import queue
+    import tempfile
     from unittest import mock
+
+    import msgpack
 
     from zenav import keys
     from zenav.eval.runner import make_stack
@@ -448,7 +451,6 @@ def bench_latency(
             t: {} for t in (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
         }
         done: queue.SimpleQueue[int] = queue.SimpleQueue()
-        import msgpack
 
         def on(topic: str, _k: str, payload: bytes) -> None:
             now = time.perf_counter()  # on the Zenoh thread: stamp and hand over only
@@ -460,9 +462,6 @@ def bench_latency(
         sent: dict[int, float] = {}
         stats_before: dict[str, tuple[float, float]] = {}
         peak: dict[str, float] = {}
-        import functools
-        import tempfile
-
         log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
         with contextlib.ExitStack() as halves:
             if split:
@@ -572,7 +571,6 @@ def bench_latency(
     # the same graph with perception and the planners composed in one process, in the same run
     comp = through(cfg.composed, False) if cfg.composed and not split else None
     graph_ms, hops, cpu, peak, lost = (main[k] for k in ("graph_ms", "hops", "cpu", "peak", "lost"))
-    meas = graph_ms
 
     floor = stats(
         zenoh_hop_floor(
@@ -616,7 +614,7 @@ def bench_latency(
             if split
             else ""
         )
-        + f"this process plays the sim. {len(meas)} ticks timed ({lost} lost). Command: `zenav bench {'split' if split else 'latency'}`.",
+        + f"this process plays the sim. {len(graph_ms)} ticks timed ({lost} lost). Command: `zenav bench {'split' if split else 'latency'}`.",
         "",
         "| scan -> cmd/safe [ms] | min | median | p99 |",
         "|---|---|---|---|",

@@ -487,25 +487,25 @@ class SafetyFilter:
     ) -> Verdict:
         """One command through the whole filter: staleness, tracking, zones. Time running
         backwards (a new episode, a replay) starts afresh: no tracks, no interventions."""
+        self._restart_before(cmd_stamp)
+        observed = None
+        fresh = not self.stale(cmd_stamp, scan_stamp, odom_stamp)
+        if fresh and ranges is not None and pose is not None and scan_stamp is not None:
+            observed = self.observe(ranges, angles, pose, scan_stamp)
+        return self.decide(v, w, cmd_stamp, pose, observed, scan_stamp, odom_stamp)
+
+    def _restart_before(self, stamp: float) -> None:
+        """Time running backwards (a new episode, a replay): no tracks, no interventions."""
         last = self.tracker.stamp
-        if last is not None and cmd_stamp < last:
+        if last is not None and stamp < last:
             self.reset()
-        why = self.stale(cmd_stamp, scan_stamp, odom_stamp)
-        if why or ranges is None or pose is None:
-            self.interventions += 1
-            return Verdict(0.0, 0.0, 0.0, "stale", -1.0, why or "missing input")
-        assert scan_stamp is not None
-        static, moving = self.observe(ranges, angles, pose, scan_stamp)
-        return self.filter(v, w, pose, static, moving)
 
     def prepare(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """The scan's half of :meth:`step`, done as soon as scan and odometry are in (before
         the command): :meth:`observe`, starting afresh when time runs backwards."""
-        last = self.tracker.stamp
-        if last is not None and stamp < last:
-            self.reset()
+        self._restart_before(stamp)
         return self.observe(ranges, angles, pose, stamp)
 
     def decide(
@@ -513,15 +513,16 @@ class SafetyFilter:
         v: float,
         w: float,
         cmd_stamp: float,
-        pose: tuple[float, float, float],
-        observed: tuple[np.ndarray, np.ndarray],
-        scan_stamp: float,
-        odom_stamp: float,
+        pose: tuple[float, float, float] | None,
+        observed: tuple[np.ndarray, np.ndarray] | None,
+        scan_stamp: float | None,
+        odom_stamp: float | None,
     ) -> Verdict:
-        """The command's half: staleness, then zones against what :meth:`prepare` returned.
-        ``prepare`` then ``decide`` gives :meth:`step`'s verdict whenever the inputs are fresh."""
+        """The command's half: staleness (or nothing observed yet: stop), then zones against
+        what :meth:`prepare` returned. ``prepare`` then ``decide`` gives :meth:`step`'s
+        verdict whenever the inputs are fresh."""
         why = self.stale(cmd_stamp, scan_stamp, odom_stamp)
-        if why:
+        if why or observed is None or pose is None:
             self.interventions += 1
-            return Verdict(0.0, 0.0, 0.0, "stale", -1.0, why)
+            return Verdict(0.0, 0.0, 0.0, "stale", -1.0, why or "missing input")
         return self.filter(v, w, pose, *observed)
