@@ -132,6 +132,17 @@ def array(
 _REGISTRY: dict[str, type[Message]] = {}
 
 
+_SPECS: dict[type, dict[str, Spec]] = {}
+
+
+def _specs(cls: type) -> dict[str, Spec]:
+    """Each field's spec by name, in declaration order (looked up once per message type)."""
+    got = _SPECS.get(cls)
+    if got is None:
+        got = _SPECS[cls] = {f.name: f.metadata["spec"] for f in dataclasses.fields(cls)}
+    return got
+
+
 class Message:
     """Base of every bus payload. Subclasses are frozen dataclasses with field specs.
 
@@ -149,9 +160,8 @@ class Message:
             _REGISTRY[cls.TAG] = cls
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            v = _check(f.metadata["spec"], getattr(self, f.name), f.name, self.TAG)
-            object.__setattr__(self, f.name, v)
+        for name, spec in _specs(type(self)).items():
+            object.__setattr__(self, name, _check(spec, getattr(self, name), name, self.TAG))
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
@@ -237,21 +247,21 @@ def _check_array(spec: Spec, v: Any, bad: Callable[[str], DecodeError]) -> np.nd
         shape = tuple("*" if s is None else s for s in spec.shape)
         raise bad(f"shape {v.shape}, expected {shape}")
     a = np.ascontiguousarray(v, dtype=want.newbyteorder("="))
-    if a.dtype.kind == "f":
-        nan = np.isnan(a)
-        if not spec.allow_nan and nan.any():
-            raise bad("contains NaN")
-        inf = np.isinf(a)
-        if not spec.allow_inf and inf.any():
-            raise bad("contains inf")
-        vals = a[~nan]
-    else:
-        vals = a
-    if vals.size:
-        if spec.lo is not None and vals.min() < spec.lo:
-            raise bad(f"element {vals.min()} below minimum {spec.lo}")
-        if spec.hi is not None and vals.max() > spec.hi:
-            raise bad(f"element {vals.max()} above maximum {spec.hi}")
+    if a.size:
+        # two reductions decide every check (each whole-array pass costs a waking service
+        # several microseconds: messages are checked on every hop of every tick). min/max
+        # propagate NaN, fmin/fmax skip it (NaN only when every element is)
+        lo, hi = (np.fmin, np.fmax) if spec.allow_nan else (np.minimum, np.maximum)
+        mn, mx = lo.reduce(a, axis=None), hi.reduce(a, axis=None)
+        if a.dtype.kind == "f":
+            if not spec.allow_nan and math.isnan(mn):
+                raise bad("contains NaN")
+            if not spec.allow_inf and (mn == -math.inf or mx == math.inf):
+                raise bad("contains inf")
+        if spec.lo is not None and mn < spec.lo:
+            raise bad(f"element {mn} below minimum {spec.lo}")
+        if spec.hi is not None and mx > spec.hi:
+            raise bad(f"element {mx} above maximum {spec.hi}")
     a.setflags(write=False)
     return a
 
@@ -266,8 +276,8 @@ def _enc(v: Any) -> Any:
 def encode(msg: Message) -> bytes:
     """Serialise a message to bytes."""
     d: dict[str, Any] = {"_v": SCHEMA_VERSION, "_t": msg.TAG}
-    for f in dataclasses.fields(msg):  # type: ignore[arg-type]
-        d[f.name] = _enc(getattr(msg, f.name))
+    for name in _specs(type(msg)):
+        d[name] = _enc(getattr(msg, name))
     return msgpack.packb(d, use_bin_type=True)
 
 
@@ -309,13 +319,12 @@ def decode(data: bytes | bytearray | memoryview, cls: type[M]) -> M:
         raise DecodeError("_t", f"type tag {d.get('_t')!r}, expected {tag!r}", tag)
     if d.get("_v") != SCHEMA_VERSION:
         raise DecodeError("_v", f"schema version {d.get('_v')!r}, expected {SCHEMA_VERSION}", tag)
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    fields = _specs(cls)
     extra = sorted(str(k) for k in d if k not in fields and k not in ("_t", "_v"))
     if extra:
         raise DecodeError(extra[0], "unknown field", tag)
     kwargs: dict[str, Any] = {}
-    for name, f in fields.items():
-        spec: Spec = f.metadata["spec"]
+    for name, spec in fields.items():
         if name not in d:
             if spec.optional:
                 kwargs[name] = None
