@@ -103,6 +103,54 @@ def test_scan_adapter_flags_a_mostly_invalid_scan() -> None:
     assert invalid > CFG.max_invalid_fraction
 
 
+def _adapt_by_definition(src, angle_min, inc, rmin, rmax):
+    """The adapter's docstring, beam by beam."""
+    out = np.full(CFG.beams, np.nan)
+    for b, a in enumerate(CFG.angles()):
+        i = round(((a - angle_min) % (2 * math.pi)) / inc)
+        if len(src) * inc >= 2 * math.pi - 1e-6:
+            i %= len(src)
+        elif i >= len(src):
+            continue
+        x = float(src[i])
+        if math.isnan(x) or x < rmin:
+            continue
+        out[b] = math.inf if x > rmax or x > CFG.range_max else max(x, CFG.range_min)
+    return out.astype(np.float32)
+
+
+@pytest.mark.parametrize(
+    "n, angle_min, rmin, rmax",
+    [
+        (1080, -math.pi, 0.3, 6.0),
+        (360, 0.0, 0.12, 3.5),
+        (720, -2.0, 0.05, 12.0),
+        (500, -1.2, 0.1, 8),
+    ],
+)
+def test_front_equals_its_definitions_on_random_scans(n, angle_min, rmin, rmax) -> None:
+    rng = np.random.default_rng(n)
+    inc = (2 * math.pi if n != 500 else 4.0) / n  # the last covers 229 deg only
+    for _ in range(5):
+        src = rng.uniform(-0.5, rmax * 1.5, n).astype(np.float32)
+        src[rng.random(n) < 0.1] = np.nan
+        src[rng.random(n) < 0.1] = np.inf
+        src[rng.random(n) < 0.02] = -np.inf
+        src[: rng.integers(0, 60)] = np.nan  # an unknown block
+        want = _adapt_by_definition(src, angle_min, inc, rmin, rmax)
+        got, invalid = adapt_scan(src, angle_min, inc, rmin, rmax, CFG)
+        np.testing.assert_array_equal(got, want)
+        assert invalid == np.isnan(want).mean()
+        pooled, bearings = min_pool(got, CFG)
+        blocks = np.where(np.isfinite(got), got, CFG.range_max).reshape(-1, CFG.pool)
+        np.testing.assert_array_equal(pooled, blocks.min(axis=1))
+        k = blocks.argmin(axis=1)  # the first nearest beam of each block
+        np.testing.assert_array_equal(bearings, CFG.angles().reshape(-1, CFG.pool)[range(36), k])
+        fin = got[np.isfinite(got)].astype(np.float64)
+        c = sum(math.log(CFG.safe_distance) / math.log(x + 1.0) for x in fin) / CFG.beams
+        assert math.isclose(congestion(got, CFG), c, rel_tol=1e-12)
+
+
 def test_lomap_ray_tracing() -> None:
     r = np.full(1080, np.inf, np.float32)
     ang = CFG.angles()

@@ -12,6 +12,7 @@ column index grows to the *left* (+y): cell (i, j) centre = ((i - H/2 + 0.5) res
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -65,8 +66,11 @@ class PerceptionConfig:
             raise ValueError("beams must be a multiple of pool")
         if self.range_max <= self.range_min or self.lomap_size < 4 or self.lomap_resolution <= 0:
             raise ValueError("need range_max > range_min, lomap_size >= 4, lomap_resolution > 0")
-        if self.safe_distance <= 1.0:
-            raise ValueError("safe_distance must exceed 1 m (it is a logarithm's base)")
+        if not 1.0 < self.safe_distance < self.range_max:
+            raise ValueError(
+                "safe_distance must exceed 1 m (it is a logarithm's base) and stay below "
+                "range_max (obstacles are what the lidar sees)"
+            )
 
     @property
     def increment(self) -> float:
@@ -95,6 +99,26 @@ def adapt_scan_msg(scan: Any, cfg: PerceptionConfig) -> tuple[np.ndarray, float]
     )
 
 
+@functools.lru_cache(maxsize=16)
+def _source_beams(
+    n: int, angle_min: float, angle_increment: float, cfg: PerceptionConfig
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """For each policy beam, the source beam nearest by bearing: (int64[beams] index, bool[beams]
+    whether the source covers that bearing, or None when it covers the full circle). A driver's
+    geometry never changes, so this is computed once per geometry."""
+    rel = np.mod(cfg.angles() - angle_min, 2 * math.pi)
+    idx = np.rint(rel / angle_increment).astype(np.int64)
+    if n * angle_increment >= 2 * math.pi - 1e-6:
+        idx %= n
+        idx.setflags(write=False)
+        return idx, None
+    inside = idx < n
+    idx = np.where(inside, idx, 0)
+    inside.setflags(write=False)
+    idx.setflags(write=False)
+    return idx, inside
+
+
 def adapt_scan(
     ranges: np.ndarray,
     angle_min: float,
@@ -107,33 +131,27 @@ def adapt_scan(
 
     Each policy beam takes the nearest source beam by bearing (none when the source does not
     cover that bearing). Source ``inf`` or > its range_max -> ``inf`` (no return); ``NaN``, 0 or
-    < its range_min -> ``NaN`` (unknown); returns nearer than the policy's range_min read
-    range_min, farther than its range_max read ``inf``.
+    < its range_min (``-inf`` too) -> ``NaN`` (unknown); returns nearer than the policy's
+    range_min read range_min, farther than its range_max read ``inf``.
+
+    Every scan of every tick passes here, in the services and in-process: it is a handful of
+    whole-array operations (each costs a waking process microseconds), the resampling table
+    computed once per source geometry.
 
     Returns:
         (float32[cfg.beams] ranges, fraction of policy beams that are unknown).
     """
-    src = np.asarray(ranges, dtype=np.float64)
-    n = len(src)
-    r = src.copy()
+    src = np.asarray(ranges)
+    idx, inside = _source_beams(len(src), float(angle_min), float(angle_increment), cfg)
+    r = src[idx].astype(np.float64)
     with np.errstate(invalid="ignore"):
-        r[np.isnan(src) | (src < range_min)] = np.nan
-        r[np.isinf(src) | (src > range_max)] = np.inf
-    tgt = cfg.angles()
-    span = n * angle_increment
-    rel = np.mod(tgt - angle_min, 2 * math.pi)
-    idx = np.rint(rel / angle_increment).astype(np.int64)
-    full = span >= 2 * math.pi - 1e-6
-    if full:
-        idx %= n
-        out = r[idx]
-    else:
-        inside = idx < n
-        out = np.full(cfg.beams, np.nan)
-        out[inside] = r[idx[inside]]
-    with np.errstate(invalid="ignore"):
-        out = np.where(out < cfg.range_min, cfg.range_min, out)
-        out = np.where(out > cfg.range_max, np.inf, out)
+        unknown = r < range_min  # NaN compares false and stays NaN below
+        far = r > min(range_max, cfg.range_max)
+        out = np.maximum(r, cfg.range_min)
+    out[far] = np.inf
+    out[unknown] = np.nan
+    if inside is not None:
+        out[~inside] = np.nan
     out32 = out.astype(np.float32)
     return out32, float(np.isnan(out32).mean())
 
@@ -331,20 +349,27 @@ def sector_mask(
 # -- obstacle encoding and congestion --------------------------------------------------------
 
 
+@functools.cache
+def _pool_tables(cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(int64[36] first beam of each pooled block, float64[beams] beam bearings)."""
+    first, ang = np.arange(0, cfg.beams, cfg.pool), cfg.angles()
+    first.setflags(write=False)
+    ang.setflags(write=False)
+    return first, ang
+
+
 def min_pool(ranges: np.ndarray, cfg: PerceptionConfig) -> tuple[np.ndarray, np.ndarray]:
     """Min-pool 1080 -> 36: (float32[36] ranges [m], float64[36] bearing of each minimum [rad]).
 
-    No return (inf) reads range_max; a block of only unknown beams reads range_max too (it is
-    flagged through the scan's invalid fraction).
+    No return (inf) and unknown (NaN) read range_max, so a block with nothing in range reads
+    range_max (an unknown block is flagged through the scan's invalid fraction); the bearing is
+    that of the block's first nearest beam. A block at range_max is never an obstacle (d_s is
+    below range_max), so which of its beams gives the bearing does not matter.
     """
-    r = np.asarray(ranges, np.float64).reshape(-1, cfg.pool)
-    r = np.where(np.isinf(r), cfg.range_max, r)
-    filled = np.where(np.isnan(r), np.inf, r)
-    k = np.argmin(filled, axis=1)
-    vals = filled[np.arange(len(k)), k]
-    vals = np.where(np.isinf(vals), cfg.range_max, vals)
-    ang = cfg.angles().reshape(-1, cfg.pool)[np.arange(len(k)), k]
-    return vals.astype(np.float32), ang
+    first, ang = _pool_tables(cfg)
+    r = np.fmin(np.asarray(ranges, np.float64), cfg.range_max)  # NaN and inf -> range_max
+    k = r.reshape(-1, cfg.pool).argmin(axis=1) + first
+    return r[k].astype(np.float32), ang[k]
 
 
 def obstacle_list(pooled: np.ndarray, bearings: np.ndarray, cfg: PerceptionConfig) -> np.ndarray:
@@ -374,11 +399,8 @@ def congestion(ranges: np.ndarray, cfg: PerceptionConfig) -> float:
 
     Beams with no return (inf) or unknown (NaN) contribute 0 (nothing seen within range).
     """
-    r = np.asarray(ranges, np.float64)
-    ok = np.isfinite(r)
-    terms = np.zeros(len(r))
-    terms[ok] = math.log(cfg.safe_distance) / np.log(r[ok] + 1.0)
-    return float(terms.sum() / len(r))
+    r = np.fmin(np.asarray(ranges, np.float64), np.inf)  # NaN -> inf, whose term is 0
+    return float(math.log(cfg.safe_distance) * np.reciprocal(np.log(r + 1.0)).sum() / len(r))
 
 
 def update_distance(c: float, cfg: PerceptionConfig) -> float:

@@ -71,12 +71,10 @@ def pool_batch(scans: np.ndarray, pcfg: PerceptionConfig) -> tuple[np.ndarray, n
     """Batched :func:`zenav.perception.core.min_pool`: scans float[N, beams] ->
     (float32[N, 36] pooled ranges [m], float64[N, 36] bearing of each minimum [rad])."""
     n = scans.shape[0]
-    r = np.asarray(scans, np.float64).reshape(n, -1, pcfg.pool)
-    r = np.where(np.isinf(r), pcfg.range_max, r)
-    filled = np.where(np.isnan(r), np.inf, r)
-    k = np.argmin(filled, axis=2)
-    vals = np.take_along_axis(filled, k[..., None], axis=2)[..., 0]
-    vals = np.where(np.isinf(vals), pcfg.range_max, vals)
+    # NaN and inf read range_max, as in min_pool
+    r = np.fmin(np.asarray(scans, np.float64), pcfg.range_max).reshape(n, -1, pcfg.pool)
+    k = np.argmin(r, axis=2)
+    vals = np.take_along_axis(r, k[..., None], axis=2)[..., 0]
     ang = pcfg.angles().reshape(-1, pcfg.pool)
     bearings = ang[np.arange(ang.shape[0])[None, :], k]
     return vals.astype(np.float32), bearings
