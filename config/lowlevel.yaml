@@ -7,7 +7,7 @@ models:                 # the learned policies' weights (zenav train lowlevel wr
 hidden: [256, 256]      # what they were trained with; checked against each model's metadata
 history: 4              # frames: now + previous 3 (paper)
 v_min: 0.0              # [m/s] learned policies drive forward only
-threads: 1              # torch threads for inference
+threads: 1              # torch threads (the model is loaded by torch, run in numpy)
 dwa:                    # zenav/policy/dwa.py: DWAConfig
   v_samples: 9
   w_samples: 21

@@ -438,6 +438,18 @@ def test_shipped_model_reaches_a_subgoal_4m_away_in_an_empty_room(algo: str):
     assert world.collisions == 0
 
 
+@pytest.mark.parametrize("algo", ["cpo", "ppo"])
+def test_deployed_numpy_forward_equals_the_torch_actor(algo: str):
+    policy = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=algo), PCFG)
+    assert isinstance(policy, LearnedPolicy)
+    x = np.random.default_rng(0).normal(size=(64, policy.spec.obs_dim)).astype(np.float32)
+    with torch.no_grad():
+        want = policy.actor(torch.from_numpy(x)).numpy()
+    got = policy.mean(x)
+    assert got.dtype == np.float32 and got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+
+
 def test_learned_policy_refuses_a_nan_observation():
     policy = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy="cpo"), PCFG)
     pooled = np.full(36, 6.0, np.float32)

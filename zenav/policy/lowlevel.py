@@ -80,14 +80,14 @@ class LearnedPolicy:
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         import torch
 
-        from zenav.policy.nets import load_actor
+        from zenav.policy.nets import NumpyMLP, load_actor
 
-        self._torch = torch
         torch.set_num_threads(cfg.threads)
         self.pcfg = pcfg
         self.spec = FeatureSpec.make(pcfg, cfg.v_min, robot.v_max, robot.w_max, cfg.history)
         self.path = project_path(cfg.models[cfg.policy])
         self.actor = load_actor(self.path, self.spec, cfg.hidden, algo=cfg.policy)
+        self.mean = NumpyMLP(self.actor.net)  # the Gaussian's mean, computed in numpy
         self.history = FeatureHistory(1, self.spec)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
@@ -121,8 +121,7 @@ class LearnedPolicy:
             self._fresh = False
         else:
             self.history.push(frame)
-        with self._torch.no_grad():
-            a = self.actor(self._torch.from_numpy(self.history.obs())).numpy()
+        a = self.mean(self.history.obs())
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
         return self.recovery.filter((float(v), float(w)), obs.v, obs.pooled)
 

@@ -20,13 +20,14 @@ import tempfile
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import torch
 from torch import nn
 
 from zenav.errors import ModelError
 from zenav.policy.features import FeatureSpec, to_command
 
-__all__ = ["Actor", "Critic", "load_actor", "save_model", "to_command"]
+__all__ = ["Actor", "Critic", "NumpyMLP", "load_actor", "save_model", "to_command"]
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -53,6 +54,34 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.net(obs)
+
+
+class NumpyMLP:
+    """The forward pass of a trained :func:`mlp` in numpy, for deployment: the same float32
+    arithmetic as torch's (to rounding), a handful of calls instead of torch's dispatcher. A
+    controller waking at the lidar rate runs each call with cold caches, where the torch actor
+    costs about three times the numpy one (``zenav bench policy``)."""
+
+    def __init__(self, net: nn.Sequential) -> None:
+        self.layers: list[tuple[np.ndarray, np.ndarray, bool]] = []
+        mods = list(net)
+        for i, m in enumerate(mods):
+            if isinstance(m, nn.Linear):
+                tanh = i + 1 < len(mods) and isinstance(mods[i + 1], nn.Tanh)
+                w = m.weight.detach().numpy().T.astype(np.float32, order="C")
+                self.layers.append((w, m.bias.detach().numpy().astype(np.float32), tanh))
+            elif not isinstance(m, nn.Tanh):
+                raise TypeError(f"NumpyMLP: unsupported layer {type(m).__name__}")
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """float32[N, in] -> float32[N, out]."""
+        h = np.asarray(x, np.float32)
+        for w, b, tanh in self.layers:
+            h = h @ w
+            h += b
+            if tanh:
+                np.tanh(h, out=h)
+        return h
 
 
 class Critic(nn.Module):
