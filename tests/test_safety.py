@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
+import pytest
 
 from zenav.safety.core import SafetyConfig, SafetyFilter, Zone
 
@@ -183,11 +185,13 @@ def _rollout_by_definition(
     return math.inf, closer
 
 
-def test_rollout_pruning_changes_nothing() -> None:
+@pytest.mark.parametrize("prune_pairs", [0, 10**9])
+def test_rollout_pruning_changes_nothing(prune_pairs: int) -> None:
     """Leaving out the returns the rollout cannot reach gives the same time to contact and
-    the same closer-than-now flag as testing every return."""
+    the same closer-than-now flag as testing every return (with the samples' cells pruned
+    always, and never)."""
     rng = np.random.default_rng(0)
-    f = SafetyFilter(CFG)
+    f = SafetyFilter(dataclasses.replace(CFG, prune_pairs=prune_pairs))
     hits = 0
     for _ in range(300):
         pts = rng.uniform(-4, 4, (int(rng.integers(0, 200)), 2))

@@ -68,7 +68,10 @@ class SafetyConfig:
     distance per second of prediction (plus gate_min [m]). alpha, beta: tracker gains.
     moving_speed [m/s]: slower tracks count as static. track_timeout_s: a track not seen for
     this long is dropped. max_age_s: stale inputs [s]. trap_epsilon [m]: a rollout that never
-    gets closer than the current clearance minus this passes. zones: see ``Zone``."""
+    gets closer than the current clearance minus this passes. zones: see ``Zone``.
+    prune_pairs: a batch of rollouts with more (sample, return) pairs than this first leaves
+    out the returns outside the cells around its samples (exact either way: it only decides
+    which way is faster; one rollout against a few hundred returns is cheaper without)."""
 
     radius: float = 0.2
     static_margin: float = 0.05
@@ -88,6 +91,7 @@ class SafetyConfig:
     track_timeout_s: float = 0.5
     max_age_s: float = 0.35
     trap_epsilon: float = 0.005
+    prune_pairs: int = 20000
     zones: list[Zone] = field(
         default_factory=lambda: [
             Zone("stop", 0.4),
@@ -152,6 +156,7 @@ def _rollout_ttc(
     r_moving: float,
     clear0: float,
     eps: float,
+    prune_pairs: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """For each scale s, the rollout of (s v, s w): (time of first contact or inf, whether it
     ever gets closer than clear0 - eps), float[m] and bool[m].
@@ -160,7 +165,8 @@ def _rollout_ttc(
     clear0 - eps from every sample can neither be touched nor come closer than clear0 - eps. So
     those beyond max|s v| * horizon plus that from where the robot is are left out, then those
     outside the cells around the samples (:func:`_near_samples`): along walls and furniture
-    that keeps a few dozen of many hundred returns."""
+    that keeps a few dozen of many hundred returns, worth its cost when the batch would test
+    more than ``prune_pairs`` (sample, return) pairs."""
     sc = np.asarray(scales, np.float64).reshape(-1, 1)
     k = np.arange(steps)
     th = th0 + (sc * w) * dt * k  # heading before each step [m, steps]
@@ -174,7 +180,8 @@ def _rollout_ttc(
         tol = r_static + (max(0.0, clear0 - eps) if math.isfinite(clear0) else 0.0)
         reach = float(np.abs(sc * v).max()) * steps * dt + tol
         near = pts[(pts[:, 0] - x0) ** 2 + (pts[:, 1] - y0) ** 2 < reach * reach]
-        near = _near_samples(near, xs - x0, ys - y0, x0, y0, tol)
+        if xs.size * len(near) > prune_pairs:
+            near = _near_samples(near, xs - x0, ys - y0, x0, y0, tol)
         if len(near):
             dx, dy = near[:, 0] - xs[..., None], near[:, 1] - ys[..., None]
             best = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_static
@@ -354,28 +361,27 @@ class SafetyFilter:
             cfg.radius + cfg.pedestrian_radius + cfg.moving_margin,
             clear0,
             cfg.trap_epsilon,
+            cfg.prune_pairs,
         )
 
     def clearance(
         self, pose: tuple[float, float, float], static: np.ndarray, moving: np.ndarray
     ) -> float:
         """Current distance to contact [m] (the smallest of static and moving margins)."""
+        d2 = (static[:, 0] - pose[0]) ** 2 + (static[:, 1] - pose[1]) ** 2
+        return self._clearance(pose, d2, moving)
+
+    def _clearance(
+        self, pose: tuple[float, float, float], static_d2: np.ndarray, moving: np.ndarray
+    ) -> float:
+        """:meth:`clearance` from the returns' squared distances to ``pose``."""
         cfg = self.cfg
-        c = np.inf
-        if len(static):
-            c = (
-                float(np.min(np.hypot(static[:, 0] - pose[0], static[:, 1] - pose[1])))
-                - cfg.radius
-                - cfg.static_margin
-            )
+        c = math.inf
+        if len(static_d2):
+            c = math.sqrt(float(static_d2.min())) - cfg.radius - cfg.static_margin
         if len(moving):
-            c = min(
-                c,
-                float(np.min(np.hypot(moving[:, 0] - pose[0], moving[:, 1] - pose[1])))
-                - cfg.radius
-                - cfg.pedestrian_radius
-                - cfg.moving_margin,
-            )
+            d = float(np.min(np.hypot(moving[:, 0] - pose[0], moving[:, 1] - pose[1])))
+            c = min(c, d - cfg.radius - cfg.pedestrian_radius - cfg.moving_margin)
         return c
 
     def filter(
@@ -388,11 +394,13 @@ class SafetyFilter:
     ) -> Verdict:
         """Scale the command (v, w) so no contact is predicted (see the module docstring)."""
         cfg = self.cfg
-        clear0 = self.clearance(pose, static, moving)
+        # the squared distances of the returns serve both the clearance and the cut below
+        d2 = (static[:, 0] - pose[0]) ** 2 + (static[:, 1] - pose[1]) ** 2
+        clear0 = self._clearance(pose, d2, moving)
         # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
         # the current clearance, for the first) are left out once here instead of in each
         reach = abs(v) * self._steps * cfg.dt_s + cfg.radius + cfg.static_margin + max(0.0, clear0)
-        static = static[(static[:, 0] - pose[0]) ** 2 + (static[:, 1] - pose[1]) ** 2 < reach**2]
+        static = static[d2 < reach**2]
         ttc1, closer = self.ttc(pose, v, w, static, moving, clear0)
         if not closer:  # never trap the robot: moving away from everything is always allowed
             return Verdict(v, w, 1.0, "", ttc1, "")
