@@ -444,12 +444,13 @@ def bench_latency(
             inproc.append((time.perf_counter() - t0) * 1e3)
 
     # through the graph: every stage but the sim as processes; this process plays the sim
-    def through(graph_file: str, split: bool) -> dict[str, Any]:
-        """Time the ticks through one launched graph (or the split halves)."""
+    def through(graph_file: str, split: bool, probes: bool) -> dict[str, Any]:
+        """Time the ticks through one launched graph (or the split halves). ``probes``: also
+        stamp each stage's output, for the hops; without, this process subscribes to the safe
+        command alone (each probe wakes it once more per tick, on the graph's cores)."""
         stages = ("perception", "highlevel", "lowlevel", "safety")
-        arrivals: dict[str, dict[int, float]] = {
-            t: {} for t in (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW, keys.CMD_SAFE)
-        }
+        probed = (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW) if probes else ()
+        arrivals: dict[str, dict[int, float]] = {t: {} for t in (*probed, keys.CMD_SAFE)}
         done: queue.SimpleQueue[int] = queue.SimpleQueue()
 
         def on(topic: str, _k: str, payload: bytes) -> None:
@@ -542,6 +543,8 @@ def bench_latency(
         graph_ms = [(a[keys.CMD_SAFE][k] - sent[k]) * 1e3 for k in meas]
         # each stage from the arrival of its input here to that of its output (the planner's
         # input is the congestion; the maps come after it, needed only on ticks that choose)
+        if not probes:
+            return {"graph_ms": graph_ms, "hops": {}, "cpu": cpu, "peak": peak, "lost": lost}
         hops = {
             "perception": [
                 (a[keys.CONGESTION][k] - sent[k]) * 1e3 for k in meas if k in a[keys.CONGESTION]
@@ -567,9 +570,15 @@ def bench_latency(
         }
         return {"graph_ms": graph_ms, "hops": hops, "cpu": cpu, "peak": peak, "lost": lost}
 
-    main = through(cfg.graph, split)
+    def timed_graph(graph_file: str, split: bool) -> dict[str, Any]:
+        """The end-to-end ticks of a pass with no probe, the hops of a second pass with them."""
+        e2e, probed = through(graph_file, split, False), through(graph_file, split, True)
+        peak = {nid: max(e2e["peak"][nid], probed["peak"].get(nid, 0.0)) for nid in e2e["peak"]}
+        return {**e2e, "peak": peak, "hops": probed["hops"], "probed_ms": probed["graph_ms"]}
+
+    main = timed_graph(cfg.graph, split)
     # the same graph with perception and the planners composed in one process, in the same run
-    comp = through(cfg.composed, False) if cfg.composed and not split else None
+    comp = timed_graph(cfg.composed, False) if cfg.composed and not split else None
     graph_ms, hops, cpu, peak, lost = (main[k] for k in ("graph_ms", "hops", "cpu", "peak", "lost"))
 
     floor = stats(
@@ -577,11 +586,12 @@ def bench_latency(
             "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, len(frames[0][0]) * 4
         )
     )
-    sg, si = stats(graph_ms), stats(inproc)
+    sg, si, sp = stats(graph_ms), stats(inproc), stats(main["probed_ms"])
     res: dict[str, Any] = {
         "latency_ms": {
             "graph": {"p50": sg["median"], "p99": sg["p99"], **sg},
             "inproc": {"p50": si["median"], "p99": si["p99"], **si},
+            "graph_probed": {"p50": sp["median"], "p99": sp["p99"], **sp},
         },
         "hops_ms": {h: stats(v) for h, v in hops.items() if v},
         "zenoh_hop_ms": floor,
@@ -614,7 +624,7 @@ def bench_latency(
             if split
             else ""
         )
-        + f"this process plays the sim. {len(graph_ms)} ticks timed ({lost} lost). Command: `zenav bench {'split' if split else 'latency'}`.",
+        + f"this process plays the sim. {len(graph_ms)} ticks timed ({lost} lost). The end-to-end figures come from a pass in which this process subscribes to the safe command alone; the hops from a second pass that also stamps each stage's output (every probe wakes one more process per message on the graph's two cores). Command: `zenav bench {'split' if split else 'latency'}`.",
         "",
         "| scan -> cmd/safe [ms] | min | median | p99 |",
         "|---|---|---|---|",
@@ -622,6 +632,7 @@ def bench_latency(
         f"| the same cores in one process | {si['min']:.2f} | {si['median']:.2f} | {si['p99']:.2f} |",
         f"| graph overhead at p50 | | **{res['overhead_p50_ms']:.2f}** (target <= 1.5) | |",
         *comp_rows,
+        f"| through the graph, probed at every hop (the pass the hops below come from) | {sp['min']:.2f} | {sp['median']:.2f} | {sp['p99']:.2f} |",
         "",
         "| hop [ms] | min | median | p99 |" + (" composed: median | p99 |" if comp else ""),
         "|---|---|---|---|" + ("---|---|" if comp else ""),
