@@ -204,6 +204,7 @@ class Launcher:
         env.setdefault("OMP_NUM_THREADS", "1")
         env.setdefault("MKL_NUM_THREADS", "1")
         env.setdefault("NUMBA_NUM_THREADS", "1")
+        env.setdefault("OPENBLAS_NUM_THREADS", "1")
         log_path = self.log_dir / f"{c.name}.log"
         logf = log_path.open("a")
         logf.write(f"--- start {time.strftime('%Y-%m-%d %H:%M:%S')} (restart {c.restarts})\n")
