@@ -289,6 +289,36 @@ def test_goal_plane_peaks_at_the_goal_or_where_it_leaves_the_map(tmp_path: Path)
     load_qnet(p, s, 64)
 
 
+@pytest.mark.parametrize("sigma", [0.0, 0.5])
+def test_numpy_forward_equals_the_torch_network(sigma: float):
+    """The deployed numpy forward pass gives the torch network's Q-values on random LOMap
+    stacks and goals, with the goal plane and without; the shipped model's too."""
+    from zenav.planning.ddqn import NumpyQNet, encode_lomaps
+
+    torch.manual_seed(0)
+    s = dataclasses.replace(spec(), goal_sigma=sigma)
+    nets = [QNet(s, 64).eval()]
+    if sigma:
+        pol = make_subgoal_policy(dataclasses.replace(load_highlevel_config(), policy="ddqn"), PCFG)
+        assert isinstance(pol, DDQNPolicy) and pol.spec.goal_plane
+        nets.append(pol.net)
+    rng = np.random.default_rng(0)
+    for net in nets:
+        fast = NumpyQNet(net)
+        for _ in range(5):
+            maps = rng.integers(0, 3, (net.spec.history, net.spec.lomap_size, net.spec.lomap_size))
+            maps = maps.astype(np.uint8)
+            th = rng.uniform(-math.pi, math.pi)
+            g = np.array([rng.uniform(0, 1), math.cos(th), math.sin(th)], np.float32)
+            with torch.no_grad():
+                want = net(torch.from_numpy(encode_lomaps(maps)[None]), torch.from_numpy(g[None]))[
+                    0
+                ].numpy()
+            got = fast(maps, g)
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 * max(1.0, np.abs(want).max()))
+
+
 # -- the shipped model -------------------------------------------------------------------------
 
 

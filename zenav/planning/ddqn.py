@@ -141,6 +141,88 @@ class QNet(nn.Module):
         return self.value(h) + a - a.mean(dim=1, keepdim=True)
 
 
+class NumpyQNet:
+    """:class:`QNet`'s forward pass for one LOMap observation in numpy, for deployment: the
+    convolutions as matrix products over sliding windows, channels last, with the weights laid
+    out for that once at load. A planner that chooses a sub-goal every twentieth tick runs its
+    network with cold caches, where the torch one costs about 2 ms and this a fraction of it
+    (``zenav bench policy``); the Q-values agree to float32 rounding (a test holds them).
+    One caller at a time: the layers' input buffers are reused from call to call."""
+
+    def __init__(self, net: QNet) -> None:
+        if net.spec.input != "lomap":
+            raise ValueError("NumpyQNet runs the LOMap network only")
+        self.spec = net.spec
+        convs = [m for m in net.conv if isinstance(m, nn.Conv2d)]
+        # per layer: weights as [(row, column, channel) of the window, out], bias, kernel,
+        # stride, and a zero-bordered input buffer (its border is never written)
+        self.convs: list[tuple[np.ndarray, np.ndarray, int, int, np.ndarray, int]] = []
+        side = self.spec.lomap_size
+        for m in convs:
+            w = m.weight.detach().numpy().astype(np.float32)  # [out, in, k, k]
+            assert m.bias is not None and isinstance(m.padding, tuple)
+            k, stride, pad = m.kernel_size[0], m.stride[0], m.padding[0]
+            buf = np.zeros((side + 2 * pad, side + 2 * pad, w.shape[1]), np.float32)
+            wk = np.ascontiguousarray(w.transpose(2, 3, 1, 0).reshape(-1, len(w)))
+            self.convs.append((wk, m.bias.detach().numpy(), k, stride, buf, pad))
+            side = (side + 2 * pad - k) // stride + 1
+        body = net.body[0]
+        assert isinstance(body, nn.Linear)
+        wb = body.weight.detach().numpy().astype(np.float32)  # [hidden, C*H*W + 3]
+        hidden, n = wb.shape[0], wb.shape[1] - 3
+        c3 = convs[-1].out_channels
+        side = int(round((n // c3) ** 0.5))
+        # torch flattens channels first; the windows here leave channels last
+        self.w_maps = np.ascontiguousarray(
+            wb[:, :n].reshape(hidden, c3, side, side).transpose(2, 3, 1, 0).reshape(n, hidden)
+        )
+        self.w_goal = np.ascontiguousarray(wb[:, n:].T)
+        self.b_body = body.bias.detach().numpy()
+        self.w_value = net.value.weight.detach().numpy()[0]
+        self.b_value = float(net.value.bias.detach().numpy()[0])
+        self.w_adv = np.ascontiguousarray(net.advantage.weight.detach().numpy().T)
+        self.b_adv = net.advantage.bias.detach().numpy()
+        if self.spec.goal_plane:
+            c = (np.arange(self.spec.lomap_size) + 0.5 - self.spec.lomap_size / 2) * float(
+                self.spec.lomap_resolution
+            )
+            self.cx, self.cy = c[:, None].astype(np.float32), c[None, :].astype(np.float32)
+
+    def __call__(self, lomaps: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """uint8[k, H, W] LOMaps (newest first), float32[3] goal features -> float32[225] Q."""
+        sp = self.spec
+        # the input planes go straight into the first layer's buffer: per map occupied and
+        # unknown (as encode_lomaps orders them), then the goal plane
+        first = self.convs[0][4]
+        p0 = self.convs[0][5]
+        inner = first[p0 : first.shape[0] - p0, p0 : first.shape[1] - p0]
+        m = np.asarray(lomaps).transpose(1, 2, 0)
+        k2 = 2 * m.shape[2]
+        inner[..., 0:k2:2] = m == 1
+        inner[..., 1:k2:2] = m == 2
+        if sp.goal_plane:
+            half = sp.lomap_size * sp.lomap_resolution / 2
+            r = np.float32(min(float(goal[0]) * sp.goal_scale, half))
+            d2 = (self.cx - r * goal[1]) ** 2 + (self.cy - r * goal[2]) ** 2
+            inner[..., k2] = np.exp(-d2 / np.float32(2 * sp.goal_sigma**2))
+        x = inner
+        for w, b, k, stride, xp, pad in self.convs:
+            if xp is not first:
+                xp[pad : xp.shape[0] - pad, pad : xp.shape[1] - pad] = x
+            win = np.lib.stride_tricks.sliding_window_view(xp, (k, k), axis=(0, 1))
+            win = win[: xp.shape[0] - k + 1 : stride, : xp.shape[1] - k + 1 : stride]
+            ho, wo = win.shape[:2]
+            # each window as (row, column, channel): runs of channels copy contiguously
+            x = win.transpose(0, 1, 3, 4, 2).reshape(ho * wo, -1) @ w
+            x += b
+            np.maximum(x, 0.0, out=x)
+            x = x.reshape(ho, wo, -1)
+        h = x.reshape(-1) @ self.w_maps + goal @ self.w_goal + self.b_body
+        np.maximum(h, 0.0, out=h)
+        a = h @ self.w_adv + self.b_adv
+        return (h @ self.w_value + self.b_value) + a - a.mean()
+
+
 def masked(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """Q with disallowed sectors set to :data:`MASKED_Q` (rows with no allowed sector keep all)."""
     none = ~mask.any(dim=1, keepdim=True)
@@ -167,14 +249,18 @@ class DDQNPolicy:
         torch.set_num_threads(threads)
         self.spec = spec
         self.net = load_qnet(path, spec, hidden)
+        # the LOMap network runs in numpy (the lidar ablation's stays in torch)
+        self.fast = NumpyQNet(self.net) if spec.input == "lomap" else None
         self.polar = sector_polar(pcfg)
         self.fallback = DirectPolicy(pcfg.range_max)
 
     def q_values(self, obs: HighLevelObs) -> np.ndarray:
+        g = goal_features(*obs.goal_polar, self.spec.goal_scale)
+        if self.fast is not None:
+            return self.fast(np.asarray(obs.lomaps), g)
         maps = torch.from_numpy(encode_lomaps(np.asarray(obs.lomaps))[None])
-        g = torch.from_numpy(goal_features(*obs.goal_polar, self.spec.goal_scale)[None])
         with torch.no_grad():
-            return self.net(maps, g)[0].numpy()
+            return self.net(maps, torch.from_numpy(g[None]))[0].numpy()
 
     def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
         mask = np.asarray(obs.mask, bool)
