@@ -266,55 +266,60 @@ def polar_to_sector(d: float, theta: float, cfg: PerceptionConfig) -> int:
     return k * cfg.sector_angle_bins + j
 
 
-def _blocked(
-    points: np.ndarray, dist: np.ndarray, hits: np.ndarray, point_clear: float, path_clear: float
-) -> np.ndarray:
-    """bool[k, j] for the sub-goal grid ``points`` float[k, j, 2] (distance ``dist[k]`` along ray
-    j): some hit lies within ``point_clear`` of the point, or within ``path_clear`` of the
-    straight path to it.
+class SectorTable:
+    """Which return blocks which sub-goal sector, precomputed once: the beams and the sector
+    points are fixed, so a return at range r on beam b blocks sector s exactly when r falls
+    in an interval of that pair, and a scan's mask is a few array operations.
 
-    Only hits within max(point_clear, path_clear) of a ray's half-line can block its sectors,
-    so each such (hit, ray) pair is looked at, not all 225 x 1080: the path test reduces to the
-    nearest hit along the ray within path_clear of it (a farther point's path contains a
-    nearer one's), the point test to the two or three grid points within reach of the hit that
-    the path test left open.
-    """
-    nd, na = dist.shape[0], points.shape[1]
-    u = points[-1] / dist[-1]
-    reach = max(point_clear, path_clear)
-    slack = 1e-9 * (1.0 + dist[-1])  # candidates are a superset of the exact tests below
-    along = hits @ u.T
-    perp = np.abs(hits[:, None, 1] * u[None, :, 0] - hits[:, None, 0] * u[None, :, 1])
-    near = (perp < reach + slack) & (along > -reach - slack) & (along < dist[-1] + reach + slack)
-    hi, ray = np.nonzero(near)
-    a, q = along[hi, ray], perp[hi, ray]
-    hx, hy = hits[hi, 0], hits[hi, 1]
-    blocked = np.zeros((nd, na), dtype=np.bool_)
-    # the path to a point beyond the hit's foot passes within |perp| of the hit
-    through = (q < path_clear) & (a > 0)
-    first = np.full(na, np.inf)
-    np.minimum.at(first, ray[through], a[through])
-    blocked |= dist[:, None] > first[None, :]
-    # a hit behind the robot but within path_clear of it blocks every path on that ray
-    blocked[:, ray[(a <= 0) & (hx * hx + hy * hy < path_clear * path_clear)]] = True
-    # near the point itself: within point_clear, or within path_clear of a point short of the
-    # hit's foot (the path's end). Points beyond a ray's first path block are blocked already:
-    # only hits that reach a point short of it are looked at
-    keep = a < first[ray] + reach
-    a, ray, hx, hy = a[keep], ray[keep], hx[keep], hy[keep]
-    step = dist[1] - dist[0] if nd > 1 else math.inf
-    k0 = np.ceil((a - reach - dist[0]) / step).astype(np.int64) if nd > 1 else np.zeros_like(ray)
-    for off in range(int(2 * reach / step) + 2 if nd > 1 else 1):
-        k = k0 + off
-        ok = (k >= 0) & (k < nd)
-        kk, jj = k[ok], ray[ok]
-        dx, dy = hx[ok] - points[kk, jj, 0], hy[ok] - points[kk, jj, 1]
-        d2 = dx * dx + dy * dy
-        bad = (d2 < point_clear * point_clear) | (
-            (dist[kk] <= a[ok]) & (d2 < path_clear * path_clear)
+    Sector s (point P at distance d) is blocked by a return H within ``point_clear`` of P, or
+    within ``path_clear`` of the straight path [0, P]. Along beam b (unit vector u) the first
+    holds for r in (lo, hi), the roots of |r u - P| = point_clear; the second for r in
+    [0, R), where R is where the ray leaves the capsule of radius path_clear around the path
+    (it starts inside, at the robot). A return nearer than path_clear blocks every sector; the
+    table keeps only the (sector, beam) pairs a farther return can block."""
+
+    def __init__(self, cfg: PerceptionConfig, polar: np.ndarray) -> None:
+        pc, c = cfg.robot_radius + cfg.sector_margin, cfg.robot_radius
+        d = polar[:, 0][:, None]  # [S, 1]
+        ang = cfg.angles()[None, :]  # [1, B]
+        rel = ang - polar[:, 1][:, None]
+        alpha, beta = np.cos(rel), np.abs(np.sin(rel))  # along and across the path, per r
+        # the capsule: through its side (r beta = c) before the path's end (r alpha = d), else
+        # out of the end disc; a beam pointing away leaves the robot's own disc at r = c
+        with np.errstate(divide="ignore", invalid="ignore"):
+            side = np.where(beta > 0, c / beta, np.inf)
+            end = alpha * d + np.sqrt(np.maximum(alpha * alpha * d * d - d * d + c * c, 0.0))
+            exit_r = np.where(alpha <= 0, c, np.where(side * alpha < d, side, end))
+        m = alpha * d  # u . P
+        disc = m * m - d * d + pc * pc
+        root = np.sqrt(np.maximum(disc, 0.0))
+        lo = np.where(disc > 0, m - root, np.inf)
+        hi = np.where(disc > 0, m + root, -np.inf)
+        # returns are at least range_min away (the scan adapter's contract; nearer ones read
+        # range_min here too), and one nearer than path_clear blocks everything: only the
+        # pairs a return beyond both can block are kept (about a fifth of all)
+        self.floor = max(c, cfg.range_min)
+        keep = (exit_r > self.floor) | ((hi > self.floor) & (lo < cfg.range_max))
+        self.sector, self.beam = np.nonzero(keep)
+        self.exit, self.lo, self.hi = exit_r[keep], lo[keep], hi[keep]
+        self.near, self.range_min = c, cfg.range_min
+        self.dist = polar[:, 0].copy()
+        # the beam through each point, which must have seen that far
+        self.through = (
+            np.rint(np.mod(polar[:, 1] - cfg.angle_min, 2 * math.pi) / cfg.increment).astype(int)
+            % cfg.beams
         )
-        blocked[kk[bad], jj[bad]] = True
-    return blocked
+
+    def mask(self, ranges: np.ndarray) -> np.ndarray:
+        """bool[S] allowed sectors of policy-geometry ranges (NaN unknown, inf no return)."""
+        r = np.maximum(np.asarray(ranges, np.float64), self.range_min)  # NaN stays NaN
+        out = r[self.through] >= self.dist  # seen that far (NaN: unknown, compares false)
+        if self.floor > self.range_min and (r < self.near).any():
+            return np.zeros_like(out)  # within path_clear of the robot: every path passes it
+        rp = r[self.beam]  # no return (inf) and unknown (NaN) fall in no interval
+        blocked = (rp < self.exit) | ((rp > self.lo) & (rp < self.hi))
+        out[self.sector[blocked]] = False
+        return out
 
 
 def sector_mask(
@@ -323,27 +328,11 @@ def sector_mask(
     """bool[225]: sectors whose sub-goal point is observed free, clear of every scan return by
     robot_radius + sector_margin, and reachable along a straight line clear by robot_radius.
 
+    ``ranges`` in the policy's geometry (:func:`adapt_scan`: returns at least range_min away).
     Unknown (NaN) beams block the sectors behind them: a sub-goal must lie in observed space.
+    (:class:`SectorTable`, built for each call here; :class:`Perception` keeps one.)
     """
-    polar = sector_polar(cfg) if polar is None else polar
-    r = np.asarray(ranges, np.float64)
-    ang = cfg.angles()
-    hit = np.isfinite(r)
-    hits = np.stack([r[hit] * np.cos(ang[hit]), r[hit] * np.sin(ang[hit])], axis=1).reshape(-1, 2)
-    pts = np.stack([polar[:, 0] * np.cos(polar[:, 1]), polar[:, 0] * np.sin(polar[:, 1])], axis=1)
-    grid = pts.reshape(cfg.sector_distance_bins, cfg.sector_angle_bins, 2)
-    dist = polar.reshape(cfg.sector_distance_bins, cfg.sector_angle_bins, 2)[:, 0, 0]
-    out = ~_blocked(
-        grid, dist, hits, cfg.robot_radius + cfg.sector_margin, cfg.robot_radius
-    ).ravel()
-    # the beam through the point must have seen that far (observed free, not unknown)
-    b = (
-        np.rint((np.mod(polar[:, 1] - cfg.angle_min, 2 * math.pi)) / cfg.increment).astype(int)
-        % cfg.beams
-    )
-    seen = np.where(np.isnan(r), -1.0, np.where(np.isinf(r), np.inf, r))[b]
-    out &= seen >= polar[:, 0]
-    return out
+    return SectorTable(cfg, sector_polar(cfg) if polar is None else polar).mask(ranges)
 
 
 # -- obstacle encoding and congestion --------------------------------------------------------
@@ -439,6 +428,7 @@ class Perception:
         self.cfg = cfg
         self.polar = sector_polar(cfg)
         self.rays = RayTable(cfg)
+        self.sectors = SectorTable(cfg, self.polar)
 
     def process_lidar(self, ranges: np.ndarray, robot: RobotProfile) -> PerceptionOutput:
         """:meth:`process` for a scan from ``robot``'s own lidar (its geometry from the profile)."""
@@ -489,7 +479,7 @@ class Perception:
     def maps(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The second half: (LOMap uint8[H, W], sector mask bool[225]) of :meth:`front`'s
         ranges; the planner needs them only when it chooses a sub-goal."""
-        return self.rays.lomap(ranges), sector_mask(ranges, self.cfg, self.polar)
+        return self.rays.lomap(ranges), self.sectors.mask(ranges)
 
 
 def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
