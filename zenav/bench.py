@@ -75,11 +75,15 @@ def stats(samples_ms: list[float] | np.ndarray) -> dict[str, float]:
     }
 
 
-def timed(fn: Callable[[], Any], n: int, warmup: int) -> list[float]:
+def timed(fn: Callable[[], Any], n: int, warmup: int, period: float = 0.0) -> list[float]:
+    """Milliseconds per call of ``fn``; back to back, or one call every ``period`` seconds
+    (as a service called at the sensor rate runs it: waking, with cold caches)."""
     for _ in range(warmup):
         fn()
     out = []
     for _ in range(n):
+        if period:
+            time.sleep(period)
         t = time.perf_counter()
         fn()
         out.append((time.perf_counter() - t) * 1e3)
@@ -674,6 +678,8 @@ class PolicyBenchConfig:
     seed: int = 0
     steps: int = 300
     warmup: int = 20
+    paced_steps: int = 100
+    rate_hz: float = 10.0
 
 
 def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
@@ -683,9 +689,17 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     LOMap and mask to a sector."""
     import dataclasses
 
+    import torch
+
     from zenav.perception.core import LoMapHistory, Perception, load_perception_config
+    from zenav.planning.ddqn import DDQNPolicy
     from zenav.planning.highlevel import HighLevelObs, load_highlevel_config, make_subgoal_policy
-    from zenav.policy.lowlevel import LowLevelObs, load_lowlevel_config, make_motion_policy
+    from zenav.policy.lowlevel import (
+        LearnedPolicy,
+        LowLevelObs,
+        load_lowlevel_config,
+        make_motion_policy,
+    )
     from zenav.sim.world import make_world
     from zenav.worlds.scenario import load_scenario
 
@@ -695,33 +709,63 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     world.reset(cfg.seed)
     rb = world.robot
     out = Perception(pcfg).process_lidar(world.scan(), rb)
-    res: dict[str, Any] = {"policy_ms": {}}
-    rows = []
+    res: dict[str, Any] = {"policy_ms": {}, "paced_ms": {}}
+    rows: list[tuple[str, dict[str, float], dict[str, float]]] = []
+
+    def row(key: str, label: str, fn: Callable[[], Any]) -> None:
+        st = stats(timed(fn, cfg.steps, cfg.warmup))
+        paced = stats(timed(fn, cfg.paced_steps, 0, 1.0 / cfg.rate_hz))
+        res["policy_ms"][key], res["paced_ms"][key] = st, paced
+        rows.append((label, st, paced))
+
+    obs = LowLevelObs(out.ranges, out.pooled, out.points, 0.3, 0.1, (3.0, 1.0))
     for name in ("cpo", "ppo"):
         pol = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=name), pcfg)
-        obs = LowLevelObs(out.ranges, out.pooled, out.points, 0.3, 0.1, (3.0, 1.0))
-        act: Callable[[], Any] = functools.partial(pol.act, obs)
-        st = stats(timed(act, cfg.steps, cfg.warmup))
-        res["policy_ms"][f"lowlevel_{name}"] = st
-        rows.append((f"low level ({name}): obstacles + odom + sub-goal -> (v, w)", st))
-    hl = make_subgoal_policy(dataclasses.replace(load_highlevel_config(), policy="ddqn"), pcfg)
-    hist = LoMapHistory(4)
+        label = f"low level ({name}): obstacles + odom + sub-goal -> (v, w)"
+        row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
+        if name == "cpo" and isinstance(pol, LearnedPolicy):
+            # the baseline: the same step with the actor's forward pass in torch
+            def torch_mean(x: np.ndarray, actor: Any = pol.actor) -> np.ndarray:
+                with torch.no_grad():
+                    return actor(torch.from_numpy(x)).numpy()
 
-    def decide() -> None:
-        stack = hist.push(out.lomap)
-        hl.choose(HighLevelObs(stack, out.mask, (8.0, 0.5)))
+            base = make_motion_policy(
+                dataclasses.replace(load_lowlevel_config(), policy=name), pcfg
+            )
+            assert isinstance(base, LearnedPolicy)
+            base.mean = torch_mean  # type: ignore[assignment]
+            row(
+                "lowlevel_cpo_torch",
+                label + ", forward pass in torch (baseline)",
+                functools.partial(base.act, obs),
+            )
+    hcfg = dataclasses.replace(load_highlevel_config(), policy="ddqn")
+    for key, fast in (("highlevel_ddqn", True), ("highlevel_ddqn_torch", False)):
+        hl = make_subgoal_policy(hcfg, pcfg)
+        assert isinstance(hl, DDQNPolicy)
+        if not fast:
+            hl.fast = None  # the baseline: the Q-network in torch
+        hist = LoMapHistory(4)
 
-    st = stats(timed(decide, cfg.steps, cfg.warmup))
-    res["policy_ms"]["highlevel_ddqn"] = st
-    rows.append(("high level (ddqn): LOMap stack + mask + goal -> sector", st))
+        def decide(hl: DDQNPolicy = hl, hist: LoMapHistory = hist) -> None:
+            hl.choose(HighLevelObs(hist.push(out.lomap), out.mask, (8.0, 0.5)))
+
+        label = "high level (ddqn): LOMap stack + mask + goal -> sector"
+        row(key, label + ("" if fast else ", network in torch (baseline)"), decide)
     md = [
-        f"Scenario {cfg.scenario}, one torch thread (as the services run); target p99 <= 1 ms "
-        "for the low level including history assembly.",
+        f"Scenario {cfg.scenario}, one thread (as the services run); target p99 <= 1 ms "
+        "for the low level including history assembly. Each step timed back to back, and "
+        f"once every {1.0 / cfg.rate_hz:.1f} s as the services call it ({cfg.paced_steps} "
+        "calls; a call after 100 ms of sleep finds its caches cold). The deployed networks run "
+        "in numpy; the torch forward passes of the same weights are the baseline.",
         "",
-        "| step | min [ms] | median [ms] | p99 [ms] |",
-        "|---|---|---|---|",
+        "| step | min [ms] | median [ms] | p99 [ms] | paced: median [ms] | p99 [ms] |",
+        "|---|---|---|---|---|---|",
     ]
-    md += [f"| {n} | {v['min']:.3f} | {v['median']:.3f} | {v['p99']:.3f} |" for n, v in rows]
+    md += [
+        f"| {n} | {v['min']:.3f} | {v['median']:.3f} | {v['p99']:.3f} | {p['median']:.3f} | {p['p99']:.3f} |"
+        for n, v, p in rows
+    ]
     return res, "\n".join(md) + "\n"
 
 
