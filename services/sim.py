@@ -29,7 +29,7 @@ from zenav.msg import (
     Twist,
 )
 from zenav.node import In, Out, Service, main
-from zenav.sim.world import World, load_sim_config, make_world
+from zenav.sim.world import World, load_sim_config, make_world, with_lidar_noise
 from zenav.worlds.scenario import load_scenario
 
 
@@ -41,7 +41,8 @@ class SimServiceConfig:
     the robot when the last command is older than this (wall) [s].
     cmd_topic / cmd_msg: where commands come from and their type ("safe_twist" from the safety
     filter, "twist" straight from a controller). autostart: start an episode (seed, task) at
-    start-up. poll_s: how often the loop checks timers [s]."""
+    start-up. poll_s: how often the loop checks timers [s]. lidar_noise_std: overrides the sim
+    file's range noise [m] when set (``zenav eval --lidar-noise``)."""
 
     backend: Literal["pybullet", "fast"] = "pybullet"
     scenario: str = "home1"
@@ -56,6 +57,7 @@ class SimServiceConfig:
     seed: int = 0
     task: int | None = 0
     poll_s: float = 0.01
+    lidar_noise_std: float | None = None
 
     def validate(self) -> None:
         if (
@@ -91,7 +93,7 @@ class SimService(Service[SimServiceConfig]):
 
     def setup(self) -> None:
         c = self.cfg
-        self.sim_cfg = load_sim_config(c.sim)
+        self.sim_cfg = with_lidar_noise(load_sim_config(c.sim), c.lidar_noise_std)
         self.scenario_name = c.scenario
         self.world: World = make_world(c.backend, load_scenario(c.scenario), self.sim_cfg)
         self.episode = 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from zenav.eval.graph import GraphEvaluator
@@ -63,3 +65,24 @@ def test_composed_graph_with_the_learned_policies_matches_in_process() -> None:
     assert ref.success and ep.success and ref.subgoals >= 2
     assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
     assert (ep.collisions, ep.time, ep.subgoals) == (ref.collisions, ref.time, ref.subgoals)
+
+
+def test_lidar_noise_reaches_the_world_in_process_and_through_the_graph() -> None:
+    """``zenav eval --lidar-noise``: the noisy episode differs from the noise-free one, and it
+    is the same episode in one process and through the graph (the sim service seeds its noise
+    as the in-process world does); records of noisy runs never mix with noise-free ones."""
+    from zenav.eval.runner import EvalSpec, evaluate
+
+    base = EvalSpec("home1", "direct", "dwa", 1, seed=4, task=1)
+    noisy = dataclasses.replace(base, lidar_noise=0.03)
+    assert base.key() != noisy.key()
+    clean = evaluate(base, progress=False)[1][0]
+    inproc = evaluate(noisy, progress=False)[1][0]
+    graph = evaluate(dataclasses.replace(noisy, graph=True), progress=False)[1][0]
+    assert inproc.path_length != clean.path_length
+    assert (graph.success, graph.collisions, graph.time) == (
+        inproc.success,
+        inproc.collisions,
+        inproc.time,
+    )
+    assert abs(graph.path_length - inproc.path_length) < 1e-6

@@ -126,6 +126,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         task=a.task,
         safety=a.safety == "on",
         graph=a.graph,
+        lidar_noise=a.lidar_noise,
     )
     records = (
         Path(a.records)
@@ -138,6 +139,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         + (" +safety" if a.safety == "on" else "")
         + (f" peds={a.peds}" if a.peds is not None else "")
         + (f" v={a.ped_speed}" if a.ped_speed is not None else "")
+        + (f" noise={a.lidar_noise}" if a.lidar_noise is not None else "")
     )
     print(markdown_table({label: summary}))
     if a.json:
@@ -440,6 +442,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--peds", type=int, help="pedestrian count (default: the scenario's)")
     s.add_argument("--ped-speed", type=float, help="pedestrian desired speed [m/s]")
     s.add_argument("--backend", default="fast", choices=["fast", "pybullet"])
+    s.add_argument(
+        "--lidar-noise",
+        type=float,
+        metavar="STD",
+        help="Gaussian range noise [m] on every beam (default: the sim config's, none); with "
+        "it, episodes from one fixed start no longer repeat one trajectory",
+    )
     s.add_argument(
         "--safety",
         default="off",

@@ -56,6 +56,7 @@ class GraphEvaluator:
         backend: str = "fast",
         graph: str = "launch/sim.yaml",
         log_dir: str | Path | None = None,
+        lidar_noise: float | None = None,
     ) -> None:
         g = load_graph(ROOT / graph)
         nodes = [
@@ -71,6 +72,8 @@ class GraphEvaluator:
             "--set",
             "mode=lockstep",
         ]
+        if lidar_noise is not None:
+            sim_args += ["--set", f"lidar_noise_std={lidar_noise}"]
         if not safety:
             sim_args += ["--set", "cmd_topic=cmd/raw", "--set", "cmd_msg=twist"]
         extra = {n.id: ["--set", f"policy={highlevel}"] for n in nodes if n.service == "highlevel"}

@@ -34,7 +34,7 @@ from zenav.policy.lowlevel import (
     subgoal_in_robot_frame,
 )
 from zenav.safety.core import SafetyFilter, load_safety_config
-from zenav.sim.world import World, load_sim_config, make_world
+from zenav.sim.world import World, load_sim_config, make_world, with_lidar_noise
 from zenav.worlds.scenario import load_scenario
 
 #: Policy presets: which sub-goal policy and motion policy make a named stack.
@@ -207,11 +207,15 @@ class EvalSpec:
     task: int | None = None
     safety: bool = False
     graph: bool = False
+    lidar_noise: float | None = None
 
     def key(self) -> str:
         """Identifies the run's records (a resumed run must match it): the spec and the
-        weights it runs, so records of a model since retrained are never reused."""
+        weights it runs, so records of a model since retrained are never reused. (Unset
+        options added later are left out, so older records still match.)"""
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
+        if d["lidar_noise"] is None:
+            del d["lidar_noise"]
         d["weights"] = model_fingerprints(self.highlevel, self.lowlevel)
         return config_hash(d)
 
@@ -271,7 +275,13 @@ def evaluate(
             from zenav.eval.graph import GraphEvaluator
 
             ge = stack_ctx.enter_context(
-                GraphEvaluator(spec.highlevel, spec.lowlevel, spec.safety, cfg.backend)
+                GraphEvaluator(
+                    spec.highlevel,
+                    spec.lowlevel,
+                    spec.safety,
+                    cfg.backend,
+                    lidar_noise=spec.lidar_noise,
+                )
             )
 
             def one(i: int) -> Episode:
@@ -286,7 +296,8 @@ def evaluate(
                     spec.ped_speed,
                 )[0]
         else:
-            world = make_world(cfg.backend, load_scenario(spec.scenario), load_sim_config())
+            sim = with_lidar_noise(load_sim_config(), spec.lidar_noise)
+            world = make_world(cfg.backend, load_scenario(spec.scenario), sim)
             stack_ctx.callback(world.close)
             stack = make_stack(spec.highlevel, spec.lowlevel, spec.safety)
 
@@ -336,6 +347,7 @@ def evaluate(
             "ped_speed": spec.ped_speed,
             "safety": spec.safety,
             "graph": spec.graph,
+            "lidar_noise": spec.lidar_noise,
         }
     )
     if not all(math.isfinite(float(summary[k])) for k in ("SR", "SRN", "CT", "SPL", "SNT")):

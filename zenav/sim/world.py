@@ -17,6 +17,7 @@ Step order (one control period ``dt``):
 from __future__ import annotations
 
 import abc
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -114,6 +115,15 @@ class SimConfig:
 
 def load_sim_config(path: str = "config/sim/default.yaml") -> SimConfig:
     return load(SimConfig, ROOT / path if not path.startswith("/") else path)
+
+
+def with_lidar_noise(cfg: SimConfig, std: float | None) -> SimConfig:
+    """``cfg`` with its lidar range noise set to ``std`` [m] (unchanged when None)."""
+    if std is None:
+        return cfg
+    out = dataclasses.replace(cfg, lidar_noise_std=float(std))
+    out.validate()
+    return out
 
 
 @dataclass
