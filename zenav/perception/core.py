@@ -330,9 +330,16 @@ def sector_mask(
 
     ``ranges`` in the policy's geometry (:func:`adapt_scan`: returns at least range_min away).
     Unknown (NaN) beams block the sectors behind them: a sub-goal must lie in observed space.
-    (:class:`SectorTable`, built for each call here; :class:`Perception` keeps one.)
+    (:class:`SectorTable`: kept per config for the standard sectors, built for others;
+    :class:`Perception` keeps its own.)
     """
-    return SectorTable(cfg, sector_polar(cfg) if polar is None else polar).mask(ranges)
+    table = _sector_table(cfg) if polar is None else SectorTable(cfg, polar)
+    return table.mask(ranges)
+
+
+@functools.lru_cache(maxsize=4)
+def _sector_table(cfg: PerceptionConfig) -> SectorTable:
+    return SectorTable(cfg, sector_polar(cfg))
 
 
 # -- obstacle encoding and congestion --------------------------------------------------------
