@@ -1,8 +1,10 @@
 """High-level planner service: goal in, sub-goal and navigation status out, every tick.
 
-Joins congestion and odom by seq and runs the paper's update rule on them; only a tick that is
-due a new sub-goal waits for its LOMap (perception publishes the maps last). Re-emits the
-current sub-goal on ticks without a decision (lockstep protocol).
+Joins congestion and odom by seq and runs the paper's update rule on them; a tick whose answer
+cannot depend on the congestion (the rule gives the same for every update distance perception
+can send) is answered on its odometry alone, and only a tick that is due a new sub-goal waits
+for its LOMap (perception publishes the maps last). Re-emits the current sub-goal on ticks
+without a decision (lockstep protocol).
 """
 
 from __future__ import annotations
@@ -55,8 +57,10 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         pcfg = load_perception_config(self.cfg.perception)
         self.core = HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg, pcfg))
         self.join = SeqJoin([keys.CONGESTION, keys.ODOM])
+        self.pcfg = pcfg
         self.maps: dict[int, LoMap] = {}  # the latest ticks' LOMaps, by seq
-        self.waiting: dict[int, dict[str, Any]] = {}  # ticks due a sub-goal, awaiting their map
+        self.waiting: dict[int, tuple[Odom, float]] = {}  # ticks due a sub-goal, awaiting a map
+        self.answered: dict[int, bool] = {}  # ticks answered before their congestion came
 
     def on_goal(self, g: Goal) -> None:
         if g.id != self.core.goal_id or self.core.goal is None:
@@ -68,29 +72,41 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         self._forget(self.maps, m.seq)
         got = self.waiting.pop(m.seq, None)
         if got is not None:
-            self._decide(got, m)
+            self._decide(*got, m)
 
     def on_congestion(self, m: Congestion) -> None:
         self._tick(self.join.add(keys.CONGESTION, m))
 
     def on_odom(self, m: Odom) -> None:
-        self._tick(self.join.add(keys.ODOM, m))
+        got = self.join.add(keys.ODOM, m)
+        if got is None and not self.core.needs_congestion(m.stamp, (m.x, m.y, m.yaw)):
+            # the rule answers alike for every update distance: no need to wait for it
+            self.answered[m.seq] = True
+            self._forget(self.answered, m.seq)
+            self._ready(m, self.pcfg.update_min)
+            return
+        self._tick(got)
 
     def _tick(self, got: dict[str, Any] | None) -> None:
-        """A tick's congestion and odometry are in: answer now unless the update rule wants a
-        new sub-goal, which waits for the tick's map (the maps come after, off this path)."""
+        """A tick's congestion and odometry are in (unless answered on its odometry)."""
         if got is None:
             return
         odom: Odom = got[keys.ODOM]
-        cong: Congestion = got[keys.CONGESTION]
-        if not self.core.needs_map(odom.stamp, (odom.x, odom.y, odom.yaw), cong.update_distance):
-            self._decide(got, None)
+        if self.answered.pop(odom.seq, False):
+            return
+        self._ready(odom, got[keys.CONGESTION].update_distance)
+
+    def _ready(self, odom: Odom, update_distance: float) -> None:
+        """Answer now unless the update rule wants a new sub-goal, which waits for the tick's
+        map (the maps come after, off this path)."""
+        if not self.core.needs_map(odom.stamp, (odom.x, odom.y, odom.yaw), update_distance):
+            self._decide(odom, update_distance, None)
             return
         lomap = self.maps.get(odom.seq)
         if lomap is not None:
-            self._decide(got, lomap)
+            self._decide(odom, update_distance, lomap)
             return
-        self.waiting[odom.seq] = got
+        self.waiting[odom.seq] = (odom, update_distance)
         self._forget(self.waiting, odom.seq)  # older ticks' maps never came: no sub-goal there
 
     def _forget(self, by_seq: dict[int, Any], seq: int) -> None:
@@ -98,15 +114,13 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         for old in [k for k in by_seq if k < seq - self.join.window or k > seq]:
             del by_seq[old]
 
-    def _decide(self, got: dict[str, Any], lomap: LoMap | None) -> None:
-        odom: Odom = got[keys.ODOM]
-        cong: Congestion = got[keys.CONGESTION]
+    def _decide(self, odom: Odom, update_distance: float, lomap: LoMap | None) -> None:
         d = self.core.step(
             odom.stamp,
             (odom.x, odom.y, odom.yaw),
             lomap.grids[0] if lomap else None,
             lomap.mask if lomap else None,
-            cong.update_distance,
+            update_distance,
         )
         if d.new:
             self.log.info(

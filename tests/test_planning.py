@@ -207,3 +207,31 @@ def test_needs_map_says_when_step_chooses() -> None:
     hl.set_goal(12.0, 0.0, 2)
     with pytest.raises(ValueError, match="LOMap"):
         hl.step(90.0, (6.0, 0.0, 0.0), None, None, 0.5)
+
+
+def test_ticks_that_need_no_congestion_step_alike_for_every_update_distance() -> None:
+    """needs_congestion false: step gives the same decision for every d_u perception can send
+    (the high-level service then answers on odometry alone); true on some ticks, false on
+    others, along a drive with sub-goals near and far."""
+    import copy
+
+    hl = _hl(time_limit_s=50.0)
+    hl.set_goal(10.0, 0.0, 1)
+    lo, hi = hl.pcfg.update_min, hl.pcfg.update_max
+    rng = np.random.default_rng(0)
+    seen = {True: 0, False: 0}
+    for k in range(60):
+        t, pose = 0.1 * k, (0.12 * k, float(rng.normal(0, 0.05)), 0.0)
+        need = hl.needs_congestion(t, pose)
+        seen[need] += 1
+        d_u = float(rng.uniform(lo, hi))
+        if not need:
+            outs = []
+            for du in (lo, hi, d_u):
+                other = copy.deepcopy(hl)
+                m = other.needs_map(t, pose, du)
+                outs.append(other.step(t, pose, FREE_MAP if m else None, MASK if m else None, du))
+            assert outs[0] == outs[1] == outs[2], (t, pose)
+        m = hl.needs_map(t, pose, d_u)
+        hl.step(t, pose, FREE_MAP if m else None, MASK if m else None, d_u)
+    assert seen[True] and seen[False]

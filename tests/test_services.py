@@ -167,6 +167,17 @@ def test_highlevel_service_update_rule(zbus: ZenohBus, start_service, tmp_path) 
     assert sub.get().reason == "hold"
     _hl_tick(zbus, 4, 30.3, 5.6)
     assert sub.get().reason == "timeout"
+    # 6 m from the new sub-goal, beyond any d_u: answered on the odometry alone, and the
+    # tick's congestion arriving after it does not answer the tick twice
+    zbus.put(K(keys.ODOM), encode(Odom(x=5.6, y=0.0, yaw=0.0, v=0.0, w=0.0, stamp=30.4, seq=5)))
+    s = sub.get()
+    assert s.seq == 5 and s.reason == "hold" and s.x == pytest.approx(11.6)
+    zbus.put(
+        K(keys.CONGESTION),
+        encode(Congestion(congestion=1.0, update_distance=0.5, stamp=30.4, seq=5)),
+    )
+    _hl_tick(zbus, 6, 30.5, 5.7)
+    assert sub.get().seq == 6
 
 
 def test_lowlevel_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]

@@ -235,6 +235,18 @@ class HighLevel:
             return "timeout"
         return ""
 
+    def needs_congestion(self, t: float, pose: tuple[float, float, float]) -> bool:
+        """Whether :meth:`step` at this tick could depend on the update distance d_u: False
+        when the update rule gives the same answer for every d_u perception can send (within
+        [update_min, update_max]), so the tick need not wait for its congestion (``step`` may
+        then be given any d_u in that range). Changes nothing."""
+        if self.goal is None or self.state in ("reached", "failed") or self.subgoal is None:
+            return False  # holding, or a sub-goal is due whatever d_u is (a new goal)
+        if self.final:
+            return False  # the final leg is not cut short by d_u
+        d = math.hypot(self.subgoal[0] - pose[0], self.subgoal[1] - pose[1])
+        return self.pcfg.update_min <= d < self.pcfg.update_max
+
     def needs_map(self, t: float, pose: tuple[float, float, float], update_distance: float) -> bool:
         """Whether :meth:`step` at this tick would choose a sub-goal, and so needs the tick's
         LOMap and mask (otherwise it may be called with None for both). Changes nothing."""
