@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import subprocess
@@ -236,8 +237,11 @@ def test_composed_process_hosts_services_that_talk_inside_it(tmp_path: Path, end
         assert [r[0] for r in rows] == ["perception", "highlevel"]
         assert rows[0][3] == rows[1][3] == str(pids["brain"])
         sub = Inbox(bus, keys.key(NS, keys.SUBGOAL), Subgoal)
+        seqs = itertools.count(1)
 
-        def tick(seq: int) -> Subgoal:
+        def tick(seq: int) -> Subgoal | None:
+            """One tick; its sub-goal once the goal is in (a tick before the goal arrived is
+            answered on its odometry with an inactive one: then try the next tick)."""
             bus.put(keys.key(NS, keys.GOAL), encode(Goal(x=3.0, y=0.0, id=1)))
             ranges = np.full(rb.lidar_beams, np.inf, np.float32)
             bus.put(
@@ -245,9 +249,11 @@ def test_composed_process_hosts_services_that_talk_inside_it(tmp_path: Path, end
                 encode(Odom(x=0, y=0, yaw=0, v=0, w=0, stamp=0.1 * seq, seq=seq)),
             )
             bus.put(keys.key(NS, keys.SCAN), encode(rb.scan_message(ranges, 0.1 * seq, seq)))
-            return sub.wait_for(lambda m: m.seq == seq, timeout=30)
+            got = sub.wait_for(lambda m: m.seq == seq, timeout=30)
+            return got if got.active else None
 
-        got = _wait(lambda: _try(tick, 1), 60, "a sub-goal for tick 1")
+        # a new goal's first sub-goal needs the tick's LOMap: perception reached the planner
+        got = _wait(lambda: _try(tick, next(seqs)), 60, "an active sub-goal")
         assert got.active and got.x > 0.0
         os.kill(pids["brain"], signal.SIGKILL)
         _wait(
@@ -256,7 +262,7 @@ def test_composed_process_hosts_services_that_talk_inside_it(tmp_path: Path, end
             "restart",
         )
         launcher.wait_ready()
-        assert _wait(lambda: _try(tick, 1), 60, "a sub-goal after the restart").active
+        assert _wait(lambda: _try(tick, next(seqs)), 60, "a sub-goal after the restart").active
         assert (tmp_path / "logs" / "brain.log").read_text().count("--- start") == 2
 
 
