@@ -174,10 +174,16 @@ class GraphEvaluator:
         ped_r = sc.pedestrians.radius
         collisions, interventions, state, t_sim, subgoals = 0, 0, "navigating", 0.0, 0
         deadline = time.monotonic() + wall_timeout_s
+        ended_at: int | None = None  # the tick the planner ended the episode on
+        counted: dict[int, int] = {}  # collisions so far, by tick
         while time.monotonic() < deadline:
+            if ended_at is not None and ended_at in poses:
+                break  # the sim's truth of the last tick is in too (it may come after the end)
             try:
                 topic, payload = self._q.get(timeout=1.0)
             except queue.Empty:
+                if ended_at is not None:
+                    break
                 continue
             if topic == keys.SIM_TRUTH:
                 tr = decode(payload, SimTruth)
@@ -189,11 +195,15 @@ class GraphEvaluator:
                     gaps[tr.seq] = float(
                         np.hypot(p[:, 0] - tr.x, p[:, 1] - tr.y).min() - rb.radius - ped_r
                     )
-                collisions = tr.collisions
+                counted[tr.seq] = tr.collisions
+                if ended_at is not None:
+                    continue  # truth of ticks up to the end, nothing else counts now
                 t_sim = tr.stamp
                 if t_sim > limit:
                     state = "failed"
                     break
+            elif ended_at is not None:
+                continue
             elif topic == keys.SAFETY_EVENT:
                 interventions = max(interventions, decode(payload, SafetyEvent).count)
             else:
@@ -203,7 +213,7 @@ class GraphEvaluator:
                 if st.goal_id == self._goal_id and st.state in ("reached", "failed"):
                     state = st.state
                     t_sim = st.stamp
-                    break
+                    ended_at = st.seq
         self._query(EpisodeRequest(op="stop"))
         traj = np.array([poses[k] for k in sorted(poses) if k <= round(t_sim / rep.dt)]).reshape(
             -1, 2
@@ -216,6 +226,7 @@ class GraphEvaluator:
         )
         stuck = float(((steps / rep.dt < cfg.stuck_speed) & away).sum() * rep.dt)
         last = round(t_sim / rep.dt)
+        collisions = max((c for k, c in counted.items() if k <= last), default=0)
         min_gap = min((g for k, g in gaps.items() if k <= last), default=math.inf)
         ep = Episode(
             index=index,
