@@ -435,7 +435,7 @@ class Perception:
         self.cfg = cfg
         self.polar = sector_polar(cfg)
         self.rays = RayTable(cfg)
-        self.sectors = SectorTable(cfg, self.polar)
+        self.sectors = _sector_table(cfg)  # shared: every Perception of a config has the same
 
     def process_lidar(self, ranges: np.ndarray, robot: RobotProfile) -> PerceptionOutput:
         """:meth:`process` for a scan from ``robot``'s own lidar (its geometry from the profile)."""
