@@ -634,7 +634,7 @@ def bench_latency(
         "|---|---|---|---|",
         f"| through the graph | {sg['min']:.2f} | {sg['median']:.2f} | **{sg['p99']:.2f}** (target p99 <= 5) |",
         f"| the same cores in one process | {si['min']:.2f} | {si['median']:.2f} | {si['p99']:.2f} |",
-        f"| graph overhead at p50 | | **{res['overhead_p50_ms']:.2f}** (target <= 1.5) | |",
+        f"| graph overhead at p50 | | **{res['overhead_p50_ms']:.2f}** (target <= 1.5); graph / in-process {res['ratio_p50']:.1f}x | |",
         *comp_rows,
         f"| through the graph, probed at every hop (the pass the hops below come from) | {sp['min']:.2f} | {sp['median']:.2f} | {sp['p99']:.2f} |",
         "",
