@@ -52,6 +52,46 @@ def test_service_process_comes_up_answers_and_survives_garbage(
     assert "stopped" in sim.output()
 
 
+#: A service process whose Zenoh session close hangs (as Zenoh's sometimes does on a callback
+#: thread), with a short shutdown grace.
+_HANGING_CLOSE = """
+import sys, time
+import zenav.bus.zenoh_bus as zb
+import zenav.node as node
+zb.ZenohBus.close = lambda self: time.sleep(3600)
+node.SHUTDOWN_GRACE_S = 1.0
+from services.perception import PerceptionService
+sys.exit(node.main(PerceptionService, sys.argv[1:]))
+"""
+
+
+def test_service_exits_when_closing_its_bus_hangs(endpoint: str, zbus: ZenohBus) -> None:
+    """A stopped service whose bus close hangs still exits (code 0) after the grace, and says
+    why; it is never left running until killed."""
+    from zenav.config import ROOT
+
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-c", _HANGING_CLOSE, "--connect", endpoint, "--ns", NS],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        key = keys.alive(NS, "perception")
+        while key not in zbus.alive(key, timeout=0.5):
+            assert proc.poll() is None and time.monotonic() < deadline, "perception did not start"
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0
+    assert "did not finish within 1.0 s" in out and "perception stopped" in out
+
+
 def test_service_refuses_bad_config(tmp_path: Path, endpoint: str) -> None:
     bad = tmp_path / "sim.yaml"
     bad.write_text("backend: fast\nmode: sometimes\n")

@@ -13,7 +13,8 @@ config, and implements one handler per input. The runtime:
 - counts and drops payloads that do not decode (logged once per key and field), keeps running;
 - declares the liveliness token ``zenav/{ns}/alive/{service}`` once set up;
 - publishes :class:`~zenav.msg.ServiceStatus` periodically on ``zenav/{ns}/status/{service}``;
-- stops cleanly on SIGINT / SIGTERM (closes the session, exit code 0).
+- stops cleanly on SIGINT / SIGTERM (closes the session, exit code 0; when closing hangs,
+  as Zenoh's session close sometimes does, it exits after ``SHUTDOWN_GRACE_S`` anyway).
 
 Minimal example (the shape of every service in ``services/``)::
 
@@ -65,6 +66,11 @@ C = TypeVar("C")
 
 #: How often a service publishes its status [s] (wall clock: this is health, not control).
 STATUS_PERIOD_S = 1.0
+
+#: How long closing the services and the Zenoh session may take after a stop signal [s]
+#: before the process exits anyway (wall clock). Zenoh's session close can hang on a callback
+#: thread (eclipse-zenoh/zenoh#969, zenoh-python#434); everything of ours is closed by then.
+SHUTDOWN_GRACE_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -500,7 +506,8 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
     Zenoh session (``proc``: zenoh, connect, listen, ns, watch_parent, log_level), build the
     services on one shared queue, run them on one thread until a signal, close.
 
-    Exit codes: 0 stopped cleanly, 2 a config refused, 3 a service could not start."""
+    Exit codes: 0 stopped (also when closing the bus hangs: after ``SHUTDOWN_GRACE_S`` the
+    process exits anyway, with a warning), 2 a config refused, 3 a service could not start."""
     from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
 
     setup_logging(proc.log_level)
@@ -529,39 +536,68 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     events: queue.SimpleQueue[tuple[Service[Any], int, Any]] = queue.SimpleQueue()
-    with ZenohBus(zconf, local=len(specs) > 1) as bus:
-        try:
-            for (cls, args), cfg in zip(specs, cfgs, strict=True):
-                svcs.append(cls(cfg, bus, proc.ns, args.name, events))
-        except ZenavError as e:
-            logs[len(svcs)].error("cannot start: %s", e)
-            for s in svcs:
-                s.close()
-            return 3
-        if stop.is_set():
-            svcs[0].stop()
-        if proc.watch_parent:
-            parent = proc.watch_parent
+    names = [cls.name for cls, _ in specs]
+    guard: threading.Timer | None = None  # armed once the services close
+    try:
+        with ZenohBus(zconf, local=len(specs) > 1) as bus:
+            try:
+                for (cls, args), cfg in zip(specs, cfgs, strict=True):
+                    svcs.append(cls(cfg, bus, proc.ns, args.name, events))
+            except ZenavError as e:
+                logs[len(svcs)].error("cannot start: %s", e)
+                guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S, code=3)
+                for s in svcs:
+                    s.close()
+                return 3
+            if stop.is_set():
+                svcs[0].stop()
+            if proc.watch_parent:
+                parent = proc.watch_parent
 
-            def check_parent() -> None:
-                if os.getppid() != parent:
-                    logs[0].warning("launcher (pid %d) is gone: stopping", parent)
-                    svcs[0].stop()
+                def check_parent() -> None:
+                    if os.getppid() != parent:
+                        logs[0].warning("launcher (pid %d) is gone: stopping", parent)
+                        svcs[0].stop()
 
-            svcs[0].every(0.5, check_parent)
-        try:
-            if len(svcs) == 1:
-                svcs[0].run()
-            else:
-                run_services(svcs, events)
-        finally:
-            for s in svcs:
-                with contextlib.suppress(Exception):
-                    s.publish_status("stopping")
-                s.close()
+                svcs[0].every(0.5, check_parent)
+            try:
+                if len(svcs) == 1:
+                    svcs[0].run()
+                else:
+                    run_services(svcs, events)
+            finally:
+                guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S)
+                for s in svcs:
+                    with contextlib.suppress(Exception):
+                        s.publish_status("stopping")
+                    s.close()
+    finally:
+        if guard is not None:
+            guard.cancel()
     for log, (cls, _) in zip(logs, specs, strict=True):
         log.info("%s stopped", cls.name)
     return 0
+
+
+def _shutdown_guard(
+    logs: Sequence[logging.Logger], names: Sequence[str], grace: float, code: int = 0
+) -> threading.Timer:
+    """A timer that ends the process with exit code ``code`` if closing the services and the
+    bus has not finished within ``grace`` seconds (a library hang must not keep a stopped
+    service alive until it is killed); cancel it once closed."""
+
+    def force_exit() -> None:
+        for log, name in zip(logs, names, strict=True):
+            log.warning("closing the bus did not finish within %.1f s: exiting anyway", grace)
+            log.info("%s stopped", name)
+        logging.shutdown()
+        sys.stderr.flush()
+        os._exit(code)
+
+    t = threading.Timer(grace, force_exit)
+    t.daemon = True
+    t.start()
+    return t
 
 
 def service_fields(cls: type[Service[Any]]) -> list[str]:
