@@ -15,4 +15,6 @@ hidden: 256             # what it was trained with; checked against the model's 
 channels: [16, 32, 32]
 goal_scale: 20.0        # [m]
 goal_sigma: 0.5         # [m] the goal drawn as a map plane (0: the paper's input)
+trail: 0                # the last decisions' positions drawn as a plane (0: none; an addition)
+trail_sigma: 0.0        # [m] their width on that plane
 threads: 1              # torch threads for inference

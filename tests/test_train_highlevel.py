@@ -18,7 +18,14 @@ from zenav.errors import ModelError
 from zenav.eval.runner import load_eval_config, make_stack, run_episode
 from zenav.perception.core import load_perception_config
 from zenav.planning.ddqn import MASKED_Q, DDQNPolicy, HighLevelSpec, QNet, load_qnet, masked
-from zenav.planning.highlevel import HighLevelObs, load_highlevel_config, make_subgoal_policy
+from zenav.planning.highlevel import (
+    TRAIL_PAD,
+    HighLevel,
+    HighLevelObs,
+    load_highlevel_config,
+    make_subgoal_policy,
+    trail_points,
+)
 from zenav.planning.oracle import Oracle, load_oracle_config
 from zenav.policy.nets import save_model
 from zenav.sim.world import make_world
@@ -289,16 +296,94 @@ def test_goal_plane_peaks_at_the_goal_or_where_it_leaves_the_map(tmp_path: Path)
     load_qnet(p, s, 64)
 
 
-@pytest.mark.parametrize("sigma", [0.0, 0.5])
-def test_numpy_forward_equals_the_torch_network(sigma: float):
+def test_trail_points_are_the_last_decisions_in_the_robot_frame():
+    """Hand-computed: a robot at (1, 2) facing +y sees a point 1 m east of it at (0, -1) and
+    one 2 m north at (2, 0); slots beyond the given points are padding, extra points dropped."""
+    pose = (1.0, 2.0, math.pi / 2)
+    t = trail_points(pose, [(2.0, 2.0), (1.0, 4.0)], 3)
+    np.testing.assert_allclose(t[:2], [[0.0, -1.0], [2.0, 0.0]], atol=1e-6)
+    assert (t[2] == TRAIL_PAD).all()
+    assert trail_points(pose, [(2.0, 2.0), (1.0, 4.0), (0.0, 0.0)], 1).shape == (1, 2)
+    assert (trail_points(pose, [], 2) == TRAIL_PAD).all()
+
+
+def test_trail_plane_peaks_at_the_trail_and_padding_adds_nothing(tmp_path: Path):
+    s = dataclasses.replace(spec(), trail=4, trail_sigma=0.5)
+    net = QNet(s, 64)
+    res, n = s.lomap_resolution, s.lomap_size
+    tr = torch.from_numpy(trail_points((0.0, 0.0, 0.0), [(2.0, -1.5)], 4)[None])
+    plane = net.trail_plane(tr)[0, 0]
+    i, j = np.unravel_index(int(plane.argmax()), plane.shape)
+    assert abs((i + 0.5 - n / 2) * res - 2.0) <= res and abs((j + 0.5 - n / 2) * res + 1.5) <= res
+    empty = torch.from_numpy(trail_points((0.0, 0.0, 0.0), [], 4)[None])
+    assert float(net.trail_plane(empty).max()) == 0.0
+    with pytest.raises(ValueError, match="trail"):
+        net(torch.zeros(1, 2 * s.history, n, n), torch.zeros(1, 3))
+    p = tmp_path / "m.pt"
+    save_model(p, net, {"algo": "ddqn", "spec": dataclasses.asdict(s), "net": {"hidden": 64}})
+    with pytest.raises(ModelError, match="trail: model 4, config 0"):
+        load_qnet(p, dataclasses.replace(s, trail=0), 64)
+
+
+def test_replayed_trails_are_the_ones_the_env_showed():
+    """The trainer rebuilds each stored state's trail from the episode's poses: it must equal
+    the env's own observation of that state, for the state and its successor."""
+    cfg = dataclasses.replace(ENV_CFG, trail=5)
+    env = HighLevelEnv(cfg)
+    obs, _ = env.reset(seed=3)
+    rec = Recorder(env, obs, demo=False)
+    seen = [obs["trail"]]
+    rng = np.random.default_rng(0)
+    for _ in range(7):
+        a = int(rng.choice(np.flatnonzero(obs["mask"])))
+        obs, r, term, trunc, info = env.step(a)
+        rec.add(a, obs, r, term, info)
+        seen.append(obs["trail"])
+        if term or trunc:
+            break
+    ep = rec.finish(rng, 0)
+    b = make_batch([(ep, t) for t in range(ep.length)], cfg, 0.0, rng)
+    assert b.trail is not None and b.next_trail is not None
+    for t in range(ep.length):
+        np.testing.assert_allclose(b.trail[t].numpy(), seen[t], atol=1e-5)
+        np.testing.assert_allclose(b.next_trail[t].numpy(), seen[t + 1], atol=1e-5)
+    assert ep.length >= 2 and (seen[1][0] != TRAIL_PAD).all() and (seen[1][1] == TRAIL_PAD).all()
+
+
+def test_planner_shows_its_policy_where_its_decisions_were():
+    """HighLevel gives a sub-goal policy the positions of this goal's earlier decisions,
+    newest first, as many as its trail; a new goal starts with none."""
+    seen: list[tuple] = []
+
+    class Probe:
+        def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+            seen.append(obs.visited)
+            return 1.0, 0.0, -1
+
+    cfg = dataclasses.replace(load_highlevel_config(), trail=2, final_leg=False)
+    hl = HighLevel(cfg, PCFG, Probe())
+    hl.set_goal(20.0, 0.0, 1)
+    lomap = np.zeros((PCFG.lomap_size,) * 2, np.uint8)
+    mask = np.ones(PCFG.sectors, bool)
+    for k, x in enumerate((0.0, 1.0, 2.0, 3.0)):
+        hl.step(float(k), (x, 0.0, 0.0), lomap, mask, 1.5)
+    assert seen == [(), ((0.0, 0.0),), ((1.0, 0.0), (0.0, 0.0)), ((2.0, 0.0), (1.0, 0.0))]
+    hl.set_goal(0.0, 20.0, 2)
+    hl.step(5.0, (3.0, 0.0, 0.0), lomap, mask, 1.5)
+    assert seen[-1] == ()
+
+
+@pytest.mark.parametrize(("sigma", "trail"), [(0.0, 0), (0.5, 0), (0.5, 6)])
+def test_numpy_forward_equals_the_torch_network(sigma: float, trail: int):
     """The deployed numpy forward pass gives the torch network's Q-values on random LOMap
-    stacks and goals, with the goal plane and without; the shipped model's too."""
+    stacks and goals, with the goal plane and without, with a trail plane; the shipped
+    model's too."""
     from zenav.planning.ddqn import NumpyQNet, encode_lomaps
 
     torch.manual_seed(0)
-    s = dataclasses.replace(spec(), goal_sigma=sigma)
+    s = dataclasses.replace(spec(), goal_sigma=sigma, trail=trail, trail_sigma=0.5)
     nets = [QNet(s, 64).eval()]
-    if sigma:
+    if sigma and not trail:
         pol = make_subgoal_policy(dataclasses.replace(load_highlevel_config(), policy="ddqn"), PCFG)
         assert isinstance(pol, DDQNPolicy) and pol.spec.goal_plane
         nets.append(pol.net)
@@ -310,11 +395,17 @@ def test_numpy_forward_equals_the_torch_network(sigma: float):
             maps = maps.astype(np.uint8)
             th = rng.uniform(-math.pi, math.pi)
             g = np.array([rng.uniform(0, 1), math.cos(th), math.sin(th)], np.float32)
+            tr = None
+            if net.spec.trail:  # some points on the map, the rest padding
+                visited = rng.uniform(-5, 5, (rng.integers(0, net.spec.trail + 1), 2))
+                tr = trail_points((0.3, -0.2, 0.7), visited, net.spec.trail)
             with torch.no_grad():
-                want = net(torch.from_numpy(encode_lomaps(maps)[None]), torch.from_numpy(g[None]))[
-                    0
-                ].numpy()
-            got = fast(maps, g)
+                want = net(
+                    torch.from_numpy(encode_lomaps(maps)[None]),
+                    torch.from_numpy(g[None]),
+                    None if tr is None else torch.from_numpy(tr[None]),
+                )[0].numpy()
+            got = fast(maps, g, tr)
             assert got.shape == want.shape
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 * max(1.0, np.abs(want).max()))
 

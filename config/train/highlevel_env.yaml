@@ -23,3 +23,4 @@ policy_steps: 120             # ticks the low-level mover gets per sub-goal
 policy_reach: 0.5             # [m] the low-level mover is done this close to the sub-goal
 lowlevel: cpo                 # the low-level mover's policy
 input: lomap                  # lomap (paper) | lidar (ablation: the raw scan)
+trail: 0                      # positions at the last decisions in the observation (0: none; an addition)

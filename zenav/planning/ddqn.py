@@ -5,6 +5,9 @@ newest first) as two binary channels each (occupied, unknown), and the goal as (
 clipped to 1, cos theta, sin theta). With ``goal_sigma`` > 0 (an addition to the paper) the
 goal is also drawn into the map as one more plane, a Gaussian of that width at the goal (or
 where its direction leaves the map), so the convolutions see it beside the walls between.
+With ``trail`` > 0 (an addition too) the robot's positions at this goal's last ``trail``
+decisions are drawn as one more plane (Gaussians of ``trail_sigma``, their maximum): memory of
+where it has been beyond the four LOMaps, so that it can keep to a detour.
 Encoder: three strided convolutions; the goal joins after them; a hidden layer; dueling heads
 V(s) and A(s, a) over the 225 sectors, combined as Q = V + A - mean(A). Acting is greedy over the allowed sectors only.
 
@@ -23,7 +26,7 @@ import torch
 from torch import nn
 
 from zenav.perception.core import PerceptionConfig, sector_polar
-from zenav.planning.highlevel import DirectPolicy, HighLevelObs, goal_features
+from zenav.planning.highlevel import DirectPolicy, HighLevelObs, goal_features, trail_points
 from zenav.policy.nets import check_meta, load_weights, read_model
 
 #: Q-value given to masked sectors (large and finite: -inf turns into NaN in the dueling mean).
@@ -45,6 +48,8 @@ class HighLevelSpec:
     input: str = "lomap"
     beams: int = 1080
     goal_sigma: float = 0.0
+    trail: int = 0
+    trail_sigma: float = 0.0
 
     @classmethod
     def make(
@@ -55,6 +60,8 @@ class HighLevelSpec:
         channels: list[int],
         input: str = "lomap",
         goal_sigma: float = 0.0,
+        trail: int = 0,
+        trail_sigma: float = 0.0,
     ) -> HighLevelSpec:
         return cls(
             int(history),
@@ -68,11 +75,17 @@ class HighLevelSpec:
             input,
             pcfg.beams,
             float(goal_sigma),
+            int(trail),
+            float(trail_sigma),
         )
 
     @property
     def goal_plane(self) -> bool:
         return self.input == "lomap" and self.goal_sigma > 0
+
+    @property
+    def trail_plane(self) -> bool:
+        return self.input == "lomap" and self.trail > 0 and self.trail_sigma > 0
 
 
 def encode_lomaps(stacks: np.ndarray) -> np.ndarray:
@@ -102,7 +115,7 @@ class QNet(nn.Module):
             )
             probe = torch.zeros(1, spec.history, spec.beams)
         else:
-            planes = 2 * spec.history + int(spec.goal_plane)
+            planes = 2 * spec.history + int(spec.goal_plane) + int(spec.trail_plane)
             self.conv = nn.Sequential(
                 nn.Conv2d(planes, c1, 5, stride=2, padding=2),
                 nn.ReLU(),
@@ -114,7 +127,7 @@ class QNet(nn.Module):
             )
             probe = torch.zeros(1, planes, spec.lomap_size, spec.lomap_size)
         self.spec = spec
-        if spec.goal_plane:  # cell centres [m], robot frame: axis 0 along x, axis 1 along y
+        if spec.goal_plane or spec.trail_plane:  # cell centres [m], robot frame: axis 0 x, 1 y
             c = (torch.arange(spec.lomap_size) + 0.5 - spec.lomap_size / 2) * spec.lomap_resolution
             self.register_buffer("cx", c[:, None].expand(-1, spec.lomap_size).clone())
             self.register_buffer("cy", c[None, :].expand(spec.lomap_size, -1).clone())
@@ -133,9 +146,22 @@ class QNet(nn.Module):
         d2 = (self.cx - gx) ** 2 + (self.cy - gy) ** 2
         return torch.exp(-d2 / (2 * sp.goal_sigma**2))[:, None]
 
-    def forward(self, maps: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    def trail_plane(self, trail: torch.Tensor) -> torch.Tensor:
+        """float[B, 1, H, W]: the largest of Gaussians at the trail's points (float[B, k, 2],
+        robot frame [m]; padding lies off the map and adds nothing)."""
+        px, py = trail[:, :, 0, None, None], trail[:, :, 1, None, None]
+        d2 = (self.cx - px) ** 2 + (self.cy - py) ** 2  # [B, k, H, W]
+        return torch.exp(-d2.amin(dim=1) / (2 * self.spec.trail_sigma**2))[:, None]
+
+    def forward(
+        self, maps: torch.Tensor, goal: torch.Tensor, trail: torch.Tensor | None = None
+    ) -> torch.Tensor:
         if self.spec.goal_plane:
             maps = torch.cat([maps, self.goal_plane(goal)], dim=1)
+        if self.spec.trail_plane:
+            if trail is None:
+                raise ValueError("this network draws a trail: pass the trail points")
+            maps = torch.cat([maps, self.trail_plane(trail)], dim=1)
         h = self.body(torch.cat([self.conv(maps), goal], dim=1))
         a = self.advantage(h)
         return self.value(h) + a - a.mean(dim=1, keepdim=True)
@@ -182,14 +208,17 @@ class NumpyQNet:
         self.b_value = float(net.value.bias.detach().numpy()[0])
         self.w_adv = np.ascontiguousarray(net.advantage.weight.detach().numpy().T)
         self.b_adv = net.advantage.bias.detach().numpy()
-        if self.spec.goal_plane:
+        if self.spec.goal_plane or self.spec.trail_plane:
             c = (np.arange(self.spec.lomap_size) + 0.5 - self.spec.lomap_size / 2) * float(
                 self.spec.lomap_resolution
             )
             self.cx, self.cy = c[:, None].astype(np.float32), c[None, :].astype(np.float32)
 
-    def __call__(self, lomaps: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """uint8[k, H, W] LOMaps (newest first), float32[3] goal features -> float32[225] Q."""
+    def __call__(
+        self, lomaps: np.ndarray, goal: np.ndarray, trail: np.ndarray | None = None
+    ) -> np.ndarray:
+        """uint8[k, H, W] LOMaps (newest first), float32[3] goal features, float32[n, 2]
+        trail points (with a trail plane) -> float32[225] Q."""
         sp = self.spec
         # the input planes go straight into the first layer's buffer: per map occupied and
         # unknown (as encode_lomaps orders them), then the goal plane
@@ -205,6 +234,16 @@ class NumpyQNet:
             r = np.float32(min(float(goal[0]) * sp.goal_scale, half))
             d2 = (self.cx - r * goal[1]) ** 2 + (self.cy - r * goal[2]) ** 2
             inner[..., k2] = np.exp(-d2 / np.float32(2 * sp.goal_sigma**2))
+        if sp.trail_plane:
+            if trail is None:
+                raise ValueError("this network draws a trail: pass the trail points")
+            t = np.asarray(trail, np.float32)
+            d2 = (self.cx[None] - t[:, 0, None, None]) ** 2 + (
+                self.cy[None] - t[:, 1, None, None]
+            ) ** 2
+            inner[..., k2 + int(sp.goal_plane)] = np.exp(
+                -d2.min(axis=0) / np.float32(2 * sp.trail_sigma**2)
+            )
         x = inner
         for w, b, k, stride, xp, pad in self.convs:
             if xp is not first:
@@ -232,8 +271,10 @@ def masked(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 def load_qnet(path: Path, spec: HighLevelSpec, hidden: int) -> QNet:
     state, meta = read_model(path)
     expected = dataclasses.asdict(spec)
-    if "goal_sigma" not in meta.get("spec", {}) and spec.goal_sigma == 0:
-        del expected["goal_sigma"]  # a model from before the field had no goal plane
+    defaults = {f.name: f.default for f in dataclasses.fields(HighLevelSpec)}
+    for name in ("goal_sigma", "trail", "trail_sigma"):
+        if name not in meta.get("spec", {}) and expected[name] == defaults[name]:
+            del expected[name]  # a model from before the field had none of it
     check_meta(path, meta, "spec", expected)
     check_meta(path, meta, "net", {"hidden": hidden})
     return load_weights(path, QNet(spec, hidden), state)
@@ -256,11 +297,13 @@ class DDQNPolicy:
 
     def q_values(self, obs: HighLevelObs) -> np.ndarray:
         g = goal_features(*obs.goal_polar, self.spec.goal_scale)
+        trail = trail_points(obs.pose, obs.visited, self.spec.trail) if self.spec.trail else None
         if self.fast is not None:
-            return self.fast(np.asarray(obs.lomaps), g)
+            return self.fast(np.asarray(obs.lomaps), g, trail)
         maps = torch.from_numpy(encode_lomaps(np.asarray(obs.lomaps))[None])
+        t = None if trail is None else torch.from_numpy(trail[None])
         with torch.no_grad():
-            return self.net(maps, torch.from_numpy(g[None]))[0].numpy()
+            return self.net(maps, torch.from_numpy(g[None]), t)[0].numpy()
 
     def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
         mask = np.asarray(obs.mask, bool)

@@ -12,7 +12,7 @@ Times are message stamps (sim time), never the wall clock.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -33,9 +33,9 @@ class HighLevelConfig:
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. direct_range: the direct policy clips the goal to this
     distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
-    map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma:
-    the ddqn policy's weights and what they were trained with (checked on load); threads:
-    torch threads for inference."""
+    map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
+    trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
+    threads: torch threads for inference."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -50,6 +50,8 @@ class HighLevelConfig:
     channels: list[int] = field(default_factory=lambda: [16, 32, 32])
     goal_sigma: float = 0.0
     goal_scale: float = 20.0
+    trail: int = 0
+    trail_sigma: float = 0.0
     threads: int = 1
 
     def validate(self) -> None:
@@ -68,13 +70,34 @@ def load_highlevel_config(path: str = "config/highlevel.yaml") -> HighLevelConfi
 @dataclass(frozen=True)
 class HighLevelObs:
     """What a sub-goal policy sees: LOMap stack uint8[k, H, W] (newest first), sector mask
-    bool[225], goal polar (d [m], theta [rad]) in the robot frame, and the odom pose (used only
-    by the map-based reference policy of evaluation)."""
+    bool[225], goal polar (d [m], theta [rad]) in the robot frame, the odom pose, and where the
+    robot was at this goal's previous decisions (odom frame, newest first; the learned policy
+    with a trail sees them relative to the pose, the map-based reference uses the pose)."""
 
     lomaps: np.ndarray
     mask: np.ndarray
     goal_polar: tuple[float, float]
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    visited: tuple[Point, ...] = ()
+
+
+#: Where an unused trail slot lies, robot frame [m]: so far off the map that its plane is 0.
+TRAIL_PAD = 1e3
+
+
+def trail_points(
+    pose: tuple[float, float, float] | np.ndarray, visited: Sequence[Point] | np.ndarray, k: int
+) -> np.ndarray:
+    """float32[k, 2]: the first ``k`` of ``visited`` (odom frame, newest first) in the robot
+    frame of ``pose``; slots beyond them at (:data:`TRAIL_PAD`, :data:`TRAIL_PAD`)."""
+    out = np.full((k, 2), TRAIL_PAD, np.float32)
+    pts = np.asarray(visited, np.float64).reshape(-1, 2)[:k]
+    if len(pts):
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        dx, dy = pts[:, 0] - pose[0], pts[:, 1] - pose[1]
+        out[: len(pts), 0] = c * dx + s * dy
+        out[: len(pts), 1] = -s * dx + c * dy
+    return out
 
 
 class SubgoalPolicy(Protocol):
@@ -180,6 +203,7 @@ class HighLevel:
         self.goal_at: float | None = None
         self.count = 0
         self.history.reset()
+        self.visited: list[Point] = []  # where this goal's last decisions were, newest first
 
     def set_goal(self, x: float, y: float, goal_id: int, time_limit_s: float | None = None) -> None:
         """A new goal (odom frame): the next tick chooses a sub-goal for it. ``time_limit_s``
@@ -214,12 +238,15 @@ class HighLevel:
             self.subgoal, self.sector, self.final = self.goal, -1, True
             reason = "final"
         else:
-            d, th, sector = self.policy.choose(HighLevelObs(stack, mask, (gd, gth), pose))
+            obs = HighLevelObs(stack, mask, (gd, gth), pose, tuple(self.visited))
+            d, th, sector = self.policy.choose(obs)
             a = pose[2] + th
             self.subgoal = (pose[0] + d * math.cos(a), pose[1] + d * math.sin(a))
             self.sector = sector
         self.chosen_at = t
         self.count += 1
+        self.visited.insert(0, (float(pose[0]), float(pose[1])))
+        del self.visited[self.cfg.trail :]  # as many as the policy sees
         return reason
 
     def _due(self, t: float, pose: tuple[float, float, float], update_distance: float) -> str:
@@ -320,7 +347,13 @@ def make_subgoal_policy(
 
         pcfg = pcfg or load_perception_config()
         spec = HighLevelSpec.make(
-            pcfg, cfg.history, cfg.goal_scale, cfg.channels, goal_sigma=cfg.goal_sigma
+            pcfg,
+            cfg.history,
+            cfg.goal_scale,
+            cfg.channels,
+            goal_sigma=cfg.goal_sigma,
+            trail=cfg.trail,
+            trail_sigma=cfg.trail_sigma,
         )
         return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads)
     raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, oracle)")

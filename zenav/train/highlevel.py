@@ -40,7 +40,7 @@ import torch
 
 from zenav.config import load, project_path, to_dict
 from zenav.planning.ddqn import HighLevelSpec, QNet, encode_lomaps, masked
-from zenav.planning.highlevel import goal_features
+from zenav.planning.highlevel import goal_features, trail_points
 from zenav.policy.nets import save_model
 from zenav.train.common import (
     load_checkpoint,
@@ -57,7 +57,8 @@ from zenav.train.highlevel_env import HighLevelEnv, HighLevelEnvConfig, load_hl_
 class DQNConfig:
     """env: env config file. seed. total_steps: agent decisions. hidden: width of the hidden
     layer; channels: conv widths; goal_sigma [m]: width of the goal drawn as a map plane (0:
-    none, the paper's input; see zenav.planning.ddqn). lr, gamma, batch, buffer (transitions), target_every
+    none, the paper's input; see zenav.planning.ddqn); trail_sigma [m]: width of the points
+    of the trail plane (with the env's ``trail`` > 0). lr, gamma, batch, buffer (transitions), target_every
     (updates), updates_per_step, learning_starts (agent steps), eps_start/eps_end/eps_decay
     (steps). her_p, her_goals. demo_episodes, demo_fraction, pretrain_updates, margin,
     margin_weight. grad_clip. eval_every (steps), eval_episodes, eval_seed. checkpoint_every
@@ -69,6 +70,7 @@ class DQNConfig:
     hidden: int = 256
     channels: list[int] = field(default_factory=lambda: [16, 32, 32])
     goal_sigma: float = 0.0
+    trail_sigma: float = 0.0
     lr: float = 3e-4
     gamma: float = 0.95
     batch: int = 64
@@ -231,6 +233,8 @@ class TorchBatch:
     next_mask: torch.Tensor
     mask: torch.Tensor
     expert: torch.Tensor  # bool: a demonstration sample with its own goal
+    trail: torch.Tensor | None = None  # float[B, k, 2] with a trail, else None
+    next_trail: torch.Tensor | None = None
 
 
 def make_batch(
@@ -256,6 +260,9 @@ def make_batch(
     rews: list[float] = []
     dones: list[bool] = []
     expert: list[bool] = []
+    k = env_cfg.trail
+    trails: list[np.ndarray] = []
+    ntrails: list[np.ndarray] = []
     for ep, t in items:
         goal, r, done, own = ep.goal, float(ep.rewards[t]), bool(ep.dones[t]), True
         future = np.flatnonzero(ep.her_index > t)
@@ -281,6 +288,9 @@ def make_batch(
         masks.append(ep.masks[t])
         nmasks.append(ep.masks[t + 1])
         expert.append(ep.demo and own)
+        if k:  # the positions at the earlier decisions, newest first, as the env gives them
+            trails.append(trail_points(ep.poses[t], ep.poses[:t][::-1, :2], k))
+            ntrails.append(trail_points(ep.poses[t + 1], ep.poses[: t + 1][::-1, :2], k))
     return TorchBatch(
         maps=torch.from_numpy(encode(np.array(maps))),
         goal=torch.from_numpy(np.array(goals)),
@@ -292,6 +302,8 @@ def make_batch(
         next_mask=torch.from_numpy(np.array(nmasks)),
         mask=torch.from_numpy(np.array(masks)),
         expert=torch.tensor(expert),
+        trail=torch.from_numpy(np.array(trails)) if k else None,
+        next_trail=torch.from_numpy(np.array(ntrails)) if k else None,
     )
 
 
@@ -312,11 +324,12 @@ class Learner:
     def losses(self, b: TorchBatch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(total, TD, margin) losses of a batch."""
         cfg = self.cfg
-        q = self.q(b.maps, b.goal)
+        q = self.q(b.maps, b.goal, b.trail)
         qa = q.gather(1, b.action[:, None])[:, 0]
         with torch.no_grad():
-            a2 = masked(self.q(b.next_maps, b.next_goal), b.next_mask).argmax(1, keepdim=True)
-            q2 = self.target(b.next_maps, b.next_goal).gather(1, a2)[:, 0]
+            qn = self.q(b.next_maps, b.next_goal, b.next_trail)
+            a2 = masked(qn, b.next_mask).argmax(1, keepdim=True)
+            q2 = self.target(b.next_maps, b.next_goal, b.next_trail).gather(1, a2)[:, 0]
             y = b.reward + cfg.gamma * (1.0 - b.done) * q2
         td = torch.nn.functional.smooth_l1_loss(qa, y)
         margin = torch.zeros((), dtype=q.dtype)
@@ -346,7 +359,8 @@ class Learner:
             (obs["scans"] if lidar else encode_lomaps(obs["lomaps"]))[None].astype(np.float32)
         )
         g = torch.from_numpy(obs["goal"][None])
-        q = self.q(maps, g)
+        t = torch.from_numpy(obs["trail"][None]) if "trail" in obs else None
+        q = self.q(maps, g, t)
         return int(masked(q, torch.from_numpy(obs["mask"].astype(bool))[None]).argmax(1)[0])
 
 
@@ -417,8 +431,13 @@ def model_chooser(path: str | Path, threads: int = 1) -> Any:
 
         def choose(obs: dict[str, np.ndarray]) -> int:
             assert env.world is not None
-            goal = env.goal_polar(env.world.pose, env.goal)
-            return pol.choose(HighLevelObs(obs["lomaps"], obs["mask"].astype(bool), goal))[2]
+            w = env.world
+            goal = env.goal_polar(w.pose, env.goal)
+            pose = (float(w.pose[0]), float(w.pose[1]), float(w.pose[2]))
+            o = HighLevelObs(
+                obs["lomaps"], obs["mask"].astype(bool), goal, pose, tuple(env.visited)
+            )
+            return pol.choose(o)[2]
 
         return choose
 
@@ -481,6 +500,8 @@ class Trainer:
             cfg.channels,
             env_cfg.input,
             cfg.goal_sigma,
+            env_cfg.trail,
+            cfg.trail_sigma,
         )
         self.learner = Learner(cfg, env_cfg, self.spec)
         self.rng = np.random.default_rng(cfg.seed)

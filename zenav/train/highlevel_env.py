@@ -43,7 +43,7 @@ from zenav.perception.core import (
     lomap_clear_path,
     sector_polar,
 )
-from zenav.planning.highlevel import goal_features
+from zenav.planning.highlevel import TRAIL_PAD, goal_features, trail_points
 from zenav.planning.oracle import DistanceField, Grid, OracleConfig, load_oracle_config
 from zenav.sim.robot import load_robot
 from zenav.sim.world import FastWorld, load_sim_config
@@ -61,7 +61,8 @@ class HighLevelEnvConfig:
     max_subgoals. min_task_distance [m]. history: LOMaps per observation. goal_scale [m]:
     goal distance scaling of the observation. mover: straight | policy; policy_steps,
     policy_reach [m]: the low-level mover's budget per sub-goal. lowlevel: policy name.
-    input: lomap | lidar (the ablation: the raw scan instead of the LOMaps)."""
+    input: lomap | lidar (the ablation: the raw scan instead of the LOMaps). trail: where the
+    robot was at the episode's last this-many decisions, in the observation (0: none)."""
 
     maps: int = 512
     map_seed: int = 0
@@ -86,6 +87,7 @@ class HighLevelEnvConfig:
     policy_reach: float = 0.5
     lowlevel: str = "cpo"
     input: str = "lomap"
+    trail: int = 0
 
     def validate(self) -> None:
         if self.reward not in ("astar", "euclid", "sparse"):
@@ -94,8 +96,8 @@ class HighLevelEnvConfig:
             raise ValueError(f"mover must be straight or policy, not {self.mover!r}")
         if self.input not in ("lomap", "lidar"):
             raise ValueError(f"input must be lomap or lidar, not {self.input!r}")
-        if self.maps < 1 or self.max_subgoals < 1 or self.reward_grid <= 0:
-            raise ValueError("maps, max_subgoals >= 1 and reward_grid > 0")
+        if self.maps < 1 or self.max_subgoals < 1 or self.reward_grid <= 0 or self.trail < 0:
+            raise ValueError("maps, max_subgoals >= 1, reward_grid > 0 and trail >= 0")
 
 
 def load_hl_env_config(path: str = "config/train/highlevel_env.yaml") -> HighLevelEnvConfig:
@@ -113,7 +115,9 @@ class HighLevelEnv(gym.Env):
     """The sub-goal selection env (Gymnasium API). Observation: a dict of ``lomaps``
     uint8[history, H, W], ``goal`` float32[3] (d / goal_scale clipped to 1, cos, sin) and
     ``mask`` int8[225] (plus ``scans`` float32[history, beams], ranges / range_max, for the
-    raw-lidar ablation); ``info["action_mask"]`` repeats the mask. Action: a sector index."""
+    raw-lidar ablation, and ``trail`` float32[trail, 2], the robot's positions at the last
+    decisions in its frame, padded as :func:`~zenav.planning.highlevel.trail_points` pads);
+    ``info["action_mask"]`` repeats the mask. Action: a sector index."""
 
     metadata = {"render_modes": []}  # noqa: RUF012 (gymnasium API)
 
@@ -146,6 +150,11 @@ class HighLevelEnv(gym.Env):
                     if cfg.input == "lidar"
                     else {}
                 ),
+                **(
+                    {"trail": gym.spaces.Box(-TRAIL_PAD, TRAIL_PAD, (cfg.trail, 2), np.float32)}
+                    if cfg.trail
+                    else {}
+                ),
             }
         )
         self.scan_history = LoMapHistory(cfg.history)
@@ -157,6 +166,7 @@ class HighLevelEnv(gym.Env):
         self.count = 0
         self.out: PerceptionOutput | None = None
         self.lomaps = np.zeros((cfg.history, H, H), np.uint8)
+        self.visited: list[tuple[float, float]] = []  # positions at decisions, newest first
 
     # -- maps and distances --
 
@@ -204,6 +214,8 @@ class HighLevelEnv(gym.Env):
         }
         if self.cfg.input == "lidar":
             obs["scans"] = self.scans.copy()
+        if self.cfg.trail:
+            obs["trail"] = trail_points(self.world.pose, self.visited, self.cfg.trail)
         return obs
 
     def _push(self) -> None:
@@ -247,6 +259,7 @@ class HighLevelEnv(gym.Env):
         self.goal = np.asarray(goal, np.float64)
         self.field = field  # the oracle needs it whatever the reward
         self.count = 0
+        self.visited = []
         self.history.reset()
         self.scan_history.reset()
         self._push()
@@ -313,6 +326,7 @@ class HighLevelEnv(gym.Env):
             self._move_policy(target) if cfg.mover == "policy" else self._move_straight(target)
         )
         self.count += 1
+        self.visited.insert(0, (float(before[0]), float(before[1])))
         self.out = self._perceive()
         self._push()
         d1 = self.distance(self.field, w.pose, self.goal)
