@@ -8,6 +8,9 @@ counted and dropped (no output); a scan with too many unknown beams is published
 
 from __future__ import annotations
 
+import os
+import queue
+import threading
 from dataclasses import dataclass
 
 from zenav import keys
@@ -19,11 +22,17 @@ from zenav.perception.core import Perception, PerceptionFront, load_perception_c
 @dataclass(frozen=True)
 class PerceptionServiceConfig:
     """perception: the core's config file. scan_topic: input. keep_last: process only the
-    newest scan when behind (real time); false in lockstep so every tick gets its outputs."""
+    newest scan when behind (real time); false in lockstep so every tick gets its outputs.
+    maps_worker: build the LOMap and mask on a thread of their own at idle CPU priority
+    (Linux SCHED_IDLE), so on a busy machine the tick's critical path (the planners and the
+    filter, woken by the obstacles) gets the cores first; false: on the service loop once it
+    is idle. A composed process always does the latter: a second thread there would contend
+    for the interpreter with the planners' handlers."""
 
     perception: str = "config/perception.yaml"
     scan_topic: str = keys.SCAN
     keep_last: bool = False
+    maps_worker: bool = False
 
 
 class PerceptionService(Service[PerceptionServiceConfig]):
@@ -42,6 +51,30 @@ class PerceptionService(Service[PerceptionServiceConfig]):
 
     def setup(self) -> None:
         self.core = Perception(load_perception_config(self.cfg.perception))
+        self._jobs: queue.SimpleQueue[tuple[PerceptionFront, float, int] | None] | None = None
+
+    def _start_worker(self) -> None:
+        self._jobs = queue.SimpleQueue()
+        self._worker = threading.Thread(target=self._maps_loop, name="maps", daemon=True)
+        self._worker.start()
+
+    def teardown(self) -> None:
+        if self._jobs is not None:
+            self._jobs.put(None)
+            self._worker.join(timeout=5.0)
+
+    def _maps_loop(self) -> None:
+        """The maps worker: every scan's maps in order, at idle priority where the OS has it."""
+        assert self._jobs is not None
+        try:
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # this thread only
+        except (AttributeError, OSError) as e:
+            self.log.warning("maps worker runs at normal priority (no SCHED_IDLE: %s)", e)
+        while (job := self._jobs.get()) is not None:
+            try:
+                self._maps(*job)
+            except Exception as e:
+                self._handler_failed("maps", e)
 
     def on_scan(self, scan: Scan) -> None:
         f = self.core.front(
@@ -65,7 +98,12 @@ class PerceptionService(Service[PerceptionServiceConfig]):
             keys.OBSTACLES,
             Obstacles(pooled=f.pooled, points=f.points, degraded=f.degraded, stamp=t, seq=k),
         )
-        self.when_idle(lambda: self._maps(f, t, k))
+        if self._jobs is None and self.cfg.maps_worker and self.alone:
+            self._start_worker()
+        if self._jobs is not None:
+            self._jobs.put((f, t, k))
+        else:
+            self.when_idle(lambda: self._maps(f, t, k))
 
     def _maps(self, f: PerceptionFront, t: float, k: int) -> None:
         lomap, mask = self.core.maps(f.ranges)

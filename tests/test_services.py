@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -53,6 +55,15 @@ def wall_scan(seq: int, dist: float = 2.0, stamp: float = 0.0) -> Scan:
     )
 
 
+def thread_policies(pid: int) -> list[int]:
+    """The scheduling policy of each thread of a process (Linux: field 41 of its stat)."""
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        stat = (task / "stat").read_text()
+        out.append(int(stat[stat.rindex(")") + 2 :].split()[38]))
+    return out
+
+
 def test_perception_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
     lom, obs, con = (
         Inbox(zbus, K(keys.LOMAP), LoMap),
@@ -60,11 +71,13 @@ def test_perception_service(zbus: ZenohBus, start_service) -> None:  # type: ign
         Inbox(zbus, K(keys.CONGESTION), Congestion),
     )
     status = Inbox(zbus, keys.status(NS, "perception"), ServiceStatus)
-    start_service("perception")
+    sp = start_service("perception")
     scan = wall_scan(5, stamp=0.5)
     zbus.put(K(keys.SCAN), encode(scan))
     m, o, c = lom.get(), obs.get(), con.get()
     assert m.seq == o.seq == c.seq == 5 and m.stamp == 0.5
+    # the maps came from the worker thread at idle priority (config/services/perception.yaml)
+    assert os.SCHED_IDLE in thread_policies(sp.proc.pid)
     ref = Perception(load_perception_config()).process(
         scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max
     )

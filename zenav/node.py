@@ -120,6 +120,9 @@ class Service(Generic[C]):
 
     name: ClassVar[str] = ""
     config_type: ClassVar[type]
+    #: Whether the service has its process to itself (:func:`serve` clears it for a composed
+    #: process, after construction); a service may then use threads of its own.
+    alone: bool = True
 
     def __init__(
         self,
@@ -543,6 +546,7 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
             try:
                 for (cls, args), cfg in zip(specs, cfgs, strict=True):
                     svcs.append(cls(cfg, bus, proc.ns, args.name, events))
+                    svcs[-1].alone = len(specs) == 1
             except ZenavError as e:
                 logs[len(svcs)].error("cannot start: %s", e)
                 guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S, code=3)
