@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from zenav.eval.report import ReportConfig, cells, path_figure, report
+from zenav.eval.report import ReportConfig, cells, markdown, path_figure, report
 
 ROOM = {
     "name": "myroom",
@@ -54,6 +54,19 @@ def test_report_on_a_user_scenario_serial_equals_parallel(tmp_path: Path):
         for m in ("SR", "SRN", "CT", "SPL", "SNT"):
             assert serial[k][m] == parallel[k][m], (k, m)
     assert serial["myroom oracle-cpo"]["SR"] == 100  # the map-based upper bound gets there
+
+
+def test_static_scenes_take_the_configured_lidar_noise(tmp_path: Path):
+    """static_lidar_noise reaches every static cell's spec (and so its records' key) and the
+    section's heading; the other sections keep the sim's."""
+    cfg = dataclasses.replace(small_cfg(tmp_path), static_lidar_noise=0.01)
+    todo = cells(cfg, 2)
+    assert {c.spec.lidar_noise for c in todo if c.section == "static"} == {0.01}
+    assert {c.spec.lidar_noise for c in todo if c.section != "static"} == {None}
+    plain = cells(small_cfg(tmp_path), 2)
+    assert todo[0].spec.key() != plain[0].spec.key()
+    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in todo}
+    assert "### Static scenes (`--seed 1000 --lidar-noise 0.01`)" in markdown(cfg, todo, res, "x")
 
 
 def test_path_figure(tmp_path: Path):

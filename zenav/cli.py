@@ -178,7 +178,7 @@ def _cmd_train(a: argparse.Namespace) -> int:
     if a.level == "highlevel":
         from zenav.train import highlevel
 
-        hcfg = highlevel.load_dqn_config(a.config or "config/train/highlevel.yaml")
+        hcfg = highlevel.load_dqn_config(a.config or "config/train/highlevel_trail.yaml")
         hcfg = dataclasses.replace(hcfg, **over)  # type: ignore[arg-type]
         path = highlevel.train(hcfg, resume=a.resume, progress=not a.quiet)
         meta = json.loads(path.with_suffix(".json").read_text())
@@ -556,7 +556,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument(
         "--config",
-        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel.yaml)",
+        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel_trail.yaml, the shipped recipes)",
     )
     s.add_argument("--resume", action="store_true", help="continue from the run's checkpoint")
     s.add_argument("--steps", type=int, help="override total_steps")
@@ -566,8 +566,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--models",
         nargs="+",
-        default=["models/highlevel_ddqn.pt"],
-        help="validate: sub-goal model files (default: the shipped one)",
+        default=["models/highlevel_ddqn_trail.pt", "models/highlevel_ddqn.pt"],
+        help="validate: sub-goal model files (default: the shipped one and the one before it)",
     )
     s.add_argument("--episodes", type=int, default=400, help="validate: episodes (default 400)")
     s.add_argument(

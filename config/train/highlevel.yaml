@@ -1,7 +1,9 @@
-# High-level DDQN training (zenav/train/highlevel.py: DQNConfig). `zenav train highlevel`.
-# The shipped recipe: the paper's (config/train/highlevel_paper.yaml) with the goal drawn into
-# the map as one more plane (goal_sigma, an addition; docs/learning.md). One torch thread, as
-# the shipped model was trained beside a low-level run.
+# High-level DDQN training (zenav/train/highlevel.py: DQNConfig), the recipe of
+# models/highlevel_ddqn.pt, the sub-goal model before the shipped one
+# (`zenav train highlevel --config config/train/highlevel.yaml`): the paper's
+# (config/train/highlevel_paper.yaml) with the goal drawn into the map as one more plane
+# (goal_sigma, an addition; docs/learning.md). One torch thread, as it was trained beside a
+# low-level run. The shipped recipe adds a trail: config/train/highlevel_trail.yaml.
 env: config/train/highlevel_env.yaml
 seed: 0
 total_steps: 20000          # agent decisions after pretraining (one high-level step each)

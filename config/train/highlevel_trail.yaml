@@ -1,5 +1,5 @@
-# High-level DDQN training with a trail of past decisions (zenav/train/highlevel.py: DQNConfig).
-# The shipped recipe (config/train/highlevel.yaml) with the robot's positions at its last 16
+# High-level DDQN training, the shipped recipe (zenav/train/highlevel.py: DQNConfig;
+# `zenav train highlevel`): config/train/highlevel.yaml with the robot's positions at its last 16
 # decisions drawn as one more input plane (an addition: memory beyond the four LOMaps, for
 # detours whose first part leads away from the goal; docs/learning.md).
 env: config/train/highlevel_env_trail.yaml

@@ -38,7 +38,9 @@ PAPER_RESTAURANT = {0.5: "100 / 100 / 0", 0.8: "97 / 90 / 0.15", 1.2: "95 / 78 /
 
 @dataclass(frozen=True)
 class ReportConfig:
-    """episodes: per cell. static_*: scenes, presets, seed. dynamic_*: the test site, its
+    """episodes: per cell. static_*: scenes, presets, seed, and the lidar's range noise there
+    [m] (None: the sim config's; without noise a static scene's fixed-start task is one
+    trajectory repeated, so its success rate moves in whole tasks). dynamic_*: the test site, its
     pedestrian counts, presets, seed. restaurant_*: pedestrian speeds, preset, seed (with and
     without the safety filter). records: per-cell JSON lines. figures: path pictures. results:
     the markdown file whose report region is rewritten."""
@@ -51,6 +53,7 @@ class ReportConfig:
         default_factory=lambda: ["ppo", "cpo", "hrl", "dwa", "oracle-cpo"]
     )
     static_seed: int = 1000
+    static_lidar_noise: float | None = None
     dynamic_scenario: str = "site30"
     dynamic_peds: list[int] = field(default_factory=lambda: [0, 5, 10, 15])
     dynamic_policies: list[str] = field(default_factory=lambda: ["cpo", "ppo", "dwa"])
@@ -87,7 +90,14 @@ def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list
     statics = [scenario] if scenario else cfg.static_scenarios
     for sc in statics:
         for p in cfg.static_policies:
-            out.append(Cell("static", f"{Path(sc).stem} {p}", p, spec(p, sc, cfg.static_seed)))
+            out.append(
+                Cell(
+                    "static",
+                    f"{Path(sc).stem} {p}",
+                    p,
+                    spec(p, sc, cfg.static_seed, lidar_noise=cfg.static_lidar_noise),
+                )
+            )
     if scenario:
         return out
     for n in cfg.dynamic_peds:
@@ -234,8 +244,9 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         f"nearly still away from the goal.",
         "",
     ]
+    noise = "" if cfg.static_lidar_noise is None else f" --lidar-noise {cfg.static_lidar_noise}"
     titles = {
-        "static": f"### Static scenes (`--seed {cfg.static_seed}`)",
+        "static": f"### Static scenes (`--seed {cfg.static_seed}{noise}`)",
         "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone "
         f"(`--seed {cfg.dynamic_seed}`)",
         "restaurant": f"### {cfg.restaurant_scenario}: 23 pedestrians, HRL with and without the "
@@ -323,7 +334,12 @@ COLORS = {
 
 
 def path_figure(
-    scenario: str, policies: list[str], seed: int, out: Path, peds: int | None = None
+    scenario: str,
+    policies: list[str],
+    seed: int,
+    out: Path,
+    peds: int | None = None,
+    lidar_noise: float | None = None,
 ) -> Path:
     """All policies' paths of one seeded episode on one map (the paper's path figures);
     pedestrians' tracks coloured by time when there are any."""
@@ -334,7 +350,7 @@ def path_figure(
 
     from zenav.eval.runner import load_eval_config, make_stack, run_episode
     from zenav.planning.oracle import Oracle, load_oracle_config
-    from zenav.sim.world import make_world
+    from zenav.sim.world import load_sim_config, make_world, with_lidar_noise
     from zenav.worlds.draw import draw_scenario
     from zenav.worlds.scenario import load_scenario
 
@@ -345,7 +361,7 @@ def path_figure(
     ped_trace: np.ndarray | None = None
     for p in policies:
         hl, ll = PRESETS[p]
-        world = make_world("fast", sc)
+        world = make_world("fast", sc, with_lidar_noise(load_sim_config(), lidar_noise))
         tr = Trace()
         ep = run_episode(world, make_stack(hl, ll), oracle, cfg, 0, seed, peds=peds, trace=tr)
         xy = np.array(tr.poses)[:, :2]
@@ -403,7 +419,11 @@ def report(
         scenes = [scenario] if scenario else cfg.static_scenarios
         for sc in scenes:
             path_figure(
-                sc, cfg.static_policies, cfg.static_seed, fig_dir / f"paths_{Path(sc).stem}.png"
+                sc,
+                cfg.static_policies,
+                cfg.static_seed,
+                fig_dir / f"paths_{Path(sc).stem}.png",
+                lidar_noise=cfg.static_lidar_noise,
             )
         if not scenario:
             path_figure(

@@ -19,9 +19,12 @@
    done flag are recomputed for that goal: the A* distances come from a distance field per
    relabelled goal (one Dijkstra per goal on the reward grid), "reached" from the same
    last-leg rule on the stored LOMap, and the goal's polar inputs from the stored poses.
+   A trail (the env's ``trail``) is rebuilt from the stored poses too: it does not depend on
+   the goal, so a relabelled transition keeps it.
 
 Periodic greedy evaluation on held-out maps; checkpoints; ``--resume``; the best evaluated
-network goes to ``models/highlevel_ddqn.pt`` with metadata, log and curve.
+network goes to the config's ``model`` (``models/highlevel_ddqn_trail.pt`` for the shipped
+recipe) with metadata, log and curve.
 """
 
 from __future__ import annotations
