@@ -21,6 +21,7 @@ import numpy as np
 from zenav.config import ROOT, load
 from zenav.perception.core import LoMapHistory, PerceptionConfig, lomap_clear_path, sector_polar
 from zenav.planning.oracle import densify
+from zenav.policy.lowlevel import subgoal_in_robot_frame
 
 Point = tuple[float, float]
 
@@ -93,10 +94,7 @@ def trail_points(
     out = np.full((k, 2), TRAIL_PAD, np.float32)
     pts = np.asarray(visited, np.float64).reshape(-1, 2)[:k]
     if len(pts):
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        dx, dy = pts[:, 0] - pose[0], pts[:, 1] - pose[1]
-        out[: len(pts), 0] = c * dx + s * dy
-        out[: len(pts), 1] = -s * dx + c * dy
+        out[: len(pts), 0], out[: len(pts), 1] = subgoal_in_robot_frame(pose, pts[:, 0], pts[:, 1])
     return out
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -142,10 +142,13 @@ def make_motion_policy(
     )
 
 
+XY = TypeVar("XY", float, np.ndarray)
+
+
 def subgoal_in_robot_frame(
-    pose: tuple[float, float, float], x: float, y: float
-) -> tuple[float, float]:
-    """Odom-frame point -> robot frame (x forward, y left)."""
+    pose: tuple[float, float, float] | np.ndarray, x: XY, y: XY
+) -> tuple[XY, XY]:
+    """Odom-frame point (or arrays of points) -> robot frame (x forward, y left)."""
     dx, dy = x - pose[0], y - pose[1]
     c, s = math.cos(pose[2]), math.sin(pose[2])
     return c * dx + s * dy, -s * dx + c * dy
