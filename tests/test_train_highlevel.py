@@ -255,6 +255,7 @@ def test_tiny_training_run_exports_and_resumes(tmp_path: Path):
         assert k in meta
     net = load_qnet(path, spec(), cfg.hidden)
     assert isinstance(net, QNet)
+    assert list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))  # TensorBoard too
     longer = dataclasses.replace(cfg, total_steps=60)
     meta2 = json.loads(
         train(longer, ENV_CFG, resume=True, progress=False, references=False)

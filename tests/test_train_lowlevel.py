@@ -326,6 +326,7 @@ def test_tiny_training_run_exports_logs_and_resumes(algo: str, tmp_path: Path):
         rows = list(csv.DictReader(f))
     assert [int(r["steps"]) for r in rows] == [128, 256, 384]
     assert (tmp_path / "model_curve.png").stat().st_size > 0
+    assert list((tmp_path / "run" / "tb").glob("events.out.tfevents.*"))  # TensorBoard too
     if algo == "cpo":
         assert all(r["case"] != "" for r in rows)
     # resume to a larger budget: continues from the checkpoint, appends to the log

@@ -33,5 +33,6 @@ eval_episodes: 100          # held-out maps
 eval_seed: 777
 checkpoint_every: 2000
 threads: 1
+tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/highlevel_ddqn
 model: models/highlevel_ddqn.pt

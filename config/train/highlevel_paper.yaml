@@ -29,5 +29,6 @@ eval_episodes: 100          # held-out maps
 eval_seed: 777
 checkpoint_every: 2000
 threads: 2
+tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/highlevel_paper
 model: runs/highlevel_paper/model.pt   # the first shipped model came from this recipe

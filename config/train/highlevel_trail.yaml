@@ -32,5 +32,6 @@ eval_episodes: 100          # held-out maps
 eval_seed: 777
 checkpoint_every: 2000
 threads: 1
+tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/highlevel_trail
 model: models/highlevel_ddqn_trail.pt

@@ -21,6 +21,7 @@ eval_episodes: 192          # sub-goals on held-out maps, full pedestrian range 
 eval_seed: 12345
 checkpoint_every: 5
 threads: 1                  # torch threads (the two trainings shipped ran side by side on two cores)
+tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/lowlevel_cpo_pedcost
 model: runs/lowlevel_cpo_pedcost/model.pt
 init: models/lowlevel_cpo.pt          # the shipped first stage

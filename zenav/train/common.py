@@ -17,7 +17,7 @@ from zenav.errors import ConfigError
 
 #: Training-config fields that may change between a run and its resumption (the budget, where
 #: things go, threads); everything else must match the checkpoint's.
-RESUMABLE = ("total_steps", "run_dir", "model", "checkpoint_every", "threads")
+RESUMABLE = ("total_steps", "run_dir", "model", "checkpoint_every", "threads", "tensorboard")
 
 
 def resume_hash(train_cfg: Any, env_cfg: Any) -> str:
@@ -45,14 +45,58 @@ def load_checkpoint(run_dir: Path, expected_hash: str) -> dict[str, Any]:
     return st
 
 
-def start_log(run_dir: Path, fields: list[str], resume: bool) -> Path:
-    """The run's ``log.csv``: a fresh one with its header, or the existing one to append to."""
-    log = run_dir / "log.csv"
-    if not resume:
+class TrainLog:
+    """A run's training log: one row per call of :meth:`write`, appended to ``run_dir/log.csv``
+    and, with ``tensorboard``, its numbers as scalars (at the row's ``steps``) to TensorBoard
+    event files in ``run_dir/tb`` (``tensorboard --logdir runs``).
+
+    A fresh run starts both afresh. A run resumed at ``resume_steps`` keeps only the rows up
+    to its checkpoint in the CSV, and TensorBoard drops later events (``purge_step``): the
+    steps between the last checkpoint and an interruption are run again, and logged once."""
+
+    def __init__(
+        self,
+        run_dir: Path,
+        fields: list[str],
+        resume_steps: int | None = None,
+        tensorboard: bool = True,
+    ) -> None:
+        self.path = run_dir / "log.csv"
+        self.fields = fields
         run_dir.mkdir(parents=True, exist_ok=True)
-        with log.open("w", newline="") as f:
-            csv.DictWriter(f, fields).writeheader()
-    return log
+        kept: list[dict[str, str]] = []
+        if resume_steps is not None and self.path.exists():
+            with self.path.open(newline="") as f:
+                kept = [r for r in csv.DictReader(f) if float(r["steps"]) <= resume_steps]
+        tmp = self.path.with_suffix(".csv.tmp")
+        with tmp.open("w", newline="") as f:
+            w = csv.DictWriter(f, fields, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(kept)
+        tmp.replace(self.path)
+        self.tb: Any = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.tb = SummaryWriter(
+                str(run_dir / "tb"),
+                purge_step=None if resume_steps is None else resume_steps + 1,
+            )
+
+    def write(self, row: dict[str, Any]) -> None:
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, self.fields, extrasaction="ignore").writerow(row)
+        if self.tb is not None:
+            step = int(row["steps"])
+            for k in self.fields:
+                v = row.get(k)
+                if k != "steps" and isinstance(v, (int, float)) and not isinstance(v, bool):
+                    self.tb.add_scalar(k, float(v), step)
+            self.tb.flush()
+
+    def close(self) -> None:
+        if self.tb is not None:
+            self.tb.close()
 
 
 def stamp() -> dict[str, Any]:

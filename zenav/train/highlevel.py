@@ -29,7 +29,6 @@ recipe) with metadata, log and curve.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -46,12 +45,12 @@ from zenav.planning.ddqn import HighLevelSpec, QNet, encode_lomaps, masked
 from zenav.planning.highlevel import goal_features, trail_points
 from zenav.policy.nets import save_model
 from zenav.train.common import (
+    TrainLog,
     load_checkpoint,
     log_columns,
     resume_hash,
     save_checkpoint,
     stamp,
-    start_log,
 )
 from zenav.train.highlevel_env import HighLevelEnv, HighLevelEnvConfig, load_hl_env_config
 
@@ -65,7 +64,8 @@ class DQNConfig:
     (updates), updates_per_step, learning_starts (agent steps), eps_start/eps_end/eps_decay
     (steps). her_p, her_goals. demo_episodes, demo_fraction, pretrain_updates, margin,
     margin_weight. grad_clip. eval_every (steps), eval_episodes, eval_seed. checkpoint_every
-    (steps). threads. run_dir, model."""
+    (steps). threads. tensorboard: also log to TensorBoard event files in ``run_dir/tb``.
+    run_dir, model."""
 
     env: str = "config/train/highlevel_env.yaml"
     seed: int = 0
@@ -97,6 +97,7 @@ class DQNConfig:
     eval_seed: int = 777
     checkpoint_every: int = 2000
     threads: int = 2
+    tensorboard: bool = True
     run_dir: str = "runs/highlevel_ddqn"
     model: str = "models/highlevel_ddqn.pt"
 
@@ -651,7 +652,7 @@ def train(
     best_path = tr.run_dir / "best.pt"
     if resume:
         tr.load_checkpoint()
-    log = start_log(tr.run_dir, FIELDS, resume)
+    log = TrainLog(tr.run_dir, FIELDS, tr.steps if resume else None, cfg.tensorboard)
     t_start = time.perf_counter()
     refs: dict[str, dict[str, float]] = {}
     if references:
@@ -695,8 +696,7 @@ def train(
             **stats,
             **extra,
         }
-        with log.open("a", newline="") as f:
-            csv.DictWriter(f, FIELDS, extrasaction="ignore").writerow(row)
+        log.write(row)
         t_mark, u_mark, s_mark = now, tr.learner.updates, tr.steps
         window.clear()
 
@@ -746,6 +746,7 @@ def train(
             eval=f"{last_eval.get('eval_SR', math.nan):.0f}",
         )
     bar.close()
+    log.close()
     tr.save_checkpoint()
     return export(tr, torch.load(best_path, map_location="cpu", weights_only=True), refs)
 

@@ -12,7 +12,6 @@ the end; ``--resume`` continues from it. The best evaluated actor is exported to
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -29,12 +28,12 @@ from zenav.config import load, project_path, to_dict
 from zenav.policy.nets import Actor, Critic, read_actor, save_model
 from zenav.train import cpo
 from zenav.train.common import (
+    TrainLog,
     load_checkpoint,
     log_columns,
     resume_hash,
     save_checkpoint,
     stamp,
-    start_log,
 )
 from zenav.train.lowlevel_env import LowLevelEnvConfig, SubgoalVecEnv, load_env_config
 
@@ -79,7 +78,8 @@ class TrainConfig:
     in all). log_std: initial action log std. critic_lr, critic_epochs, critic_minibatch.
     curriculum_frac: share of training over which the pedestrian cap ramps from
     ``curriculum_start`` to the env's maximum. eval_every (iterations), eval_episodes,
-    eval_seed. checkpoint_every (iterations). threads: torch threads. run_dir: where logs and
+    eval_seed. checkpoint_every (iterations). threads: torch threads. tensorboard: also log
+    to TensorBoard event files in ``run_dir/tb`` (beside ``log.csv``). run_dir: where logs and
     checkpoints go. model: where the exported model goes. init: a model file whose actor
     starts the training (fine-tuning; "" = from scratch); its metadata is carried into the
     new model's. critic_warmup: first iterations that fit only the critics (fresh critics
@@ -106,6 +106,7 @@ class TrainConfig:
     eval_seed: int = 12345
     checkpoint_every: int = 10
     threads: int = 2
+    tensorboard: bool = True
     run_dir: str = "runs/lowlevel_cpo"
     model: str = "models/lowlevel_cpo.pt"
     init: str = ""
@@ -583,7 +584,7 @@ def train(
     best_path = tr.run_dir / "best.pt"
     if resume:
         tr.load_checkpoint()
-    log = start_log(tr.run_dir, FIELDS, resume)
+    log = TrainLog(tr.run_dir, FIELDS, tr.steps if resume else None, cfg.tensorboard)
     if not resume:
         (tr.run_dir / "config.json").write_text(
             json.dumps({"train": to_dict(cfg), "env": to_dict(env_cfg)}, indent=2)
@@ -627,8 +628,7 @@ def train(
             if tr.best is None or tr.score(ev) >= tr.score(tr.best):
                 tr.best = ev
                 torch.save(tr.actor.state_dict(), best_path)
-        with log.open("a", newline="") as f:
-            csv.DictWriter(f, FIELDS, extrasaction="ignore").writerow(row)
+        log.write(row)
         if tr.iteration % cfg.checkpoint_every == 0:
             tr.save_checkpoint()
         bar.update(len(batch.obs))
@@ -640,6 +640,7 @@ def train(
             eval=f"{last_eval.get('eval_success', math.nan):.2f}",
         )
     bar.close()
+    log.close()
     tr.save_checkpoint()
     best = torch.load(best_path, map_location="cpu", weights_only=True)
     return export(tr, best, tr.best or {})
