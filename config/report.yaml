@@ -9,6 +9,7 @@ dynamic_scenario: site30
 dynamic_peds: [0, 5, 10, 15]
 dynamic_policies: [cpo, ppo, dwa]
 dynamic_seed: 2000
+dynamic_safety: [cpo]         # also run with the safety filter (the paper's rows: the policies alone)
 restaurant_scenario: restaurant
 restaurant_speeds: [0.5, 0.8, 1.2]   # [m/s] pedestrians' desired speed
 restaurant_policy: hrl        # with and without the safety filter

@@ -69,6 +69,26 @@ def test_static_scenes_take_the_configured_lidar_noise(tmp_path: Path):
     assert "### Static scenes (`--seed 1000 --lidar-noise 0.01`)" in markdown(cfg, todo, res, "x")
 
 
+def test_test_site_runs_the_configured_policies_with_the_filter_too(tmp_path: Path):
+    """dynamic_safety: those presets get a second cell per crowd size with the safety filter;
+    the paper's figures stand beside the policies alone only."""
+    cfg = dataclasses.replace(
+        small_cfg(tmp_path), dynamic_peds=[5], dynamic_policies=["cpo", "dwa"]
+    )
+    cfg = dataclasses.replace(cfg, dynamic_safety=["cpo"])
+    dyn = [c for c in cells(cfg, 2) if c.section == "dynamic"]
+    assert [(c.label, c.spec.safety) for c in dyn] == [
+        ("site30 peds=5 cpo", False),
+        ("site30 peds=5 cpo +safety", True),
+        ("site30 peds=5 dwa", False),
+    ]
+    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in dyn}
+    md = markdown(cfg, dyn, res, "x").splitlines()
+    paper = "100 / 100 / 0 |"
+    assert [ln.startswith("| site30 peds=5 cpo |") for ln in md if ln.endswith(paper)] == [True]
+    assert "(and cpo with the safety filter)" in "\n".join(md)
+
+
 def test_path_figure(tmp_path: Path):
     scen = tmp_path / "myroom.yaml"
     scen.write_text(yaml.safe_dump(ROOM))

@@ -41,7 +41,8 @@ class ReportConfig:
     """episodes: per cell. static_*: scenes, presets, seed, and the lidar's range noise there
     [m] (None: the sim config's; without noise a static scene's fixed-start task is one
     trajectory repeated, so its success rate moves in whole tasks). dynamic_*: the test site, its
-    pedestrian counts, presets, seed. restaurant_*: pedestrian speeds, preset, seed (with and
+    pedestrian counts, presets, seed, and the presets also run with the safety filter there
+    (dynamic_safety: the paper's rows are the policies alone). restaurant_*: pedestrian speeds, preset, seed (with and
     without the safety filter). records: per-cell JSON lines. figures: path pictures. results:
     the markdown file whose report region is rewritten."""
 
@@ -58,6 +59,7 @@ class ReportConfig:
     dynamic_peds: list[int] = field(default_factory=lambda: [0, 5, 10, 15])
     dynamic_policies: list[str] = field(default_factory=lambda: ["cpo", "ppo", "dwa"])
     dynamic_seed: int = 2000
+    dynamic_safety: list[str] = field(default_factory=list)
     restaurant_scenario: str = "restaurant"
     restaurant_speeds: list[float] = field(default_factory=lambda: [0.5, 0.8, 1.2])
     restaurant_policy: str = "hrl"
@@ -102,14 +104,15 @@ def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list
         return out
     for n in cfg.dynamic_peds:
         for p in cfg.dynamic_policies:
-            out.append(
-                Cell(
-                    "dynamic",
-                    f"{cfg.dynamic_scenario} peds={n} {p}",
-                    p,
-                    spec(p, cfg.dynamic_scenario, cfg.dynamic_seed, peds=n),
+            for safety in (False, True) if p in cfg.dynamic_safety else (False,):
+                out.append(
+                    Cell(
+                        "dynamic",
+                        f"{cfg.dynamic_scenario} peds={n} {p}{' +safety' if safety else ''}",
+                        p,
+                        spec(p, cfg.dynamic_scenario, cfg.dynamic_seed, peds=n, safety=safety),
+                    )
                 )
-            )
     for v in cfg.restaurant_speeds:
         for safety in (False, True):
             p = cfg.restaurant_policy
@@ -247,8 +250,13 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
     noise = "" if cfg.static_lidar_noise is None else f" --lidar-noise {cfg.static_lidar_noise}"
     titles = {
         "static": f"### Static scenes (`--seed {cfg.static_seed}{noise}`)",
-        "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone "
-        f"(`--seed {cfg.dynamic_seed}`)",
+        "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone"
+        + (
+            f" (and {', '.join(cfg.dynamic_safety)} with the safety filter)"
+            if cfg.dynamic_safety
+            else ""
+        )
+        + f" (`--seed {cfg.dynamic_seed}`)",
         "restaurant": f"### {cfg.restaurant_scenario}: 23 pedestrians, HRL with and without the "
         f"safety filter (`--seed {cfg.restaurant_seed}`)",
     }
@@ -263,7 +271,7 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
             paper = ""
             if section == "static":
                 paper = PAPER_STATIC.get((sc, c.policy), "")
-            elif section == "dynamic" and c.policy == "cpo":
+            elif section == "dynamic" and c.policy == "cpo" and not c.spec.safety:
                 paper = PAPER_DYNAMIC.get(c.spec.peds or 0, "")
             elif section == "restaurant" and not c.spec.safety:
                 paper = PAPER_RESTAURANT.get(c.spec.ped_speed or 0.0, "")
