@@ -491,3 +491,39 @@ def test_recovery_turns_a_pinned_robot_free():
     assert not RecoveryConfig(enabled=False).enabled or Recovery(
         RecoveryConfig(enabled=False), PCFG.angles()[k // 2 :: k]
     ).filter((0.6, 0.0), 0.0, np.full(36, 0.3)) == (0.6, 0.0)
+
+
+def test_recovery_frees_a_robot_the_safety_filter_holds_still():
+    """The same pushing policy behind the safety filter, a cone ahead and not yet touched: the
+    filter stops the robot short of it, so the wheels stall without contact. The configured
+    recovery must count that as stuck too (robot and filter would otherwise hold each other
+    forever, as on the test site) and turn it free, with no collision."""
+    from zenav.policy.lowlevel import load_lowlevel_config
+    from zenav.policy.recovery import Recovery
+    from zenav.safety.core import SafetyFilter, load_safety_config
+
+    room = {
+        "name": "cone",
+        "bounds": [0, 0, 10, 10],
+        "walls": [[[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]],
+        "cylinders": [{"center": [5.6, 5.0], "radius": 0.3}],
+        "tasks": [{"start": [4.6, 5.0, 0.2], "goal": [9, 5]}],  # 0.5 m short, facing it
+    }
+    world = make_world("fast", scenario_from_dict(room, "test"))
+    world.reset(0, task=0)
+    perc = Perception(PCFG)
+    k = PCFG.pool
+    rec = Recovery(load_lowlevel_config().recovery, PCFG.angles()[k // 2 :: k])
+    safety = SafetyFilter(load_safety_config())
+    angles = PCFG.angles()
+    start = world.pose[:2].copy()
+    for _ in range(200):
+        out = perc.process_lidar(world.scan(), world.robot)
+        x, y, yaw, v, _ = world.odom()
+        cmd = rec.filter((0.6, 0.0), v, out.pooled)
+        t = world.time
+        verdict = safety.step(cmd[0], cmd[1], t, out.ranges, angles, (x, y, yaw), t, t)
+        world.step(verdict.v, verdict.w)
+    assert safety.interventions > 0 and rec.count >= 1
+    assert np.hypot(*(world.pose[:2] - start)) > 1.0, "held still in front of the cone"
+    assert world.collisions == 0

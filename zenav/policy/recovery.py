@@ -10,7 +10,11 @@ control back. It never drives into anything: it only rotates, which a round robo
 
 Stall: the policy commanded at least ``min_command`` [m/s] while odometry read below
 ``stall_speed`` [m/s] and the nearest return was within ``contact_range`` [m] (lidar at the
-centre: robot radius plus a little), for ``stall_ticks`` ticks in a row. Clear: no return
+centre), for ``stall_ticks`` ticks in a row. The range covers touching and also being held
+still just short of an obstacle by the safety filter downstream, which this supervisor does
+not see: either way the wheels do not follow the command, and a policy facing the same
+observation keeps asking for the same thing (robot and filter held each other for the rest of
+the episode on the test site until the range covered the filter's stop zone). Clear: no return
 within ``clear_range`` [m] in the ``clear_half_angle`` [rad] cone ahead (a round robot is blocked
 going forward only by what touches it within 90 degrees of its heading), or ``max_ticks`` spent
 turning.
@@ -32,8 +36,8 @@ class RecoveryConfig:
     stall_ticks: int = 5
     min_command: float = 0.1
     stall_speed: float = 0.02
-    contact_range: float = 0.35
-    clear_range: float = 0.45
+    contact_range: float = 0.6
+    clear_range: float = 0.65
     clear_half_angle: float = 1.65
     turn_speed: float = 1.0
     max_ticks: int = 40
