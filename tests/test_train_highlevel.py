@@ -14,6 +14,7 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
+from zenav.config import project_path
 from zenav.errors import ModelError
 from zenav.eval.runner import load_eval_config, make_stack, run_episode
 from zenav.perception.core import load_perception_config
@@ -200,6 +201,64 @@ def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal():
                 assert bool(b.done[i]) == done
         if ep.her_index[future[0]] == t + 1:  # the goal is where the robot got: reached
             assert ep.her_reached[future[0], t + 1]
+
+
+def test_n_step_targets_sum_discounted_rewards_up_to_the_goal_or_the_end():
+    """n_step 3: each item sums up to three of the episode's rewards with their discounts and
+    bootstraps from the state after them with gamma ** 3; it stops at the goal (no
+    bootstrap) and at the episode's end (the last state bootstraps, as for a cut-off)."""
+    env = HighLevelEnv(ENV_CFG)
+    for seed in range(20):
+        rec, reached = oracle_episode(env, seed)
+        if reached and len(rec.actions) >= 4:
+            break
+    ep = rec.finish(np.random.default_rng(0), her_goals=0)
+    T, gamma = ep.length, 0.5
+    b = make_batch([(ep, t) for t in range(T)], ENV_CFG, 0.0, np.random.default_rng(0), gamma, 3)
+    one = make_batch([(ep, t) for t in range(T)], ENV_CFG, 0.0, np.random.default_rng(0), gamma)
+    for t in range(T):
+        m = min(3, T - t)
+        expect = sum(gamma**i * ep.rewards[t + i] for i in range(m))
+        assert float(b.reward[t]) == pytest.approx(expect, abs=1e-4)
+        assert b.discount is not None and one.discount is not None
+        assert float(b.discount[t]) == pytest.approx(0.0 if t + m == T else gamma**m)
+        assert bool(b.done[t]) == (t + m == T)  # the episode ends at its goal
+        nxt = t + m
+        assert torch.equal(b.next_mask[t], torch.from_numpy(ep.masks[nxt]))
+        # one step is the plain target
+        assert float(one.reward[t]) == pytest.approx(ep.rewards[t], abs=1e-4)
+        assert float(one.discount[t]) == pytest.approx(0.0 if ep.dones[t] else gamma)
+
+
+def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
+    cfg = dataclasses.replace(
+        load_dqn_config("config/train/highlevel_trail.yaml"),
+        total_steps=20,
+        demo_episodes=2,
+        pretrain_updates=0,
+        learning_starts=10,
+        eval_every=20,
+        eval_episodes=2,
+        checkpoint_every=20,
+        threads=1,
+        n_step=3,
+        init="models/highlevel_ddqn_trail.pt",
+        run_dir=str(tmp_path / "run"),
+        model=str(tmp_path / "m.pt"),
+    )
+    env_cfg = dataclasses.replace(load_hl_env_config(cfg.env), maps=16)
+    tr = Trainer(cfg, env_cfg)
+    start = load_qnet(project_path(cfg.init), tr.spec, cfg.hidden).state_dict()
+    for k, v in tr.learner.q.state_dict().items():
+        assert torch.equal(v, start[k]) and torch.equal(tr.learner.target.state_dict()[k], v)
+    meta = json.loads(
+        train(cfg, env_cfg, progress=False, references=False).with_suffix(".json").read_text()
+    )
+    first = json.loads(project_path(cfg.init).with_suffix(".json").read_text())
+    assert meta["init"]["model"] == cfg.init and meta["init"]["steps"] == first["steps"]
+    assert meta["steps_from_scratch"] == 20 + first["steps"]
+    with pytest.raises(ModelError):  # a model of another layout is refused, not loaded
+        Trainer(dataclasses.replace(cfg, init="models/highlevel_ddqn.pt"), env_cfg)
 
 
 def test_margin_pretraining_ranks_the_experts_sector_first():

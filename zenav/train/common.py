@@ -99,6 +99,25 @@ class TrainLog:
             self.tb.close()
 
 
+#: What a fine-tuned model's metadata keeps of the model it started from.
+INIT_FIELDS = ("algo", "config_hash", "steps", "wall_time_s", "date", "commit", "eval")
+
+
+def init_record(model: str, meta: dict[str, Any]) -> dict[str, Any]:
+    """The ``init`` entry of a fine-tuned model's metadata: the starting model and its story."""
+    return {"model": model, **{k: meta.get(k) for k in INIT_FIELDS}}
+
+
+def add_init(meta: dict[str, Any], init: dict[str, Any], steps: int, wall_s: float) -> None:
+    """Record in an exported model's ``meta`` what it was fine-tuned from (if anything), with
+    the steps and wall time from scratch: its own plus those of the model it started from."""
+    if not init:
+        return
+    meta["init"] = init
+    meta["steps_from_scratch"] = steps + int(init.get("steps") or 0)
+    meta["wall_time_from_scratch_s"] = round(wall_s + float(init.get("wall_time_s") or 0.0), 1)
+
+
 def stamp() -> dict[str, Any]:
     """Date, commit and machine of an exported model's metadata."""
     return {

@@ -46,6 +46,8 @@ from zenav.planning.highlevel import goal_features, trail_points
 from zenav.policy.nets import save_model
 from zenav.train.common import (
     TrainLog,
+    add_init,
+    init_record,
     load_checkpoint,
     log_columns,
     resume_hash,
@@ -65,7 +67,10 @@ class DQNConfig:
     (steps). her_p, her_goals. demo_episodes, demo_fraction, pretrain_updates, margin,
     margin_weight. grad_clip. eval_every (steps), eval_episodes, eval_seed. checkpoint_every
     (steps). threads. tensorboard: also log to TensorBoard event files in ``run_dir/tb``.
-    run_dir, model."""
+    run_dir, model. n_step: TD targets over this many decisions (the rewards summed with
+    their discounts, then the bootstrap; 1: the one-step target). init: a sub-goal model whose
+    weights start the training (fine-tuning; "" = from scratch); its metadata is carried into
+    the new model's."""
 
     env: str = "config/train/highlevel_env.yaml"
     seed: int = 0
@@ -100,10 +105,14 @@ class DQNConfig:
     tensorboard: bool = True
     run_dir: str = "runs/highlevel_ddqn"
     model: str = "models/highlevel_ddqn.pt"
+    n_step: int = 1
+    init: str = ""
 
     def validate(self) -> None:
         if len(self.channels) != 3 or self.batch < 1 or self.total_steps < 0:
             raise ValueError("channels needs three widths; batch >= 1; total_steps >= 0")
+        if self.n_step < 1:
+            raise ValueError("n_step >= 1")
         if not 0 <= self.her_p <= 1 or not 0 <= self.demo_fraction < 1:
             raise ValueError("her_p in [0, 1], demo_fraction in [0, 1)")
 
@@ -239,6 +248,25 @@ class TorchBatch:
     expert: torch.Tensor  # bool: a demonstration sample with its own goal
     trail: torch.Tensor | None = None  # float[B, k, 2] with a trail, else None
     next_trail: torch.Tensor | None = None
+    # the bootstrap's weight: gamma ** (decisions to the next state), 0 when done; None: the
+    # one-step gamma * (1 - done)
+    discount: torch.Tensor | None = None
+
+
+def transition_reward(
+    ep: Episode, g: int | None, t: int, env_cfg: HighLevelEnvConfig
+) -> tuple[float, bool]:
+    """Reward and done of decision ``t`` for the episode's own goal (``g`` None) or for its
+    hindsight goal ``g``, recomputed as the env would have given them for that goal."""
+    if g is None:
+        return float(ep.rewards[t]), bool(ep.dones[t])
+    done = bool(ep.her_reached[g, t + 1])
+    d0, d1 = ep.her_dist[g, t], ep.her_dist[g, t + 1]
+    r = env_cfg.step_reward + (env_cfg.bad_reward if ep.bad[t] else 0.0)
+    r += env_cfg.arrival_reward if done else 0.0
+    if math.isfinite(d0) and math.isfinite(d1):
+        r += env_cfg.progress_weight * (d0 - d1)
+    return r, done
 
 
 def make_batch(
@@ -246,8 +274,12 @@ def make_batch(
     env_cfg: HighLevelEnvConfig,
     her_p: float,
     rng: np.random.Generator,
+    gamma: float | None = None,
+    n_step: int = 1,
 ) -> TorchBatch:
-    """Transitions (relabelled with probability ``her_p``) as tensors."""
+    """Transitions (relabelled with probability ``her_p``) as tensors. With ``gamma``, each
+    item spans up to ``n_step`` decisions (fewer where the goal is reached or the episode ends)
+    and carries its discounted reward sum and the bootstrap's ``discount``."""
     h, scale = env_cfg.history, env_cfg.goal_scale
     lidar = env_cfg.input == "lidar"
 
@@ -267,34 +299,39 @@ def make_batch(
     k = env_cfg.trail
     trails: list[np.ndarray] = []
     ntrails: list[np.ndarray] = []
+    discounts: list[float] = []
     for ep, t in items:
-        goal, r, done, own = ep.goal, float(ep.rewards[t]), bool(ep.dones[t]), True
+        goal, own, g = ep.goal, True, None
         future = np.flatnonzero(ep.her_index > t)
         if len(future) and rng.uniform() < her_p:
             g = int(rng.choice(future))
             goal = ep.poses[ep.her_index[g], :2]
-            done = bool(ep.her_reached[g, t + 1])
-            d0, d1 = ep.her_dist[g, t], ep.her_dist[g, t + 1]
-            r = env_cfg.step_reward + (env_cfg.bad_reward if ep.bad[t] else 0.0)
-            r += env_cfg.arrival_reward if done else 0.0
-            if math.isfinite(d0) and math.isfinite(d1):
-                r += env_cfg.progress_weight * (d0 - d1)
             own = False
-        for pose, store in ((ep.poses[t], goals), (ep.poses[t + 1], ngoals)):
+        r, done = transition_reward(ep, g, t, env_cfg)
+        nxt, w = t + 1, 1.0
+        if gamma is not None:
+            w = gamma
+            while not done and nxt - t < n_step and nxt < ep.length:
+                ri, done = transition_reward(ep, g, nxt, env_cfg)
+                r += w * ri
+                w *= gamma
+                nxt += 1
+            discounts.append(0.0 if done else w)
+        for pose, store in ((ep.poses[t], goals), (ep.poses[nxt], ngoals)):
             dx, dy = goal[0] - pose[0], goal[1] - pose[1]
             th = math.atan2(dy, dx) - pose[2]
             store.append(goal_features(math.hypot(dx, dy), th, scale))
         maps.append(ep.stack(t, h, lidar))
-        nmaps.append(ep.stack(t + 1, h, lidar))
+        nmaps.append(ep.stack(nxt, h, lidar))
         acts.append(int(ep.actions[t]))
         rews.append(r)
         dones.append(done)
         masks.append(ep.masks[t])
-        nmasks.append(ep.masks[t + 1])
+        nmasks.append(ep.masks[nxt])
         expert.append(ep.demo and own)
         if k:  # the positions at the earlier decisions, newest first, as the env gives them
             trails.append(trail_points(ep.poses[t], ep.poses[:t][::-1, :2], k))
-            ntrails.append(trail_points(ep.poses[t + 1], ep.poses[: t + 1][::-1, :2], k))
+            ntrails.append(trail_points(ep.poses[nxt], ep.poses[:nxt][::-1, :2], k))
     return TorchBatch(
         maps=torch.from_numpy(encode(np.array(maps))),
         goal=torch.from_numpy(np.array(goals)),
@@ -308,6 +345,7 @@ def make_batch(
         expert=torch.tensor(expert),
         trail=torch.from_numpy(np.array(trails)) if k else None,
         next_trail=torch.from_numpy(np.array(ntrails)) if k else None,
+        discount=torch.tensor(discounts, dtype=torch.float32) if gamma is not None else None,
     )
 
 
@@ -334,7 +372,8 @@ class Learner:
             qn = self.q(b.next_maps, b.next_goal, b.next_trail)
             a2 = masked(qn, b.next_mask).argmax(1, keepdim=True)
             q2 = self.target(b.next_maps, b.next_goal, b.next_trail).gather(1, a2)[:, 0]
-            y = b.reward + cfg.gamma * (1.0 - b.done) * q2
+            w = cfg.gamma * (1.0 - b.done) if b.discount is None else b.discount
+            y = b.reward + w * q2
         td = torch.nn.functional.smooth_l1_loss(qa, y)
         margin = torch.zeros((), dtype=q.dtype)
         if bool(b.expert.any()):
@@ -508,6 +547,16 @@ class Trainer:
             cfg.trail_sigma,
         )
         self.learner = Learner(cfg, env_cfg, self.spec)
+        self.init_meta: dict[str, Any] = {}
+        if cfg.init:
+            from zenav.planning.ddqn import load_qnet
+            from zenav.policy.nets import read_model
+
+            path = project_path(cfg.init)
+            start = load_qnet(path, self.spec, cfg.hidden)  # refuses a model of another layout
+            self.learner.q.load_state_dict(start.state_dict())
+            self.learner.target.load_state_dict(start.state_dict())
+            self.init_meta = init_record(cfg.init, read_model(path)[1])
         self.rng = np.random.default_rng(cfg.seed)
         self.agent = Replay(cfg.buffer)
         self.demos = Replay(cfg.buffer)
@@ -547,7 +596,7 @@ class Trainer:
         items = self.demos.sample(k_demo, self.rng) if k_demo and self.demos.size else []
         if n - len(items) > 0 and self.agent.size:
             items += self.agent.sample(n - len(items), self.rng)
-        return make_batch(items, self.env_cfg, cfg.her_p, self.rng)
+        return make_batch(items, self.env_cfg, cfg.her_p, self.rng, cfg.gamma, cfg.n_step)
 
     def pretrain(self, progress: bool) -> dict[str, float]:
         from tqdm import tqdm
@@ -773,6 +822,7 @@ def export(tr: Trainer, state: dict[str, Any], refs: dict[str, dict[str, float]]
         "references": refs,
         **stamp(),
     }
+    add_init(meta, tr.init_meta, tr.steps, tr.wall)
     save_model(path, net, meta)
     log = tr.run_dir / "log.csv"
     if log.exists():

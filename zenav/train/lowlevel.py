@@ -29,6 +29,8 @@ from zenav.policy.nets import Actor, Critic, read_actor, save_model
 from zenav.train import cpo
 from zenav.train.common import (
     TrainLog,
+    add_init,
+    init_record,
     load_checkpoint,
     log_columns,
     resume_hash,
@@ -178,21 +180,7 @@ class Trainer:
             path = project_path(cfg.init)
             start, meta = read_actor(path, self.spec, cfg.hidden)
             self.actor.load_state_dict(start.state_dict())
-            self.init_meta = {
-                "model": cfg.init,
-                **{
-                    k: meta.get(k)
-                    for k in (
-                        "algo",
-                        "config_hash",
-                        "steps",
-                        "wall_time_s",
-                        "date",
-                        "commit",
-                        "eval",
-                    )
-                },
-            }
+            self.init_meta = init_record(cfg.init, meta)
         self.critic = Critic(d, cfg.hidden)
         self.cost_critic = Critic(d, cfg.hidden)
         self.critic_opt = torch.optim.Adam(
@@ -556,12 +544,7 @@ def export(trainer: Trainer, best_state: dict[str, Any], ev: dict[str, float]) -
         "eval": ev,
         **stamp(),
     }
-    if trainer.init_meta:
-        meta["init"] = trainer.init_meta
-        meta["steps_from_scratch"] = trainer.steps + int(trainer.init_meta.get("steps") or 0)
-        meta["wall_time_from_scratch_s"] = round(
-            trainer.wall + float(trainer.init_meta.get("wall_time_s") or 0.0), 1
-        )
+    add_init(meta, trainer.init_meta, trainer.steps, trainer.wall)
     save_model(path, actor, meta)
     log = trainer.run_dir / "log.csv"
     if log.exists():
