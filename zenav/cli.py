@@ -566,7 +566,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--models",
         nargs="+",
-        default=["models/highlevel_ddqn_trail.pt", "models/highlevel_ddqn.pt"],
+        default=[
+            "models/highlevel_ddqn_nstep.pt",
+            "models/highlevel_ddqn_trail.pt",
+            "models/highlevel_ddqn.pt",
+        ],
         help="validate: sub-goal model files (default: the shipped one and the one before it)",
     )
     s.add_argument("--episodes", type=int, default=400, help="validate: episodes (default 400)")

@@ -23,8 +23,10 @@
    the goal, so a relabelled transition keeps it.
 
 Periodic greedy evaluation on held-out maps; checkpoints; ``--resume``; the best evaluated
-network goes to the config's ``model`` (``models/highlevel_ddqn_trail.pt`` for the shipped
-recipe) with metadata, log and curve.
+network goes to the config's ``model`` with metadata, log and curve. The shipped model takes
+two runs: ``config/train/highlevel_trail.yaml`` from scratch (``models/highlevel_ddqn_trail.pt``),
+then ``config/train/highlevel_trail_nstep.yaml`` on from it with 3-step targets
+(``init``, ``n_step``; ``models/highlevel_ddqn_nstep.pt``).
 """
 
 from __future__ import annotations
