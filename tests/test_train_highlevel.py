@@ -57,6 +57,23 @@ def spec() -> HighLevelSpec:
     )
 
 
+def tiny_dqn_cfg(tmp: Path, base: str = "config/train/highlevel.yaml", **over: object):
+    """A training config for a run of seconds: 40 decisions, a handful of demonstrations."""
+    tiny = {
+        "total_steps": 40,
+        "demo_episodes": 4,
+        "pretrain_updates": 10,
+        "learning_starts": 10,
+        "eval_every": 20,
+        "eval_episodes": 3,
+        "checkpoint_every": 20,
+        "threads": 1,
+        "run_dir": str(tmp / "run"),
+        "model": str(tmp / "m.pt"),
+    }
+    return dataclasses.replace(load_dqn_config(base), **{**tiny, **over})  # type: ignore[arg-type]
+
+
 def oracle_episode(env: HighLevelEnv, seed: int, demo: bool = True):
     obs, _ = env.reset(seed=seed)
     rec = Recorder(env, obs, demo=demo)
@@ -231,20 +248,13 @@ def test_n_step_targets_sum_discounted_rewards_up_to_the_goal_or_the_end():
 
 
 def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
-    cfg = dataclasses.replace(
-        load_dqn_config("config/train/highlevel_trail.yaml"),
+    cfg = tiny_dqn_cfg(
+        tmp_path,
+        "config/train/highlevel_trail.yaml",
         total_steps=20,
-        demo_episodes=2,
         pretrain_updates=0,
-        learning_starts=10,
-        eval_every=20,
-        eval_episodes=2,
-        checkpoint_every=20,
-        threads=1,
         n_step=3,
         init="models/highlevel_ddqn_trail.pt",
-        run_dir=str(tmp_path / "run"),
-        model=str(tmp_path / "m.pt"),
     )
     env_cfg = dataclasses.replace(load_hl_env_config(cfg.env), maps=16)
     tr = Trainer(cfg, env_cfg)
@@ -294,19 +304,7 @@ def test_replay_drops_oldest_episodes_past_capacity():
 
 
 def test_tiny_training_run_exports_and_resumes(tmp_path: Path):
-    cfg = dataclasses.replace(
-        load_dqn_config(),
-        total_steps=40,
-        demo_episodes=4,
-        pretrain_updates=10,
-        learning_starts=10,
-        eval_every=20,
-        eval_episodes=3,
-        checkpoint_every=20,
-        threads=1,
-        run_dir=str(tmp_path / "run"),
-        model=str(tmp_path / "m.pt"),
-    )
+    cfg = tiny_dqn_cfg(tmp_path)
     path = train(cfg, ENV_CFG, progress=False, references=False)
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["algo"] == "ddqn" and meta["steps"] == 40 and meta["updates"] > 10
