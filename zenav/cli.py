@@ -567,6 +567,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--models",
         nargs="+",
         default=[
+            "models/highlevel_ddqn_nstep_long.pt",
             "models/highlevel_ddqn_nstep.pt",
             "models/highlevel_ddqn_trail.pt",
             "models/highlevel_ddqn.pt",

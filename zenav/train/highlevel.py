@@ -26,7 +26,8 @@ Periodic greedy evaluation on held-out maps; checkpoints; ``--resume``; the best
 network goes to the config's ``model`` with metadata, log and curve. The shipped model takes
 two runs: ``config/train/highlevel_trail.yaml`` from scratch (``models/highlevel_ddqn_trail.pt``),
 then ``config/train/highlevel_trail_nstep.yaml`` on from it with 3-step targets
-(``init``, ``n_step``; ``models/highlevel_ddqn_nstep.pt``).
+(``init``, ``n_step``; ``models/highlevel_ddqn_nstep.pt``), resumed to 26 000 decisions
+(``--resume --steps 26000``; ``models/highlevel_ddqn_nstep_long.pt``).
 """
 
 from __future__ import annotations
