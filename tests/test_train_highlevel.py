@@ -163,7 +163,7 @@ def test_double_dqn_target_uses_the_next_states_mask():
     env = HighLevelEnv(ENV_CFG)
     rec, _ = oracle_episode(env, 3, demo=False)
     ep = rec.finish(np.random.default_rng(0), 0)
-    b = make_batch([(ep, 0)], ENV_CFG, 0.0, np.random.default_rng(0))
+    b = make_batch([(ep, 0)], ENV_CFG, 0.0, np.random.default_rng(0), learner.cfg.gamma)
     with torch.no_grad():
         q_next = learner.q(b.next_maps, b.next_goal)[0]
         allowed = np.flatnonzero(b.next_mask[0].numpy())
@@ -198,7 +198,7 @@ def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal():
         future = np.flatnonzero(ep.her_index > t)
         if not len(future):
             continue
-        b = make_batch([(ep, t)] * 20, ENV_CFG, 1.0, rng)
+        b = make_batch([(ep, t)] * 20, ENV_CFG, 1.0, rng, load_dqn_config().gamma)
         for g in future:
             goal = ep.poses[ep.her_index[g], :2]
             f = grid.distance_field(*goal)
@@ -237,7 +237,6 @@ def test_n_step_targets_sum_discounted_rewards_up_to_the_goal_or_the_end():
         m = min(3, T - t)
         expect = sum(gamma**i * ep.rewards[t + i] for i in range(m))
         assert float(b.reward[t]) == pytest.approx(expect, abs=1e-4)
-        assert b.discount is not None and one.discount is not None
         assert float(b.discount[t]) == pytest.approx(0.0 if t + m == T else gamma**m)
         assert bool(b.done[t]) == (t + m == T)  # the episode ends at its goal
         nxt = t + m
@@ -276,7 +275,7 @@ def test_margin_pretraining_ranks_the_experts_sector_first():
     tr = Trainer(cfg, ENV_CFG)
     tr.collect_demos(progress=False)
     items = [(ep, t) for ep in tr.demos.episodes for t in range(ep.length)]
-    b = make_batch(items, ENV_CFG, 0.0, np.random.default_rng(0))
+    b = make_batch(items, ENV_CFG, 0.0, np.random.default_rng(0), cfg.gamma)
 
     def agreement() -> float:
         with torch.no_grad():
@@ -400,7 +399,7 @@ def test_replayed_trails_are_the_ones_the_env_showed():
         if term or trunc:
             break
     ep = rec.finish(rng, 0)
-    b = make_batch([(ep, t) for t in range(ep.length)], cfg, 0.0, rng)
+    b = make_batch([(ep, t) for t in range(ep.length)], cfg, 0.0, rng, load_dqn_config().gamma)
     assert b.trail is not None and b.next_trail is not None
     for t in range(ep.length):
         np.testing.assert_allclose(b.trail[t].numpy(), seen[t], atol=1e-5)

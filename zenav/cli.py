@@ -572,7 +572,7 @@ def build_parser() -> argparse.ArgumentParser:
             "models/highlevel_ddqn_trail.pt",
             "models/highlevel_ddqn.pt",
         ],
-        help="validate: sub-goal model files (default: the shipped one and the one before it)",
+        help="validate: sub-goal model files (default: the shipped one and those before it)",
     )
     s.add_argument("--episodes", type=int, default=400, help="validate: episodes (default 400)")
     s.add_argument(

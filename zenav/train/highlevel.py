@@ -249,11 +249,11 @@ class TorchBatch:
     next_mask: torch.Tensor
     mask: torch.Tensor
     expert: torch.Tensor  # bool: a demonstration sample with its own goal
+    discount: (
+        torch.Tensor
+    )  # the bootstrap's weight: gamma ** (decisions to the next state), 0 when done
     trail: torch.Tensor | None = None  # float[B, k, 2] with a trail, else None
     next_trail: torch.Tensor | None = None
-    # the bootstrap's weight: gamma ** (decisions to the next state), 0 when done; None: the
-    # one-step gamma * (1 - done)
-    discount: torch.Tensor | None = None
 
 
 def transition_reward(
@@ -277,12 +277,12 @@ def make_batch(
     env_cfg: HighLevelEnvConfig,
     her_p: float,
     rng: np.random.Generator,
-    gamma: float | None = None,
+    gamma: float,
     n_step: int = 1,
 ) -> TorchBatch:
-    """Transitions (relabelled with probability ``her_p``) as tensors. With ``gamma``, each
-    item spans up to ``n_step`` decisions (fewer where the goal is reached or the episode ends)
-    and carries its discounted reward sum and the bootstrap's ``discount``."""
+    """Transitions (relabelled with probability ``her_p``) as tensors: each item spans up to
+    ``n_step`` decisions (fewer where the goal is reached or the episode ends) and carries its
+    reward sum, discounted by ``gamma``, and the bootstrap's ``discount``."""
     h, scale = env_cfg.history, env_cfg.goal_scale
     lidar = env_cfg.input == "lidar"
 
@@ -311,15 +311,13 @@ def make_batch(
             goal = ep.poses[ep.her_index[g], :2]
             own = False
         r, done = transition_reward(ep, g, t, env_cfg)
-        nxt, w = t + 1, 1.0
-        if gamma is not None:
-            w = gamma
-            while not done and nxt - t < n_step and nxt < ep.length:
-                ri, done = transition_reward(ep, g, nxt, env_cfg)
-                r += w * ri
-                w *= gamma
-                nxt += 1
-            discounts.append(0.0 if done else w)
+        nxt, w = t + 1, gamma
+        while not done and nxt - t < n_step and nxt < ep.length:
+            ri, done = transition_reward(ep, g, nxt, env_cfg)
+            r += w * ri
+            w *= gamma
+            nxt += 1
+        discounts.append(0.0 if done else w)
         for pose, store in ((ep.poses[t], goals), (ep.poses[nxt], ngoals)):
             dx, dy = goal[0] - pose[0], goal[1] - pose[1]
             th = math.atan2(dy, dx) - pose[2]
@@ -346,9 +344,9 @@ def make_batch(
         next_mask=torch.from_numpy(np.array(nmasks)),
         mask=torch.from_numpy(np.array(masks)),
         expert=torch.tensor(expert),
+        discount=torch.tensor(discounts, dtype=torch.float32),
         trail=torch.from_numpy(np.array(trails)) if k else None,
         next_trail=torch.from_numpy(np.array(ntrails)) if k else None,
-        discount=torch.tensor(discounts, dtype=torch.float32) if gamma is not None else None,
     )
 
 
@@ -375,8 +373,7 @@ class Learner:
             qn = self.q(b.next_maps, b.next_goal, b.next_trail)
             a2 = masked(qn, b.next_mask).argmax(1, keepdim=True)
             q2 = self.target(b.next_maps, b.next_goal, b.next_trail).gather(1, a2)[:, 0]
-            w = cfg.gamma * (1.0 - b.done) if b.discount is None else b.discount
-            y = b.reward + w * q2
+            y = b.reward + b.discount * q2
         td = torch.nn.functional.smooth_l1_loss(qa, y)
         margin = torch.zeros((), dtype=q.dtype)
         if bool(b.expert.any()):
