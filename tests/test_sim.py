@@ -108,6 +108,31 @@ def test_batched_backend_equals_single_worlds() -> None:
         assert batch.collisions[e] == w.collisions
 
 
+def test_pedestrians_blind_to_the_robot_walk_as_if_it_were_not_there() -> None:
+    """An env whose pedestrians do not see the robot moves them as a world without robot
+    repulsion does; the env beside it, whose pedestrians see the robot, moves them otherwise."""
+    import dataclasses
+
+    sc = load_scenario("site30").with_pedestrians(15)
+    cfg = load_sim_config()
+    peds_cfg = dataclasses.replace(cfg.pedestrians, robot_scale=0.0, robot_wall_scale=0.0)
+    blind_world = FastWorld(sc, dataclasses.replace(cfg, pedestrians=peds_cfg))
+    batch = BatchWorld(2, cfg)
+    batch.ped_sees_robot[1] = False
+    for e in range(2):
+        batch.set_scenario(e, sc)
+        batch.reset(e, 7)
+    blind_world.reset(7)
+    for _ in range(150):  # head for the goal: the crossing routes cut the way there
+        x, y, yaw = batch.pose[0]
+        turn = math.atan2(batch.goal[0, 1] - y, batch.goal[0, 0] - x) - yaw
+        cmd = (0.5, 2.0 * math.atan2(math.sin(turn), math.cos(turn)))
+        batch.step(np.array([cmd, cmd]))
+        blind_world.step(*cmd)
+    assert np.allclose(batch.pedestrians(1)[:, :2], blind_world.peds.pos, atol=1e-9)
+    assert not np.allclose(batch.pedestrians(0)[:, :2], batch.pedestrians(1)[:, :2], atol=1e-3)
+
+
 def test_driving_into_a_wall_is_one_collision_event_and_no_pass_through() -> None:
     sc = load_scenario("home1")
     w = FastWorld(sc, load_sim_config())

@@ -152,6 +152,23 @@ def test_reward_progress_arrival_and_collisions_do_not_end_episodes():
     assert not any(terms[first:])
 
 
+def test_unyielding_share_of_fresh_starts_have_pedestrians_blind_to_the_robot():
+    """``unyielding_p``: that share of fresh starts (drawn per start) runs pedestrians that do
+    not see the robot; 0 keeps every one seeing it; out of [0, 1] is refused."""
+    for p, lo, hi in ((0.0, 0, 0), (1.0, 64, 64), (0.5, 16, 48)):
+        cfg = dataclasses.replace(small_env_cfg(4), unyielding_p=p)
+        env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+        env.reset(seed=0)
+        blind = 0
+        for _ in range(16):
+            for e in range(4):
+                env._start_fresh(e)
+            blind += int((~env.world.ped_sees_robot).sum())
+        assert lo <= blind <= hi, (p, blind)
+    with pytest.raises(ValueError, match="unyielding_p"):
+        dataclasses.replace(small_env_cfg(1), unyielding_p=1.5).validate()
+
+
 # -- CPO solver -------------------------------------------------------------------------------
 
 

@@ -25,5 +25,7 @@ near_start_p: 0.25            # fresh starts placed close to an obstacle (the ha
 near_start_band: 0.3          # [m] ... within this of the spawn clearance
 near_distance: 0.1            # [m] closer than this to the robot's surface ...
 near_cost: 0.2                # ... costs this per tick (contact costs 1): a denser cost signal
+unyielding_p: 0.0             # share of fresh starts whose pedestrians do not see the robot
+                              # (they never step aside: the policy does all the avoiding)
 history: 4                    # frames per observation: now + previous 3 (paper)
 v_min: 0.0                    # [m/s] the learned policy drives forward only (the paper's too)

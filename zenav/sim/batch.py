@@ -16,6 +16,9 @@ from zenav.sim.robot import RobotProfile, load_robot, wrap
 from zenav.sim.world import SimConfig, init_pedestrians
 from zenav.worlds.scenario import Scenario, sample_task
 
+#: Where pedestrians believe an invisible robot is [m]: beyond every interaction cutoff.
+_INVISIBLE = 1e9
+
 
 class BatchWorld:
     """N worlds. ``set_scenario(e, sc)``, ``reset(e, seed)``, then ``step(cmds)`` / ``scans()``.
@@ -57,6 +60,9 @@ class BatchWorld:
         self.time = np.zeros(n)
         self._blocked = np.zeros(n, dtype=bool)
         self._robot_state = np.zeros((n, 5))
+        #: per env: do its pedestrians see (and so avoid) the robot? False: the robot is
+        #: invisible to their social force (CrowdNav's setting), they walk as if it were not there
+        self.ped_sees_robot = np.ones(n, dtype=bool)
         self._scan = np.zeros((n, rb.lidar_beams), dtype=np.float32)
 
     @staticmethod
@@ -159,6 +165,7 @@ class BatchWorld:
         rs[:, 2] = self.twist[:, 0] * np.cos(self.pose[:, 2])
         rs[:, 3] = self.twist[:, 0] * np.sin(self.pose[:, 2])
         rs[:, 4] = self.robot.radius
+        rs[~self.ped_sees_robot, :2] = _INVISIBLE
         kernels.social_force_batch(
             self.ped_pos,
             self.ped_vel,

@@ -71,7 +71,10 @@ class LowLevelEnvConfig:
     a pedestrian this close (a wider berth than for walls, which doors do not allow; 0: off).
     ped_cost_scale: a tick's cost is multiplied by this when a pedestrian is within
     near_distance of the robot's surface (touching it or nearly: 1 weighs walls and people
-    alike). history:
+    alike). unyielding_p: share of fresh starts whose pedestrians do not see the robot (their
+    social force ignores it; CrowdNav's "invisible robot"), so they never step aside and the
+    policy must do all the avoiding: trained only among pedestrians who yield, a policy learns to
+    drive at people and let them make room (0: all see it, as in every test scene). history:
     frames per observation (paper: 4). v_min [m/s]: the policy's lowest speed command.
     """
 
@@ -104,6 +107,7 @@ class LowLevelEnvConfig:
     onset_cost: float = 0.0
     ped_near_distance: float = 0.0
     ped_cost_scale: float = 1.0
+    unyielding_p: float = 0.0
     history: int = 4
     v_min: float = 0.0
 
@@ -117,6 +121,8 @@ class LowLevelEnvConfig:
             raise ValueError("pedestrians must be 0 <= min <= max")
         if min(self.near_cost, self.contact_cost, self.onset_cost, self.ped_cost_scale) < 0:
             raise ValueError("near_cost, contact_cost, onset_cost, ped_cost_scale must be >= 0")
+        if not 0.0 <= self.unyielding_p <= 1.0:
+            raise ValueError("unyielding_p must be in [0, 1]")
         for m in self.ped_modes:
             if m not in ("random", "cross"):
                 raise ValueError(f"ped_modes: {m!r} is not random or cross")
@@ -273,6 +279,8 @@ class SubgoalVecEnv(VectorEnv):
         speed = float(self.rng.uniform(*cfg.ped_speed))
         ped_cfg = dataclasses.replace(sc.pedestrians, count=peds, speed=speed, mode=cast(Any, mode))
         scp = dataclasses.replace(sc, pedestrians=ped_cfg)
+        if cfg.unyielding_p > 0:  # no draw otherwise: the default keeps its random streams
+            self.world.ped_sees_robot[e] = self.rng.uniform() >= cfg.unyielding_p
         self.world.set_scenario(e, scp)
         try:
             self.world.reset(e, int(self.rng.integers(2**31)), start=start, goal=goal)
