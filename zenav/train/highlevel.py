@@ -249,9 +249,8 @@ class TorchBatch:
     next_mask: torch.Tensor
     mask: torch.Tensor
     expert: torch.Tensor  # bool: a demonstration sample with its own goal
-    discount: (
-        torch.Tensor
-    )  # the bootstrap's weight: gamma ** (decisions to the next state), 0 when done
+    # the bootstrap's weight: gamma ** (decisions to the next state), 0 when done
+    discount: torch.Tensor
     trail: torch.Tensor | None = None  # float[B, k, 2] with a trail, else None
     next_trail: torch.Tensor | None = None
 
