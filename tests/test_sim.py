@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -111,8 +112,6 @@ def test_batched_backend_equals_single_worlds() -> None:
 def test_pedestrians_blind_to_the_robot_walk_as_if_it_were_not_there() -> None:
     """An env whose pedestrians do not see the robot moves them as a world without robot
     repulsion does; the env beside it, whose pedestrians see the robot, moves them otherwise."""
-    import dataclasses
-
     sc = load_scenario("site30").with_pedestrians(15)
     cfg = load_sim_config()
     peds_cfg = dataclasses.replace(cfg.pedestrians, robot_scale=0.0, robot_wall_scale=0.0)
