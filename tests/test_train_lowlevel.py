@@ -256,6 +256,73 @@ def test_cpo_step_matches_scipy_on_the_same_problem(trial: int):
     np.testing.assert_allclose(x, ref.x, atol=2e-3)
 
 
+@pytest.mark.parametrize("trial", range(40))
+def test_cpo_plane_step_is_the_dual_step_when_estimates_share_a_batch(trial: int):
+    """With a = (q, r), e = (r, s) and the Gram matrix [[q, r], [r, s]] of one batch, the
+    problem restricted to the plane of v and w is the full one: same step, same case."""
+    rng = np.random.default_rng(1000 + trial)
+    n = 6
+    M = rng.normal(size=(n, n))
+    H = M @ M.T + 0.5 * np.eye(n)
+    g, b = rng.normal(size=n), rng.normal(size=n)
+    c, delta = float(rng.normal() * 0.5), 0.05
+    v, w = np.linalg.solve(H, g), np.linalg.solve(H, b)
+    q, r, s = float(g @ v), float(b @ v), float(b @ w)
+    dual = cpo.solve_dual(q, r, s, c, delta)
+    x = cpo.step_direction(torch.tensor(v), torch.tensor(w), dual).numpy()
+    alpha, beta, case = cpo.subspace_step((q, r), (r, s), ((q, r), (r, s)), c, delta)
+    assert case == dual.case
+    np.testing.assert_allclose(alpha * v + beta * w, x, atol=1e-6)
+
+
+@pytest.mark.parametrize("trial", range(30))
+def test_cpo_plane_step_is_the_best_point_of_a_grid(trial: int):
+    """a and e need not be M's rows (cross-fitted estimates are not): the plane problem
+    max a.z s.t. c + e.z <= 0, z.M.z / 2 <= delta, against a dense grid over the trust
+    region's bounding box (SLSQP stalls on some of these from an infeasible start)."""
+    rng = np.random.default_rng(2000 + trial)
+    A = rng.normal(size=(2, 2))
+    M = A @ A.T + 0.1 * np.eye(2)
+    a, e = rng.normal(size=2), rng.normal(size=2)
+    c, delta = float(rng.normal() * 0.3), 0.05
+    alpha, beta, case = cpo.subspace_step(
+        (a[0], a[1]), (e[0], e[1]), ((M[0, 0], M[0, 1]), (M[1, 0], M[1, 1])), c, delta
+    )
+    z = np.array([alpha, beta])
+    half = np.sqrt(2 * delta * np.diag(np.linalg.inv(M)))
+    g0, g1 = np.meshgrid(*(np.linspace(-h, h, 801) for h in half), indexing="ij")
+    grid = np.stack([g0.ravel(), g1.ravel()], 1)
+    grid = grid[0.5 * np.einsum("ni,ij,nj->n", grid, M, grid) <= delta]
+    assert 0.5 * z @ M @ z <= delta * (1 + 1e-6)
+    cell = 2 * half.max() / 800  # the grid's resolution bounds how far its best point can be
+    tol = 2 * cell * max(np.linalg.norm(a), np.linalg.norm(e))
+    if case == 0:  # infeasible: the lowest cost within the trust region, still above zero
+        assert c + (grid @ e).min() > 0
+        assert e @ z <= (grid @ e).min() + tol
+    else:
+        assert c + e @ z <= 1e-6
+        feasible = grid[c + grid @ e <= 0]
+        assert abs(a @ z - (feasible @ a).max()) <= tol
+
+
+def test_cross_estimates_are_free_of_each_samples_own_product():
+    """Per-sample vectors whose population means are orthogonal (zero) but which are
+    strongly anti-correlated sample by sample, in many more dimensions than samples, as a
+    network's reward and cost gradients are: the same-batch product of the means is far from
+    zero (about -dim / N), the cross-fitted one is not (its spread is about sqrt(dim) * 2 / N)."""
+    rng = np.random.default_rng(0)
+    N, dim = 200, 2000
+    u = torch.tensor(rng.normal(size=(N, dim)))
+    xs, ys = u, -u + 0.3 * torch.tensor(rng.normal(size=(N, dim)))
+    same = float(xs.mean(0) @ ys.mean(0))
+    half = torch.arange(N) % 2 == 0
+    cross = cpo.cross_estimates(
+        (xs[half].mean(0), xs[~half].mean(0)), (ys[half].mean(0), ys[~half].mean(0))
+    )
+    assert same < -0.8 * dim / N
+    assert abs(cross) < 4 * dim**0.5 * 2 / N
+
+
 def test_cpo_dual_covers_every_case():
     assert cpo.solve_dual(1.0, 0.1, 1.0, -10.0, 0.01).case == 3  # far from the constraint
     assert cpo.solve_dual(1.0, 0.1, 1.0, -0.05, 0.01).case == 2
@@ -283,8 +350,11 @@ def tiny_cfg(algo: str, tmp: Path):
     )
 
 
-def test_cpo_update_respects_trust_region_and_constraint(tmp_path: Path):
-    tr = Trainer(tiny_cfg("cpo", tmp_path), small_env_cfg())
+@pytest.mark.parametrize("cross_fit", [False, True])
+def test_cpo_update_respects_trust_region_and_constraint(tmp_path: Path, cross_fit: bool):
+    cfg = tiny_cfg("cpo", tmp_path)
+    cfg = dataclasses.replace(cfg, cpo=dataclasses.replace(cfg.cpo, cross_fit=cross_fit))
+    tr = Trainer(cfg, small_env_cfg())
     batch, stats = tr.collect()
     assert batch.cost_rate == pytest.approx(stats["cost_rate"])
     before = [p.detach().clone() for p in tr.actor.parameters()]
@@ -305,9 +375,10 @@ def test_cpo_update_respects_trust_region_and_constraint(tmp_path: Path):
     moved = any(not torch.equal(a, b) for a, b in zip(before, tr.actor.parameters(), strict=True))
     if info["backtracks"] >= 0:
         assert moved and info["kl"] <= tr.cfg.cpo.delta + 1e-9
-        assert c1 - c0 <= max(-info["c"], 0.0) + 1e-6
-        if info["case"] > 0:
-            assert s1 >= s0
+        if not cross_fit:  # cross-fitted, the line search checks the trust region only
+            assert c1 - c0 <= max(-info["c"], 0.0) + 1e-6
+            if info["case"] > 0:
+                assert s1 >= s0
     else:
         assert not moved  # rejected: the old parameters stay
 

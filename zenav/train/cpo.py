@@ -111,3 +111,62 @@ def step_direction(v: torch.Tensor, w: torch.Tensor, dual: Dual) -> torch.Tensor
     if dual.case == 0:
         return -dual.nu * w
     return (v - dual.nu * w) / (dual.lam + EPS)
+
+
+def subspace_step(
+    a: tuple[float, float],
+    e: tuple[float, float],
+    M: tuple[tuple[float, float], tuple[float, float]],
+    c: float,
+    delta: float,
+) -> tuple[float, float, int]:
+    """The CPO problem restricted to steps x = alpha v + beta w, solved exactly.
+
+    max a.z  subject to  c + e.z <= 0  and  z.M.z / 2 <= delta,  z = (alpha, beta),
+
+    with a = (g.v, g.w) and e = (b.v, b.w) the steps' first-order reward and cost changes and
+    M the Gram matrix of (v, w) under H. With the same batch's g and b throughout (a = (q, r),
+    e = (r, s), M = [[q, r], [r, s]]) this is the full problem of the module docstring, whose
+    solution lies in that plane; the point of the plane form is that a and e may come from
+    other estimates than M (split-batch ones, :func:`cross_estimates`). Whitened by M's
+    Cholesky factor it is a disc and a half-plane: the disc's best point if it is feasible,
+    else the better end of the chord the constraint cuts, else (infeasible) the disc's
+    lowest-cost point. Returns (alpha, beta, case), the cases as :class:`Dual`'s."""
+    m = torch.tensor(M, dtype=torch.float64)
+    m = m + EPS * torch.eye(2, dtype=torch.float64) * max(1.0, float(m.diagonal().abs().max()))
+    L = torch.linalg.cholesky(m)
+    at = torch.linalg.solve_triangular(
+        L, torch.tensor(a, dtype=torch.float64)[:, None], upper=False
+    )
+    et = torch.linalg.solve_triangular(
+        L, torch.tensor(e, dtype=torch.float64)[:, None], upper=False
+    )
+    at, et = at[:, 0], et[:, 0]
+    radius = math.sqrt(2 * delta)
+    na, ne = float(at.norm()), float(et.norm())
+    best = at * (radius / max(na, EPS))
+    if ne <= EPS:  # no cost gradient to speak of
+        y, case = (best, 4) if c < 0 else (torch.zeros(2, dtype=torch.float64), 0)
+    elif abs(c) / ne >= radius:  # the constraint's line misses the trust region
+        y, case = (best, 3) if c < 0 else (-et * (radius / ne), 0)
+    elif c + float(et @ best) <= 0:
+        y, case = best, (2 if c < 0 else 1)
+    else:
+        y0 = -c * et / ne**2
+        u = torch.stack([-et[1], et[0]]) / ne
+        h = math.sqrt(max(radius**2 - float(y0 @ y0), 0.0))
+        ends = (y0 + h * u, y0 - h * u)
+        y = max(ends, key=lambda p: float(at @ p))
+        case = 2 if c < 0 else 1
+    z = torch.linalg.solve_triangular(L.T, y[:, None], upper=True)[:, 0]
+    return float(z[0]), float(z[1]), case
+
+
+def cross_estimates(
+    xs: tuple[torch.Tensor, torch.Tensor], ys: tuple[torch.Tensor, torch.Tensor]
+) -> float:
+    """An estimate of x.y for two population means x, y from two independent halves of a batch:
+    (x_A.y_B + x_B.y_A) / 2. The same-batch product x.y of full-batch means also sums each
+    sample's own x_i.y_i, a bias of about tr(Cov(x_i, y_i)) / N that in a network's parameter
+    space (dimension much larger than the batch) dwarfs the signal."""
+    return 0.5 * float(torch.dot(xs[0], ys[1]) + torch.dot(xs[1], ys[0]))

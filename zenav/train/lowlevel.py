@@ -61,7 +61,10 @@ class PPOConfig:
 class CPOConfig:
     """delta: KL trust region; cost_limit: allowed cost per step (contact ticks per tick);
     damping: added to the Fisher products; cg_iters; fisher_fraction: share of the batch used
-    for Fisher products; backtrack_coef, backtrack_iters: line search."""
+    for Fisher products; backtrack_coef, backtrack_iters: line search. cross_fit: the step's
+    predicted reward and cost changes from two halves of the batch (by env) against each
+    other instead of from the whole batch against itself, whose estimate is biased by each
+    sample's own reward-cost product (:func:`zenav.train.cpo.cross_estimates`)."""
 
     delta: float = 0.02
     cost_limit: float = 0.002
@@ -70,6 +73,7 @@ class CPOConfig:
     fisher_fraction: float = 0.25
     backtrack_coef: float = 0.8
     backtrack_iters: int = 10
+    cross_fit: bool = False
 
 
 @dataclass(frozen=True)
@@ -378,8 +382,6 @@ class Trainer:
             return (ratio * adv).mean(), (ratio * cadv).mean()
 
         surr, csurr = surrogates()
-        g = flat(torch.autograd.grad(surr, params, retain_graph=True))
-        bgrad = flat(torch.autograd.grad(csurr, params))
         n = len(b.obs)
         sub = torch.randperm(n)[: max(1, int(n * c_cfg.fisher_fraction))]
 
@@ -389,14 +391,43 @@ class Trainer:
             hv = flat(torch.autograd.grad(torch.dot(grads, x), params))
             return hv + c_cfg.damping * x
 
-        v = cpo.conjugate_gradient(fvp, g, c_cfg.cg_iters)
-        q = float(torch.dot(g, v))
-        w = cpo.conjugate_gradient(fvp, bgrad, c_cfg.cg_iters)
-        r = float(torch.dot(bgrad, v))
-        s = float(torch.dot(bgrad, w))
+        def solve(x: torch.Tensor) -> torch.Tensor:
+            return cpo.conjugate_gradient(fvp, x, c_cfg.cg_iters)
+
         c = b.cost_rate - c_cfg.cost_limit
-        dual = cpo.solve_dual(q, r, s, c, c_cfg.delta)
-        x = cpo.step_direction(v, w, dual)
+        if c_cfg.cross_fit:
+            # halves by env (its ticks are correlated in time, two envs' far less)
+            half = (torch.arange(n) % self.env.num_envs) % 2 == 0
+            gs: list[torch.Tensor] = []
+            bs: list[torch.Tensor] = []
+            for m in (half, ~half):
+                lp = self.actor.dist(b.obs[m]).log_prob(b.act[m]).sum(-1)
+                ratio = torch.exp(lp - b.logp[m])
+                gs.append(
+                    flat(torch.autograd.grad((ratio * adv[m]).mean(), params, retain_graph=True))
+                )
+                bs.append(flat(torch.autograd.grad((ratio * cadv[m]).mean(), params)))
+            vs = (solve(gs[0]), solve(gs[1]))
+            ws = (solve(bs[0]), solve(bs[1]))
+            v, w = 0.5 * (vs[0] + vs[1]), 0.5 * (ws[0] + ws[1])
+            hv, hw = fvp(v), fvp(w)
+            gram = ((float(v @ hv), float(v @ hw)), (float(v @ hw), float(w @ hw)))
+            # the reward side as TRPO's (its best step is v, whatever the estimate's scale);
+            # the cost side honest, since whether and how far to turn from v depends on it
+            bpair = (bs[0], bs[1])
+            e = (cpo.cross_estimates(bpair, vs), cpo.cross_estimates(bpair, ws))
+            alpha, beta, case = cpo.subspace_step(gram[0], e, gram, c, c_cfg.delta)
+            x = alpha * v + beta * w
+            # in the dual's terms, x = (v - nu w) / lam
+            lam, nu = (1 / alpha, -beta / alpha) if alpha > 0 else (0.0, -beta)
+            dual = cpo.Dual(lam, nu, case)
+        else:
+            g = flat(torch.autograd.grad(surr, params, retain_graph=True))
+            bgrad = flat(torch.autograd.grad(csurr, params))
+            v, w = solve(g), solve(bgrad)
+            q, r, s = float(torch.dot(g, v)), float(torch.dot(bgrad, v)), float(torch.dot(bgrad, w))
+            dual = cpo.solve_dual(q, r, s, c, c_cfg.delta)
+            x = cpo.step_direction(v, w, dual)
         old = flat(params).detach().clone()
         old_surr, old_csurr = surr.item(), csurr.item()
         accepted = -1
@@ -405,13 +436,11 @@ class Trainer:
                 torch.nn.utils.vector_to_parameters(old + (c_cfg.backtrack_coef**k) * x, params)
                 ns, nc = surrogates()
                 kl = float(self.kl(b))
-                improved = float(ns) >= old_surr if dual.case > 0 else True
-                if (
-                    kl <= c_cfg.delta
-                    and improved
-                    and float(nc) - old_csurr <= max(-c, 0.0)
-                    and math.isfinite(float(ns))
-                ):
+                # cross-fitted, the surrogates of the batch the step came from are the biased
+                # measure the step avoided: only the trust region is checked
+                improved = c_cfg.cross_fit or dual.case == 0 or float(ns) >= old_surr
+                cost_ok = c_cfg.cross_fit or float(nc) - old_csurr <= max(-c, 0.0)
+                if kl <= c_cfg.delta and improved and cost_ok and math.isfinite(float(ns)):
                     accepted = k
                     break
             else:
