@@ -615,3 +615,23 @@ def test_recovery_frees_a_robot_the_safety_filter_holds_still():
     assert safety.interventions > 0 and rec.count >= 1
     assert np.hypot(*(world.pose[:2] - start)) > 1.0, "held still in front of the cone"
     assert world.collisions == 0
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(str(p) for p in Path("config/train").glob("lowlevel_*.yaml") if "_env" not in p.name),
+)
+def test_every_low_level_training_config_loads_with_its_env(path: str):
+    """The tried recipes in config/train stay runnable: each loads, validates, and names an env
+    config that loads too (a typo in a field is a ConfigError at load)."""
+    cfg = load_train_config(path)
+    cfg.validate()
+    env = load_env_config(cfg.env)
+    assert env.num_envs >= 2 or not cfg.cpo.cross_fit  # cross-fitting splits the envs in two
+
+
+def test_cross_fitting_needs_two_envs_to_split(tmp_path: Path):
+    cfg = tiny_cfg("cpo", tmp_path)
+    cfg = dataclasses.replace(cfg, cpo=dataclasses.replace(cfg.cpo, cross_fit=True))
+    with pytest.raises(ValueError, match="num_envs >= 2"):
+        Trainer(cfg, small_env_cfg(1))

@@ -171,6 +171,8 @@ def gae(
 class Trainer:
     def __init__(self, cfg: TrainConfig, env_cfg: LowLevelEnvConfig) -> None:
         cfg.validate()
+        if cfg.algo == "cpo" and cfg.cpo.cross_fit and env_cfg.num_envs < 2:
+            raise ValueError("cpo.cross_fit splits each batch by env: it needs num_envs >= 2")
         self.cfg = cfg
         self.env_cfg = env_cfg
         torch.set_num_threads(cfg.threads)
