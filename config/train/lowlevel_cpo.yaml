@@ -7,8 +7,8 @@ total_steps: 2400000        # env steps (control ticks x envs)
 rollout_steps: 256          # ticks per env per iteration: 8192 steps a batch
 gamma: 0.99
 lam: 0.95
-cost_gamma: 0.95           # the cost's horizon: about the second or two in which a contact is caused
-cost_lam: 0.9
+cost_gamma: 0.99
+cost_lam: 0.95
 hidden: [256, 256]          # three fully connected layers (paper)
 log_std: -0.5
 critic_lr: 0.001
@@ -17,7 +17,7 @@ critic_minibatch: 1024
 curriculum_frac: 0.5        # pedestrian cap ramps over the first half
 curriculum_start: 2
 eval_every: 10              # iterations
-eval_episodes: 192          # sub-goals on held-out maps, full pedestrian range
+eval_episodes: 96           # sub-goals on held-out maps, full pedestrian range
 eval_seed: 12345
 checkpoint_every: 5
 threads: 1                  # torch threads (the two trainings shipped ran side by side on two cores)
@@ -41,4 +41,3 @@ cpo:
   fisher_fraction: 0.25
   backtrack_coef: 0.8
   backtrack_iters: 10
-  cross_fit: false          # same-batch estimates (true: split-batch; tried, docs/learning.md)

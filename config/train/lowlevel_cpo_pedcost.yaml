@@ -1,6 +1,5 @@
 # CPO low-level policy, a second stage (docs/learning.md): fine-tuning the shipped model with
 # pedestrians weighted above walls in the cost, critics fitted before the actor moves.
-# Measured from the CPO model shipped until 2026-12-15 (`git show 04cabbf:models/lowlevel_cpo.pt`); `init` now names its successor.
 algo: cpo
 env: config/train/lowlevel_env_pedcost.yaml
 seed: 0

@@ -1,6 +1,5 @@
 # CPO low-level policy, a second stage tried and not shipped (docs/learning.md): fine-tuning
 # the shipped model among more pedestrians with a wider berth in the cost.
-# Measured from the CPO model shipped until 2026-12-15 (`git show 04cabbf:models/lowlevel_cpo.pt`); `init` now names its successor.
 algo: cpo
 env: config/train/lowlevel_env_peds.yaml
 seed: 0
