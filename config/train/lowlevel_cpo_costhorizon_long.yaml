@@ -1,4 +1,4 @@
-# CPO with the cost horizon of lowlevel_cpo_costhorizon.yaml, trained as long as the shipped run: tried (docs/learning.md).
+# CPO with the cost horizon of lowlevel_cpo_costhorizon.yaml, trained as long as the shipped run: the safest low level among pedestrians, not shipped yet (docs/learning.md).
 # `zenav train lowlevel --algo cpo --config config/train/lowlevel_cpo_costhorizon_long.yaml`
 algo: cpo
 env: config/train/lowlevel_env.yaml
