@@ -62,9 +62,10 @@ class CPOConfig:
     """delta: KL trust region; cost_limit: allowed cost per step (contact ticks per tick);
     damping: added to the Fisher products; cg_iters; fisher_fraction: share of the batch used
     for Fisher products; backtrack_coef, backtrack_iters: line search. cross_fit: the step's
-    predicted reward and cost changes from two halves of the batch (by env) against each
-    other instead of from the whole batch against itself, whose estimate is biased by each
-    sample's own reward-cost product (:func:`zenav.train.cpo.cross_estimates`)."""
+    predicted cost changes from two halves of the batch (by env) against each other instead
+    of from the whole batch against itself, whose estimate is biased by each sample's own
+    reward-cost product (:func:`zenav.train.cpo.cross_estimates`); the reward side stays
+    TRPO's."""
 
     delta: float = 0.02
     cost_limit: float = 0.002
