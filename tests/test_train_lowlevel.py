@@ -35,7 +35,7 @@ from zenav.policy.nets import Actor, load_actor, read_model, save_model
 from zenav.sim.robot import load_robot
 from zenav.sim.world import make_world
 from zenav.train import cpo
-from zenav.train.lowlevel import Trainer, load_train_config, train
+from zenav.train.lowlevel import Trainer, load_train_config, train, validate_with_env
 from zenav.train.lowlevel_env import SubgoalEnv, SubgoalVecEnv, load_env_config
 from zenav.worlds.scenario import scenario_from_dict
 
@@ -334,10 +334,12 @@ def test_cpo_dual_covers_every_case():
 # -- trainers ---------------------------------------------------------------------------------
 
 
-def tiny_cfg(algo: str, tmp: Path):
+def tiny_cfg(algo: str, tmp: Path, **cpo_fields):
+    """The shipped recipe of ``algo`` cut to a tiny budget; ``cpo_fields`` override its cpo block."""
     cfg = load_train_config(f"config/train/lowlevel_{algo}.yaml")
     return dataclasses.replace(
         cfg,
+        cpo=dataclasses.replace(cfg.cpo, **cpo_fields),
         total_steps=4 * 32 * 3,
         rollout_steps=32,
         eval_every=3,
@@ -352,9 +354,7 @@ def tiny_cfg(algo: str, tmp: Path):
 
 @pytest.mark.parametrize("cross_fit", [False, True])
 def test_cpo_update_respects_trust_region_and_constraint(tmp_path: Path, cross_fit: bool):
-    cfg = tiny_cfg("cpo", tmp_path)
-    cfg = dataclasses.replace(cfg, cpo=dataclasses.replace(cfg.cpo, cross_fit=cross_fit))
-    tr = Trainer(cfg, small_env_cfg())
+    tr = Trainer(tiny_cfg("cpo", tmp_path, cross_fit=cross_fit), small_env_cfg())
     batch, stats = tr.collect()
     assert batch.cost_rate == pytest.approx(stats["cost_rate"])
     before = [p.detach().clone() for p in tr.actor.parameters()]
@@ -625,13 +625,9 @@ def test_every_low_level_training_config_loads_with_its_env(path: str):
     """The tried recipes in config/train stay runnable: each loads, validates, and names an env
     config that loads too (a typo in a field is a ConfigError at load)."""
     cfg = load_train_config(path)
-    cfg.validate()
-    env = load_env_config(cfg.env)
-    assert env.num_envs >= 2 or not cfg.cpo.cross_fit  # cross-fitting splits the envs in two
+    validate_with_env(cfg, load_env_config(cfg.env))
 
 
 def test_cross_fitting_needs_two_envs_to_split(tmp_path: Path):
-    cfg = tiny_cfg("cpo", tmp_path)
-    cfg = dataclasses.replace(cfg, cpo=dataclasses.replace(cfg.cpo, cross_fit=True))
     with pytest.raises(ValueError, match="num_envs >= 2"):
-        Trainer(cfg, small_env_cfg(1))
+        Trainer(tiny_cfg("cpo", tmp_path, cross_fit=True), small_env_cfg(1))

@@ -128,6 +128,13 @@ class TrainConfig:
             raise ValueError("need total_steps, rollout_steps >= 1 and two hidden widths")
 
 
+def validate_with_env(cfg: TrainConfig, env_cfg: LowLevelEnvConfig) -> None:
+    """Check a training config alone and against the env config it will run on."""
+    cfg.validate()
+    if cfg.algo == "cpo" and cfg.cpo.cross_fit and env_cfg.num_envs < 2:
+        raise ValueError("cpo.cross_fit splits each batch by env: it needs num_envs >= 2")
+
+
 def load_train_config(path: str | Path) -> TrainConfig:
     return load(TrainConfig, project_path(path))
 
@@ -171,9 +178,7 @@ def gae(
 
 class Trainer:
     def __init__(self, cfg: TrainConfig, env_cfg: LowLevelEnvConfig) -> None:
-        cfg.validate()
-        if cfg.algo == "cpo" and cfg.cpo.cross_fit and env_cfg.num_envs < 2:
-            raise ValueError("cpo.cross_fit splits each batch by env: it needs num_envs >= 2")
+        validate_with_env(cfg, env_cfg)
         self.cfg = cfg
         self.env_cfg = env_cfg
         torch.set_num_threads(cfg.threads)
