@@ -11,6 +11,7 @@ sector_distance_bins: 15    # (paper) 15 distance bins over the lidar range
 sector_angle_bins: 15       # (paper) 15 angle bins over 360 deg
 robot_radius: 0.2           # [m] the sim robot's footprint (config/robots/sim.yaml)
 sector_margin: 0.1          # [m] extra clearance of an allowed sub-goal point
+path_margin: 0.0            # [m] extra clearance of the straight path to it
 pool: 30                    # (paper) min of every 30 beams -> 36 values
 safe_distance: 3.0          # [m] d_s (paper)
 congestion_alpha: 0.25      # (paper)

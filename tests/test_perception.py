@@ -209,12 +209,18 @@ def test_lomap_matches_marching_every_beam() -> None:
 
 def test_sector_mask_matches_checking_every_return() -> None:
     """The candidate-pair mask equals the definition tested against every return: point clear
-    by robot_radius + sector_margin, straight path clear by robot_radius, seen that far."""
+    by robot_radius + sector_margin, straight path clear by robot_radius + path_margin, seen
+    that far."""
     pol = sector_polar(CFG)
     pts = np.stack([pol[:, 0] * np.cos(pol[:, 1]), pol[:, 0] * np.sin(pol[:, 1])], axis=1)
     ang = CFG.angles()
-    for cfg in (CFG, PerceptionConfig(sector_margin=0.3), PerceptionConfig(robot_radius=0.4)):
-        pc, pth = cfg.robot_radius + cfg.sector_margin, cfg.robot_radius
+    for cfg in (
+        CFG,
+        PerceptionConfig(sector_margin=0.3),
+        PerceptionConfig(robot_radius=0.4),
+        PerceptionConfig(path_margin=0.1),
+    ):
+        pc, pth = cfg.robot_radius + cfg.sector_margin, cfg.robot_radius + cfg.path_margin
         for r in _random_scans(8, seed=1):
             rr = r.astype(np.float64)
             hit = np.isfinite(rr)

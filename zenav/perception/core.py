@@ -37,6 +37,7 @@ class PerceptionConfig:
     default: the map covers the lidar's reach). lomap_step: ray-march step as a fraction of a
     cell. sector_distance_bins, sector_angle_bins: the high-level action grid (paper: 15 x 15).
     robot_radius [m], sector_margin [m]: a sector is allowed when its point is this clear.
+    path_margin [m]: ... and its straight path is clear by robot_radius + this.
     pool: beams per min-pooled value (paper: 30 -> 36 values). safe_distance d_s [m] (paper: 3).
     congestion_alpha, congestion_beta, update_min, update_max: d_u = clip(alpha C + beta,
     min, max) (paper: 0.25, 0.25, 0.5, 2).
@@ -54,6 +55,7 @@ class PerceptionConfig:
     sector_angle_bins: int = 15
     robot_radius: float = 0.2
     sector_margin: float = 0.1
+    path_margin: float = 0.0
     pool: int = 30
     safe_distance: float = 3.0
     congestion_alpha: float = 0.25
@@ -279,7 +281,7 @@ class SectorTable:
     table keeps only the (sector, beam) pairs a farther return can block."""
 
     def __init__(self, cfg: PerceptionConfig, polar: np.ndarray) -> None:
-        pc, c = cfg.robot_radius + cfg.sector_margin, cfg.robot_radius
+        pc, c = cfg.robot_radius + cfg.sector_margin, cfg.robot_radius + cfg.path_margin
         d = polar[:, 0][:, None]  # [S, 1]
         ang = cfg.angles()[None, :]  # [1, B]
         rel = ang - polar[:, 1][:, None]
@@ -326,7 +328,8 @@ def sector_mask(
     ranges: np.ndarray, cfg: PerceptionConfig, polar: np.ndarray | None = None
 ) -> np.ndarray:
     """bool[225]: sectors whose sub-goal point is observed free, clear of every scan return by
-    robot_radius + sector_margin, and reachable along a straight line clear by robot_radius.
+    robot_radius + sector_margin, and reachable along a straight line clear by robot_radius +
+    path_margin.
 
     ``ranges`` in the policy's geometry (:func:`adapt_scan`: returns at least range_min away).
     Unknown (NaN) beams block the sectors behind them: a sub-goal must lie in observed space.
