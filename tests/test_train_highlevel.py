@@ -503,3 +503,41 @@ def test_hierarchy_escapes_the_home2_trap():
     oracle = Oracle(load_oracle_config())
     ep = run_episode(world, make_stack("ddqn", "cpo"), oracle, load_eval_config(), 0, 5, task=0)
     assert ep.success, ep
+
+
+def test_policy_mover_drives_toward_the_subgoal_with_the_named_weights():
+    """mover: policy hands each sub-goal to the trained low level; lowlevel_model swaps its
+    weights without touching config/lowlevel.yaml."""
+    cfg = dataclasses.replace(load_hl_env_config(), mover="policy", maps=4)
+    env = HighLevelEnv(cfg)
+    obs, _ = env.reset(seed=3)
+    assert env.world is not None
+    start = env.world.pose.copy()
+    allowed = np.flatnonzero(obs["mask"])  # the farthest allowed sector's point
+    far = [float(np.hypot(*(env.subgoal_point(int(s), start) - start[:2]))) for s in allowed]
+    a = int(allowed[int(np.argmax(far))])
+    target = env.subgoal_point(a, start)
+    env.step(a)
+    before = float(np.hypot(*(target - start[:2])))
+    after = float(np.hypot(*(target - env.world.pose[:2])))
+    assert before > 2.0 and after < before - 1.0, (before, after)
+    assert env._low_policy().path == project_path("models/lowlevel_cpo.pt")
+    other = HighLevelEnv(
+        dataclasses.replace(cfg, lowlevel_model="models/lowlevel_cpo_costhorizon.pt")
+    )
+    assert other._low_policy().path == project_path("models/lowlevel_cpo_costhorizon.pt")
+
+
+@pytest.mark.parametrize(
+    "path",
+    sorted(str(p) for p in Path("config/train").glob("highlevel*.yaml") if "_env" not in p.name),
+)
+def test_every_high_level_training_config_loads_with_its_env(path: str):
+    """The tried recipes stay runnable: each loads and validates, names an env config that
+    loads too, and an init model that exists."""
+    cfg = load_dqn_config(path)
+    env = load_hl_env_config(cfg.env)
+    env.validate()
+    assert not cfg.init or project_path(cfg.init).exists(), cfg.init
+    if env.lowlevel_model:
+        assert project_path(env.lowlevel_model).exists(), env.lowlevel_model

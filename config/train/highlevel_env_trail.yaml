@@ -23,5 +23,6 @@ mover: straight               # straight (idealized, fast) | policy (the trained
 policy_steps: 120             # ticks the low-level mover gets per sub-goal
 policy_reach: 0.5             # [m] the low-level mover is done this close to the sub-goal
 lowlevel: cpo                 # the low-level mover's policy
+lowlevel_model: ""            # its weights ("": those config/lowlevel.yaml names)
 input: lomap                  # lomap (paper) | lidar (ablation: the raw scan)
 trail: 16                     # positions at the last 16 decisions in the observation (an addition; 0: none)

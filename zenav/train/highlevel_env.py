@@ -60,7 +60,8 @@ class HighLevelEnvConfig:
     sub-goal point nearer than robot radius + this to an obstacle is bad. goal_tolerance [m].
     max_subgoals. min_task_distance [m]. history: LOMaps per observation. goal_scale [m]:
     goal distance scaling of the observation. mover: straight | policy; policy_steps,
-    policy_reach [m]: the low-level mover's budget per sub-goal. lowlevel: policy name.
+    policy_reach [m]: the low-level mover's budget per sub-goal. lowlevel: policy name;
+    lowlevel_model: its weights instead of those config/lowlevel.yaml names ("": those).
     input: lomap | lidar (the ablation: the raw scan instead of the LOMaps). trail: where the
     robot was at the episode's last this-many decisions, in the observation (0: none)."""
 
@@ -86,6 +87,7 @@ class HighLevelEnvConfig:
     policy_steps: int = 120
     policy_reach: float = 0.5
     lowlevel: str = "cpo"
+    lowlevel_model: str = ""
     input: str = "lomap"
     trail: int = 0
 
@@ -307,7 +309,11 @@ class HighLevelEnv(gym.Env):
         if self._low is None:
             from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy
 
-            lcfg = dataclasses.replace(load_lowlevel_config(), policy=self.cfg.lowlevel)
+            lcfg = load_lowlevel_config()
+            models = dict(lcfg.models)
+            if self.cfg.lowlevel_model:
+                models[self.cfg.lowlevel] = self.cfg.lowlevel_model
+            lcfg = dataclasses.replace(lcfg, policy=self.cfg.lowlevel, models=models)
             self._low = make_motion_policy(lcfg, self.pcfg, self.robot)
         return self._low
 
