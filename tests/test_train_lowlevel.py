@@ -15,6 +15,7 @@ import torch
 from gymnasium.utils.env_checker import check_env
 from scipy.optimize import minimize
 
+from zenav.config import project_path
 from zenav.errors import ConfigError, ModelError
 from zenav.perception.core import (
     Perception,
@@ -443,6 +444,43 @@ def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
     assert meta["init"]["model"] == str(first)
     assert meta["init"]["config_hash"] == first_meta["config_hash"]
     assert meta["steps_from_scratch"] == meta["steps"] + first_meta["steps"]
+
+
+def test_evaluation_counts_each_envs_first_episodes_not_the_first_to_finish(tmp_path: Path):
+    """Half the envs stand still (they never arrive, so their episodes end late, at max_steps):
+    they must weigh half in the evaluation, as they would in a fixed set of episodes, instead
+    of being crowded out by the quick successes of the others."""
+    env_cfg = small_env_cfg(4)
+    tr = Trainer(tiny_cfg("cpo", tmp_path), env_cfg)
+    mover = load_actor(project_path("models/lowlevel_cpo.pt"), tr.spec, [256, 256], algo="cpo")
+
+    def half_still(obs: torch.Tensor) -> torch.Tensor:
+        a = mover(obs)
+        a[2:, 0], a[2:, 1] = -1.0, 0.0  # v = v_min = 0, no turning
+        return a
+
+    ev = tr.evaluate(16, 7, half_still)  # type: ignore[arg-type]
+    assert ev["eval_success"] <= 0.5
+    assert ev["eval_ticks"] >= 0.5 * env_cfg.max_steps
+
+
+def test_selection_exports_the_best_kept_actor_on_fresh_episodes(tmp_path: Path):
+    cfg = dataclasses.replace(
+        tiny_cfg("cpo", tmp_path), eval_every=1, select_episodes=8, select_top=2
+    )
+    path = train(cfg, small_env_cfg(), progress=False)
+    snaps = sorted((tmp_path / "run" / "snapshots").glob("*.pt"))
+    assert [int(p.stem) for p in snaps] == [128, 256, 384]  # every evaluated actor is kept
+    meta = json.loads(path.with_suffix(".json").read_text())
+    cands = meta["eval"]["candidates"]
+    assert len(cands) == 2 and meta["eval"]["episodes"] == 8
+    best = max(cands, key=lambda c: (c["eval_success"] - c["eval_collision_eps"], c["steps"]))
+    assert meta["eval"]["steps"] == best["steps"]
+    state, _ = read_model(path)
+    kept = torch.load(
+        tmp_path / "run" / "snapshots" / f"{best['steps']:09d}.pt", weights_only=True
+    )["state"]
+    assert all(torch.equal(state[k], v) for k, v in kept.items())
 
 
 # -- model files ------------------------------------------------------------------------------

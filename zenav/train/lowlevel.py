@@ -90,7 +90,11 @@ class TrainConfig:
     checkpoints go. model: where the exported model goes. init: a model file whose actor
     starts the training (fine-tuning; "" = from scratch); its metadata is carried into the
     new model's. critic_warmup: first iterations that fit only the critics (fresh critics
-    under a trained actor would otherwise steer its first steps with noise)."""
+    under a trained actor would otherwise steer its first steps with noise). select_episodes:
+    0 exports the best of the periodic evaluations; more keeps every evaluated actor in
+    ``run_dir/snapshots`` and, at the end, exports the one of the ``select_top`` best there
+    that scores best on this many fresh held-out episodes (seed ``select_seed``): a periodic
+    evaluation of a hundred or two episodes cannot tell the actors of one run apart."""
 
     algo: str = "cpo"
     env: str = "config/train/lowlevel_env.yaml"
@@ -118,6 +122,9 @@ class TrainConfig:
     model: str = "models/lowlevel_cpo.pt"
     init: str = ""
     critic_warmup: int = 0
+    select_episodes: int = 0
+    select_top: int = 10
+    select_seed: int = 54321
     ppo: PPOConfig = field(default_factory=PPOConfig)
     cpo: CPOConfig = field(default_factory=CPOConfig)
 
@@ -126,6 +133,8 @@ class TrainConfig:
             raise ValueError(f"algo must be cpo or ppo, not {self.algo!r}")
         if self.total_steps < 1 or self.rollout_steps < 1 or len(self.hidden) != 2:
             raise ValueError("need total_steps, rollout_steps >= 1 and two hidden widths")
+        if self.select_episodes < 0 or self.select_top < 1:
+            raise ValueError("select_episodes >= 0 and select_top >= 1")
 
 
 def validate_with_env(cfg: TrainConfig, env_cfg: LowLevelEnvConfig) -> None:
@@ -466,26 +475,38 @@ class Trainer:
     # -- evaluation --
 
     @torch.no_grad()
-    def evaluate(self) -> dict[str, float]:
-        """Deterministic policy on held-out maps at the full pedestrian range, fixed seed."""
+    def evaluate(
+        self, episodes: int | None = None, seed: int | None = None, actor: Actor | None = None
+    ) -> dict[str, float]:
+        """Deterministic policy on held-out maps at the full pedestrian range, fixed seed: the
+        first ``episodes / num_envs`` episodes of every env (not the first to finish, which
+        would leave out the slow ones, long episodes being the failures and the cautious)."""
         cfg = self.cfg
-        env = SubgoalVecEnv(self.env_cfg, seed=cfg.eval_seed, evaluation=True)
-        obs, _ = env.reset(seed=cfg.eval_seed)
+        k = episodes or cfg.eval_episodes
+        seed = cfg.eval_seed if seed is None else seed
+        actor = actor or self.actor
+        env = SubgoalVecEnv(self.env_cfg, seed=seed, evaluation=True)
+        obs, _ = env.reset(seed=seed)
+        per = -(-k // env.num_envs)
+        counts = np.zeros(env.num_envs, np.int64)
         ok: list[bool] = []
-        costs: list[float] = []
+        contact: list[float] = []
         rets: list[float] = []
-        while len(ok) < cfg.eval_episodes:
-            a = self.actor(torch.as_tensor(obs)).numpy()
-            obs, _, term, _, info = env.step(a)
-            if "done_index" in info:
-                ok += term[info["done_index"]].tolist()
-                costs += info["episode_contact"].tolist()
-                rets += info["episode_return"].tolist()
-        k = cfg.eval_episodes
+        ticks: list[int] = []
+        while (counts < per).any():
+            obs, _, term, _, info = env.step(actor(torch.as_tensor(obs)).numpy())
+            for j, e in enumerate(info.get("done_index", ())):
+                if counts[e] < per:
+                    counts[e] += 1
+                    ok.append(bool(term[e]))
+                    contact.append(float(info["episode_contact"][j]))
+                    rets.append(float(info["episode_return"][j]))
+                    ticks.append(int(info["episode_length"][j]))
         return {
-            "eval_success": float(np.mean(ok[:k])),
-            "eval_collision_eps": float(np.mean(np.array(costs[:k]) > 0)),
-            "eval_return": float(np.mean(rets[:k])),
+            "eval_success": float(np.mean(ok)),
+            "eval_collision_eps": float(np.mean(np.array(contact) > 0)),
+            "eval_return": float(np.mean(rets)),
+            "eval_ticks": float(np.mean(ticks)),
         }
 
     @staticmethod
@@ -520,6 +541,7 @@ FIELDS = [
     "eval_success",
     "eval_collision_eps",
     "eval_return",
+    "eval_ticks",
 ]
 
 
@@ -648,6 +670,10 @@ def train(
             if tr.best is None or tr.score(ev) >= tr.score(tr.best):
                 tr.best = ev
                 torch.save(tr.actor.state_dict(), best_path)
+            if cfg.select_episodes:
+                snap = tr.run_dir / "snapshots" / f"{tr.steps:09d}.pt"
+                snap.parent.mkdir(exist_ok=True)
+                torch.save({"state": tr.actor.state_dict(), "eval": ev, "steps": tr.steps}, snap)
         log.write(row)
         if tr.iteration % cfg.checkpoint_every == 0:
             tr.save_checkpoint()
@@ -662,5 +688,34 @@ def train(
     bar.close()
     log.close()
     tr.save_checkpoint()
+    if cfg.select_episodes:
+        best, ev = select_snapshot(tr, progress)
+        return export(tr, best, ev)
     best = torch.load(best_path, map_location="cpu", weights_only=True)
     return export(tr, best, tr.best or {})
+
+
+def select_snapshot(tr: Trainer, progress: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The kept actor that scores best on ``select_episodes`` fresh held-out episodes, among
+    the ``select_top`` best by their periodic evaluation; (its weights, its evaluation, with
+    every candidate's scores under ``candidates``)."""
+    from tqdm import tqdm
+
+    cfg = tr.cfg
+    snaps = [
+        torch.load(p, map_location="cpu", weights_only=True)
+        for p in sorted((tr.run_dir / "snapshots").glob("*.pt"))
+    ]
+    if not snaps:
+        raise ValueError(f"{tr.run_dir / 'snapshots'}: no kept actors to select from")
+    snaps.sort(key=lambda sn: (tr.score(sn["eval"]), sn["steps"]), reverse=True)
+    actor = Actor(tr.spec.obs_dim, cfg.hidden, cfg.log_std)
+    rows: list[dict[str, Any]] = []
+    for sn in tqdm(snaps[: cfg.select_top], desc="selecting", disable=not progress):
+        actor.load_state_dict(sn["state"])
+        ev = tr.evaluate(cfg.select_episodes, cfg.select_seed, actor)
+        rows.append({"steps": sn["steps"], "periodic": sn["eval"], **ev})
+    pick = max(range(len(rows)), key=lambda i: (tr.score(rows[i]), rows[i]["steps"]))
+    chosen = snaps[pick]
+    out = {**rows[pick], "episodes": cfg.select_episodes, "candidates": rows}
+    return chosen["state"], out
