@@ -24,6 +24,9 @@ threads: 1                  # torch threads (the two trainings shipped ran side 
 tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/lowlevel_cpo
 model: models/lowlevel_cpo.pt
+select_episodes: 0          # 0: export the best periodic evaluation (as shipped); N: the best of
+select_top: 8               # the select_top best kept actors on N fresh held-out sub-goals
+select_seed: 54321
 ppo:                        # (unused by cpo)
   lr: 0.0003
   clip: 0.2
