@@ -132,3 +132,34 @@ def test_cli_presets_are_the_runners():
     from zenav.eval.runner import PRESETS
 
     assert set(PRESET_HELP) == set(PRESETS)
+
+
+def test_a_model_file_runs_instead_of_the_configured_one(tmp_path: Path) -> None:
+    """--lowlevel-model / --highlevel-model: the stack loads that file, the records' key and
+    the summary say so, and what cannot honour it refuses instead of running other weights."""
+    import pytest
+
+    from zenav.config import project_path
+    from zenav.errors import ConfigError
+    from zenav.eval.runner import make_stack
+
+    kept = "models/lowlevel_cpo_indoor.pt"
+    stack = make_stack("direct", "cpo", lowlevel_model=kept)
+    assert stack.lowlevel.path == project_path(kept)  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match="learned motion policy"):
+        make_stack("direct", "dwa", lowlevel_model=kept)
+    with pytest.raises(ConfigError, match="ddqn"):
+        make_stack("direct", "cpo", highlevel_model="models/highlevel_ddqn.pt")
+    plain = EvalSpec("home1", "direct", "cpo", 1, seed=5, task=1)
+    other = EvalSpec("home1", "direct", "cpo", 1, seed=5, task=1, lowlevel_model=kept)
+    assert plain.key() != other.key()
+    s_plain, _ = evaluate(plain, tmp_path / "r.jsonl", progress=False)
+    s_other, _ = evaluate(other, tmp_path / "r.jsonl", progress=False)
+    assert s_other["lowlevel_model"] == kept and "lowlevel_model" not in s_plain
+    assert s_other["weights"]["lowlevel"] != s_plain["weights"]["lowlevel"]
+    assert len((tmp_path / "r.jsonl").read_text().splitlines()) == 2  # neither reused the other's
+    with pytest.raises(ConfigError, match="--graph"):
+        evaluate(
+            EvalSpec("home1", "direct", "cpo", 1, seed=5, graph=True, lowlevel_model=kept),
+            progress=False,
+        )

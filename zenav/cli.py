@@ -127,6 +127,8 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         safety=a.safety == "on",
         graph=a.graph,
         lidar_noise=a.lidar_noise,
+        highlevel_model=a.highlevel_model or "",
+        lowlevel_model=a.lowlevel_model or "",
     )
     records = (
         Path(a.records)
@@ -436,6 +438,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--highlevel", help="sub-goal policy (overrides the preset)")
     s.add_argument("--lowlevel", help="motion policy (overrides the preset)")
+    s.add_argument(
+        "--highlevel-model",
+        metavar="FILE",
+        help="sub-goal model to run instead of the one config/highlevel.yaml names (ddqn only)",
+    )
+    s.add_argument(
+        "--lowlevel-model",
+        metavar="FILE",
+        help="motion model to run instead of the one config/lowlevel.yaml names for the "
+        "learned policy (e.g. a kept candidate: models/lowlevel_cpo_indoor.pt)",
+    )
     s.add_argument("--episodes", type=int, default=100)
     s.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i")
     s.add_argument("--task", type=int, help="fix the task index (default: drawn per episode)")

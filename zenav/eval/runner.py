@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from zenav.config import ROOT, config_hash, load, to_dict
+from zenav.errors import ConfigError
 from zenav.eval.metrics import Episode, summarize
 from zenav.perception.core import Perception, PerceptionConfig, load_perception_config
 from zenav.planning.highlevel import (
@@ -77,14 +78,37 @@ class Stack:
     safety: SafetyFilter | None = None
 
 
-def make_stack(highlevel: str, lowlevel: str, safety: bool = False) -> Stack:
-    pcfg = load_perception_config()
-    hcfg = load_highlevel_config()
-    lcfg = load_lowlevel_config()
+def make_stack(
+    highlevel: str,
+    lowlevel: str,
+    safety: bool = False,
+    highlevel_model: str = "",
+    lowlevel_model: str = "",
+) -> Stack:
+    """The cores of one stack. highlevel_model / lowlevel_model: weights to run instead of
+    those config/highlevel.yaml and config/lowlevel.yaml name ("": those)."""
     import dataclasses
 
-    hcfg = dataclasses.replace(hcfg, policy=highlevel)
-    lcfg = dataclasses.replace(lcfg, policy=lowlevel)
+    pcfg = load_perception_config()
+    hcfg = dataclasses.replace(load_highlevel_config(), policy=highlevel)
+    lcfg = dataclasses.replace(load_lowlevel_config(), policy=lowlevel)
+    if highlevel_model:
+        if highlevel != "ddqn":
+            raise ConfigError(
+                "highlevel_model",
+                "",
+                f"a sub-goal model file needs the ddqn sub-goal policy, not {highlevel!r}",
+            )
+        hcfg = dataclasses.replace(hcfg, model=highlevel_model)
+    if lowlevel_model:
+        if lowlevel not in lcfg.models:
+            raise ConfigError(
+                "lowlevel_model",
+                "",
+                f"a motion model file needs a learned motion policy ({', '.join(lcfg.models)}), "
+                f"not {lowlevel!r}",
+            )
+        lcfg = dataclasses.replace(lcfg, models={**lcfg.models, lowlevel: lowlevel_model})
     return Stack(
         Perception(pcfg),
         HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg, pcfg)),
@@ -208,6 +232,8 @@ class EvalSpec:
     safety: bool = False
     graph: bool = False
     lidar_noise: float | None = None
+    highlevel_model: str = ""
+    lowlevel_model: str = ""
 
     def key(self) -> str:
         """Identifies the run's records (a resumed run must match it): the spec and the
@@ -216,22 +242,30 @@ class EvalSpec:
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
         if d["lidar_noise"] is None:
             del d["lidar_noise"]
-        d["weights"] = model_fingerprints(self.highlevel, self.lowlevel)
+        for k in ("highlevel_model", "lowlevel_model"):
+            if not d[k]:
+                del d[k]
+        d["weights"] = model_fingerprints(
+            self.highlevel, self.lowlevel, self.highlevel_model, self.lowlevel_model
+        )
         return config_hash(d)
 
 
-def model_fingerprints(highlevel: str, lowlevel: str) -> dict[str, str]:
-    """Content hashes of the model files a stack loads (none for the classical policies)."""
+def model_fingerprints(
+    highlevel: str, lowlevel: str, highlevel_model: str = "", lowlevel_model: str = ""
+) -> dict[str, str]:
+    """Content hashes of the model files a stack loads (none for the classical policies);
+    the ``*_model`` files instead of the configured ones where given."""
     import hashlib
 
     from zenav.config import project_path
 
     files = {}
     if highlevel == "ddqn":
-        files["highlevel"] = load_highlevel_config().model
+        files["highlevel"] = highlevel_model or load_highlevel_config().model
     lcfg = load_lowlevel_config()
     if lowlevel in lcfg.models:
-        files["lowlevel"] = lcfg.models[lowlevel]
+        files["lowlevel"] = lowlevel_model or lcfg.models[lowlevel]
     return {
         k: hashlib.sha256(project_path(f).read_bytes()).hexdigest()[:16] for k, f in files.items()
     }
@@ -274,6 +308,15 @@ def evaluate(
         if spec.graph:
             from zenav.eval.graph import GraphEvaluator
 
+            if spec.highlevel_model or spec.lowlevel_model:
+                raise ConfigError(
+                    "graph",
+                    "",
+                    "--graph runs the services with the weights config/highlevel.yaml and "
+                    "config/lowlevel.yaml name; point `model:` / `models:` there instead of "
+                    "giving a model file",
+                )
+
             ge = stack_ctx.enter_context(
                 GraphEvaluator(
                     spec.highlevel,
@@ -299,7 +342,13 @@ def evaluate(
             sim = with_lidar_noise(load_sim_config(), spec.lidar_noise)
             world = make_world(cfg.backend, load_scenario(spec.scenario), sim)
             stack_ctx.callback(world.close)
-            stack = make_stack(spec.highlevel, spec.lowlevel, spec.safety)
+            stack = make_stack(
+                spec.highlevel,
+                spec.lowlevel,
+                spec.safety,
+                spec.highlevel_model,
+                spec.lowlevel_model,
+            )
 
             def one(i: int) -> Episode:
                 return run_episode(
@@ -348,6 +397,10 @@ def evaluate(
             "safety": spec.safety,
             "graph": spec.graph,
             "lidar_noise": spec.lidar_noise,
+            "weights": model_fingerprints(
+                spec.highlevel, spec.lowlevel, spec.highlevel_model, spec.lowlevel_model
+            ),
+            **{k: v for k in ("highlevel_model", "lowlevel_model") if (v := getattr(spec, k))},
         }
     )
     if not all(math.isfinite(float(summary[k])) for k in ("SR", "SRN", "CT", "SPL", "SNT")):
