@@ -260,7 +260,7 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         "restaurant": f"### {cfg.restaurant_scenario}: 23 pedestrians, HRL with and without the "
         f"safety filter (`--seed {cfg.restaurant_seed}`)",
     }
-    out += ["### The shipped models", "", models_table(ROOT / "models"), ""]
+    out += ["### The models in `models/`", "", models_table(ROOT / "models"), ""]
     for section in ("static", "dynamic", "restaurant"):
         rows = [c for c in todo if c.section == section]
         if not rows:
@@ -281,13 +281,21 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
 
 
 def models_table(models: Path) -> str:
-    """The shipped models, from their metadata: how each was trained and how it scored on
-    held-out maps during training."""
+    """The model files, from their metadata: whether the stack runs them by default (the
+    files config/highlevel.yaml and config/lowlevel.yaml name) or they are kept candidates, how
+    each was trained and how it scored on held-out maps during training."""
     import json
 
+    from zenav.config import project_path
+    from zenav.planning.highlevel import load_highlevel_config
+    from zenav.policy.lowlevel import load_lowlevel_config
+
+    defaults = {project_path(load_highlevel_config().model).resolve()} | {
+        project_path(f).resolve() for f in load_lowlevel_config().models.values()
+    }
     out = [
-        "| model | algorithm | steps | wall time | steps/s | held-out evaluation in training | trained |",
-        "|---|---|---|---|---|---|---|",
+        "| model | role | algorithm | steps | wall time | steps/s | held-out evaluation in training | trained |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for meta_path in sorted(models.glob("*.json")):
         m = json.loads(meta_path.read_text())
@@ -308,8 +316,10 @@ def models_table(models: Path) -> str:
             )
             steps = f"{m['steps']:,}"
             rate = f"{m.get('steps_per_s', float('nan')):.0f}"
+        pt = meta_path.with_suffix(".pt")
+        role = "**default**" if pt.resolve() in defaults else "kept"
         out.append(
-            f"| `{meta_path.with_suffix('.pt').name}` | {m['algo']} | {steps} | "
+            f"| `{pt.name}` | {role} | {m['algo']} | {steps} | "
             f"{m['wall_time_s'] / 60:.0f} min | {rate} | {score} | {m['date']}, {m['commit']} |"
         )
     return "\n".join(out)
