@@ -536,8 +536,7 @@ def test_every_high_level_training_config_loads_with_its_env(path: str):
     """The tried recipes stay runnable: each loads and validates, names an env config that
     loads too, and an init model that exists."""
     cfg = load_dqn_config(path)
-    env = load_hl_env_config(cfg.env)
-    env.validate()
+    env = load_hl_env_config(cfg.env)  # loading validates
     assert not cfg.init or project_path(cfg.init).exists(), cfg.init
     if env.lowlevel_model:
         assert project_path(env.lowlevel_model).exists(), env.lowlevel_model

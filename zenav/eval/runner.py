@@ -33,6 +33,7 @@ from zenav.policy.lowlevel import (
     load_lowlevel_config,
     make_motion_policy,
     subgoal_in_robot_frame,
+    with_policy,
 )
 from zenav.safety.core import SafetyFilter, load_safety_config
 from zenav.sim.world import World, load_sim_config, make_world, with_lidar_noise
@@ -91,7 +92,7 @@ def make_stack(
 
     pcfg = load_perception_config()
     hcfg = dataclasses.replace(load_highlevel_config(), policy=highlevel)
-    lcfg = dataclasses.replace(load_lowlevel_config(), policy=lowlevel)
+    lcfg = with_policy(load_lowlevel_config(), lowlevel, lowlevel_model)
     if highlevel_model:
         if highlevel != "ddqn":
             raise ConfigError(
@@ -100,15 +101,6 @@ def make_stack(
                 f"a sub-goal model file needs the ddqn sub-goal policy, not {highlevel!r}",
             )
         hcfg = dataclasses.replace(hcfg, model=highlevel_model)
-    if lowlevel_model:
-        if lowlevel not in lcfg.models:
-            raise ConfigError(
-                "lowlevel_model",
-                "",
-                f"a motion model file needs a learned motion policy ({', '.join(lcfg.models)}), "
-                f"not {lowlevel!r}",
-            )
-        lcfg = dataclasses.replace(lcfg, models={**lcfg.models, lowlevel: lowlevel_model})
     return Stack(
         Perception(pcfg),
         HighLevel(hcfg, pcfg, make_subgoal_policy(hcfg, pcfg)),

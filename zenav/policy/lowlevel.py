@@ -3,6 +3,7 @@ motion policy chosen by name. Shared by the lowlevel service and in-process eval
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Protocol, TypeVar
@@ -10,6 +11,7 @@ from typing import Protocol, TypeVar
 import numpy as np
 
 from zenav.config import ROOT, load, project_path
+from zenav.errors import ConfigError
 from zenav.perception.core import PerceptionConfig, padded_obstacles
 from zenav.policy.dwa import DWA, DWAConfig
 from zenav.policy.features import FeatureHistory, FeatureSpec, frame_features, to_command
@@ -127,6 +129,21 @@ class LearnedPolicy:
 
 
 MOTION_POLICIES = ("dwa", "cpo", "ppo")
+
+
+def with_policy(cfg: LowLevelConfig, policy: str, model: str = "") -> LowLevelConfig:
+    """``cfg`` set to run ``policy``, with the weights file ``model`` instead of the one
+    ``cfg.models`` names for it ("": that one; a file for a classical policy is refused)."""
+    if not model:
+        return dataclasses.replace(cfg, policy=policy)
+    if policy not in cfg.models:
+        raise ConfigError(
+            "lowlevel_model",
+            "",
+            f"a motion model file needs a learned motion policy ({', '.join(cfg.models)}), "
+            f"not {policy!r}",
+        )
+    return dataclasses.replace(cfg, policy=policy, models={**cfg.models, policy: model})
 
 
 def make_motion_policy(

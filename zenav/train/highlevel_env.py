@@ -307,13 +307,9 @@ class HighLevelEnv(gym.Env):
 
     def _low_policy(self) -> Any:
         if self._low is None:
-            from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy
+            from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy, with_policy
 
-            lcfg = load_lowlevel_config()
-            models = dict(lcfg.models)
-            if self.cfg.lowlevel_model:
-                models[self.cfg.lowlevel] = self.cfg.lowlevel_model
-            lcfg = dataclasses.replace(lcfg, policy=self.cfg.lowlevel, models=models)
+            lcfg = with_policy(load_lowlevel_config(), self.cfg.lowlevel, self.cfg.lowlevel_model)
             self._low = make_motion_policy(lcfg, self.pcfg, self.robot)
         return self._low
 
