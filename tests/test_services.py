@@ -316,3 +316,31 @@ def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service)
     assert b.w > 0.3  # turn toward the sub-goal on the left
     c = tick(2, (3.0, 0.0), degraded=True)
     assert (c.v, c.w) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "build",
+    [
+        "from services.lowlevel import LowLevelService as S\n"
+        "from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy\n"
+        "from zenav.perception.core import load_perception_config\n"
+        "make_motion_policy(load_lowlevel_config(), load_perception_config())",
+        "from services.highlevel import HighLevelService as S\n"
+        "from zenav.planning.highlevel import load_highlevel_config, make_subgoal_policy\n"
+        "make_subgoal_policy(load_highlevel_config())",
+    ],
+    ids=["lowlevel", "highlevel"],
+)
+def test_torch_services_do_not_load_numba(build: str) -> None:
+    """The learned planners' processes hold torch; numba (with LLVM and scipy, about 120 MB)
+    would take them past the 400 MB a service may use (docs/benchmarks.md). Their service
+    module and default policy load without it, in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    code = f"import sys\n{build}\nprint(sorted(m for m in ('numba', 'scipy') if m in sys.modules))"
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]", out.stdout

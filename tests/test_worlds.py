@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from zenav.errors import ScenarioError
-from zenav.sim.robot import integrate, limit_twist, load_robot
+from zenav.sim.motion import integrate, limit_twist
+from zenav.sim.robot import load_robot
 from zenav.sim.world import FastWorld, load_sim_config
 from zenav.worlds.procedural import generate, load_procedural_config
 from zenav.worlds.scenario import load_scenario, sample_task, scenario_from_dict, shipped

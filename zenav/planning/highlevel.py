@@ -20,7 +20,6 @@ import numpy as np
 
 from zenav.config import ROOT, load
 from zenav.perception.core import LoMapHistory, PerceptionConfig, lomap_clear_path, sector_polar
-from zenav.planning.oracle import densify
 from zenav.policy.lowlevel import subgoal_in_robot_frame
 
 Point = tuple[float, float]
@@ -134,16 +133,22 @@ class OraclePathPolicy:
         self.step = step
         self.los = line_of_sight
         self.path = np.zeros((0, 2))
+        self.dense = self.path
 
     def set_path(self, path: np.ndarray, line_of_sight: Callable[[Point, Point], bool]) -> None:
+        # the oracle module (numba) is imported here, not with this one: the highlevel
+        # service running the learned policy need not load numba
+        from zenav.planning.oracle import densify
+
         self.path = np.asarray(path, np.float64).reshape(-1, 2)
+        self.dense = densify(self.path, self.step) if len(self.path) else self.path
         self.los = line_of_sight
 
     def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
         x, y, _ = obs.pose
         if len(self.path) == 0:
             return min(obs.goal_polar[0], self.max_range), obs.goal_polar[1], -1
-        dense = densify(self.path, self.step)
+        dense = self.dense
         d = np.hypot(dense[:, 0] - x, dense[:, 1] - y)
         k0 = int(np.argmin(d))  # where on the path the robot is
         best = dense[min(k0 + 1, len(dense) - 1)]

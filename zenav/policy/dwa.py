@@ -1,6 +1,7 @@
 """Dynamic window approach (Fox, Burgard & Thrun 1997) over the lidar scan: the classical
 motion-policy baseline. Named after the algorithm's steps (as in PythonRobotics' DWA):
-``calc_dynamic_window``, ``predict_trajectory`` (inside the numba scorer), ``calc_control``.
+``calc_dynamic_window``, ``predict_trajectory`` (inside the numba scorer,
+:mod:`zenav.policy.dwa_score`), ``calc_control``.
 
 All geometry in the robot frame: x forward, y left [m]; the sub-goal as (x, y).
 """
@@ -11,7 +12,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from zenav.sim.robot import RobotProfile
 
@@ -53,75 +53,17 @@ def calc_dynamic_window(
     return max(0.0, v - dv), min(rb.v_max, v + dv), max(-rb.w_max, w - dw), min(rb.w_max, w + dw)
 
 
-@njit(cache=True)
-def _score(
-    vs: np.ndarray,
-    ws: np.ndarray,
-    v0: float,
-    w0: float,
-    amax: float,
-    alphamax: float,
-    pts: np.ndarray,
-    gx: float,
-    gy: float,
-    steps: int,
-    dt: float,
-    radius: float,
-    margin: float,
-    cap: float,
-    vmax: float,
-    wh: float,
-    wg: float,
-    wc: float,
-    wv: float,
-) -> tuple[float, float, bool]:
-    best = np.inf
-    bv, bw = 0.0, 0.0
-    found = False
-    gd0 = math.sqrt(gx * gx + gy * gy)
-    for v in vs:
-        for w in ws:
-            # predict_trajectory: the twist ramps from (v0, w0) to the sample (v, w) within the
-            # acceleration limits, as the robot will
-            x, y, th = 0.0, 0.0, 0.0
-            cv, cw = v0, w0
-            clear = np.inf
-            for _ in range(steps):
-                cv += min(max(v - cv, -amax * dt), amax * dt)
-                cw += min(max(w - cw, -alphamax * dt), alphamax * dt)
-                x += cv * math.cos(th) * dt
-                y += cv * math.sin(th) * dt
-                th += cw * dt
-                m2 = np.inf  # nearest point, squared (one sqrt per step)
-                for k in range(pts.shape[0]):
-                    dx, dy = pts[k, 0] - x, pts[k, 1] - y
-                    d2 = dx * dx + dy * dy
-                    if d2 < m2:
-                        m2 = d2
-                d = math.sqrt(m2) - radius
-                if d < clear:
-                    clear = d
-                if clear < margin:
-                    break
-            if clear < margin:
-                continue
-            ex, ey = gx - x, gy - y
-            head = abs((math.atan2(ey, ex) - th + math.pi) % (2 * math.pi) - math.pi) / math.pi
-            # progress toward the goal, relative to the most the horizon allows
-            goal = (math.sqrt(ex * ex + ey * ey) - gd0) / (vmax * steps * dt)
-            near = max(0.0, 1.0 - clear / cap)
-            cost = wh * head + wg * goal + wc * near - wv * v / vmax
-            if cost < best:
-                best, bv, bw, found = cost, v, w, True
-    return bv, bw, found
-
-
 class DWA:
     """DWA motion policy: ``calc_control(ranges, angles, v, w, subgoal_xy) -> (v, w)``."""
 
     def __init__(self, cfg: DWAConfig, robot: RobotProfile) -> None:
+        # the numba scorer is imported here, not with the module: a process running a learned
+        # policy reads DWAConfig from the low-level config and need not load numba
+        from zenav.policy.dwa_score import score
+
         self.cfg = cfg
         self.robot = robot
+        self._score = score
 
     def calc_control(
         self, ranges: np.ndarray, angles: np.ndarray, v: float, w: float, goal: tuple[float, float]
@@ -158,7 +100,7 @@ class DWA:
             cfg.clearance_weight,
             cfg.speed_weight,
         )
-        bv, bw, found = _score(vs, ws, *args)
+        bv, bw, found = self._score(vs, ws, *args)
         if (
             found
             and bv < cfg.stall_speed
@@ -168,7 +110,7 @@ class DWA:
             # stalled short of the goal: take the best trajectory that keeps moving, if any
             moving = vs[vs >= cfg.stall_speed]
             if len(moving):
-                mv, mw, moved = _score(moving, ws, *args)
+                mv, mw, moved = self._score(moving, ws, *args)
                 if moved:
                     bv, bw = mv, mw
         if not found:  # nothing admissible: stop and turn toward the goal

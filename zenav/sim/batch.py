@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from zenav.sim import kernels
-from zenav.sim.robot import RobotProfile, load_robot, wrap
+from zenav.sim.motion import wrap
+from zenav.sim.robot import RobotProfile, load_robot
 from zenav.sim.world import SimConfig, init_pedestrians
 from zenav.worlds.scenario import Scenario, sample_task
 

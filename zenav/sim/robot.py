@@ -1,4 +1,6 @@
-"""Differential-drive robot: limits, circular footprint, and the kinematics both backends use."""
+"""Differential-drive robot: limits and circular footprint (pure data: the kinematics both
+backends use are in :mod:`zenav.sim.motion`, so a process that only reads a profile does not
+load numba)."""
 
 from __future__ import annotations
 
@@ -9,7 +11,6 @@ import numpy as np
 
 from zenav.config import ROOT, load
 from zenav.msg import Scan
-from zenav.sim import kernels
 
 ROBOT_DIR = ROOT / "config" / "robots"
 
@@ -71,33 +72,3 @@ class RobotProfile:
 def load_robot(name: str) -> RobotProfile:
     """A robot profile from ``config/robots/<name>.yaml``."""
     return load(RobotProfile, ROBOT_DIR / f"{name}.yaml")
-
-
-def wrap(a: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
-    return float(kernels.wrap_angle(float(a)))
-
-
-def limit_twist(
-    profile: RobotProfile, v: float, w: float, v_cmd: float, w_cmd: float, dt: float
-) -> tuple[float, float]:
-    """Apply the profile's velocity and acceleration limits: the twist reached after ``dt`` [s]."""
-    return kernels.limit_twist(
-        v,
-        w,
-        v_cmd,
-        w_cmd,
-        profile.v_min,
-        profile.v_max,
-        profile.w_max,
-        profile.a_max,
-        profile.alpha_max,
-        dt,
-    )
-
-
-def integrate(
-    x: float, y: float, yaw: float, v: float, w: float, dt: float
-) -> tuple[float, float, float]:
-    """Exact unicycle motion over ``dt`` [s] at constant (v, w): the new pose."""
-    return kernels.integrate(x, y, yaw, v, w, dt)

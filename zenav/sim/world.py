@@ -25,7 +25,8 @@ import numpy as np
 
 from zenav.config import ROOT, load
 from zenav.sim import kernels
-from zenav.sim.robot import RobotProfile, integrate, limit_twist, load_robot, wrap
+from zenav.sim.motion import integrate, limit_twist, wrap
+from zenav.sim.robot import RobotProfile, load_robot
 from zenav.worlds.scenario import Geometry, Scenario, sample_task
 
 
