@@ -41,6 +41,7 @@ import collections
 import contextlib
 import dataclasses
 import functools
+import gc
 import heapq
 import json
 import logging
@@ -564,6 +565,11 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
                         svcs[0].stop()
 
                 svcs[0].every(0.5, check_parent)
+            # everything built so far (modules, models, configs) lives as long as the process:
+            # out of the collector's sight, so a full collection on a tick scans only what
+            # the ticks themselves left behind, not a torch import's million objects
+            gc.collect()
+            gc.freeze()
             try:
                 if len(svcs) == 1:
                     svcs[0].run()
