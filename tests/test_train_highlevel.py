@@ -540,3 +540,31 @@ def test_every_high_level_training_config_loads_with_its_env(path: str):
     assert not cfg.init or project_path(cfg.init).exists(), cfg.init
     if env.lowlevel_model:
         assert project_path(env.lowlevel_model).exists(), env.lowlevel_model
+
+
+def test_congestion_rule_decides_where_the_deployed_planner_would():
+    """update_rule: congestion ends a straight move once the robot is within the update
+    distance of the sub-goal, as the planner's rule does (zenav/planning/highlevel.py), one
+    test step after the previous point where it was not; reach drives on to the sub-goal."""
+    ends = {}
+    for rule in ("reach", "congestion"):
+        env = HighLevelEnv(dataclasses.replace(load_hl_env_config(), update_rule=rule))
+        obs, _ = env.reset(seed=3)
+        assert env.world is not None
+        start = env.world.pose.copy()
+        allowed = np.flatnonzero(obs["mask"])
+        far = [float(np.hypot(*(env.subgoal_point(int(s), start) - start[:2]))) for s in allowed]
+        a = int(allowed[int(np.argmax(far))])
+        target = env.subgoal_point(a, start)
+        _, _, _, _, info = env.step(a)
+        ends[rule] = float(np.hypot(*(target - env.world.pose[:2])))
+        if rule == "congestion":
+            du = env._update_distance()
+            assert not info["bad"]
+            assert ends[rule] < du, (ends[rule], du)
+            # a test step earlier the sub-goal was not yet within the update distance there
+            heading = env.world.pose[2]
+            step = env.cfg.update_check
+            env.world.pose[:2] -= step * np.array([math.cos(heading), math.sin(heading)])
+            assert ends[rule] + step >= env._update_distance() - 1e-2
+    assert ends["reach"] < 1e-6 < ends["congestion"], ends

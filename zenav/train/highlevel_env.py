@@ -11,6 +11,14 @@ travels toward that sector's point:
 - ``mover: policy``: the trained low-level policy drives the fast simulator toward the point
   for at most ``policy_steps`` ticks (or until within ``policy_reach``).
 
+Where the next decision is made (``update_rule``): ``reach`` at the sub-goal (the straight
+mover) or within ``policy_reach`` of it (the policy mover); ``congestion`` where the deployed
+planner makes it (:mod:`zenav.planning.highlevel`): as soon as the robot is within the update
+distance d_u of the sub-goal, d_u from the congestion of the scan where the robot is (0.5 m
+among clutter, up to 2 m in the open), tested every ``update_check`` [m] of the straight
+mover's way (from one such step on: a sub-goal already within d_u moves the robot that far)
+and every tick of the policy mover's.
+
 Reward (paper, eq. 1-4): +``arrival_reward`` when the goal is reached, ``step_reward`` per
 sub-goal, ``progress_weight`` x the decrease of the goal distance, ``bad_reward`` for a
 sub-goal whose point lies too near an obstacle or whose way is blocked. The distance is
@@ -38,10 +46,13 @@ from zenav.perception.core import (
     LoMapHistory,
     Perception,
     PerceptionOutput,
+    adapt_scan,
+    congestion,
     finite_ranges,
     load_perception_config,
     lomap_clear_path,
     sector_polar,
+    update_distance,
 )
 from zenav.planning.highlevel import TRAIL_PAD, goal_features, trail_points
 from zenav.planning.oracle import DistanceField, Grid, OracleConfig, load_oracle_config
@@ -60,7 +71,9 @@ class HighLevelEnvConfig:
     sub-goal point nearer than robot radius + this to an obstacle is bad. goal_tolerance [m].
     max_subgoals. min_task_distance [m]. history: LOMaps per observation. goal_scale [m]:
     goal distance scaling of the observation. mover: straight | policy; policy_steps,
-    policy_reach [m]: the low-level mover's budget per sub-goal. lowlevel: policy name;
+    policy_reach [m]: the low-level mover's budget per sub-goal. update_rule: reach |
+    congestion (where the next decision is made, see the module's text); update_check [m]:
+    the straight mover's spacing of those tests. lowlevel: policy name;
     lowlevel_model: its weights instead of those config/lowlevel.yaml names ("": those).
     input: lomap | lidar (the ablation: the raw scan instead of the LOMaps). trail: where the
     robot was at the episode's last this-many decisions, in the observation (0: none)."""
@@ -86,6 +99,8 @@ class HighLevelEnvConfig:
     mover: str = "straight"
     policy_steps: int = 120
     policy_reach: float = 0.5
+    update_rule: str = "reach"
+    update_check: float = 0.1
     lowlevel: str = "cpo"
     lowlevel_model: str = ""
     input: str = "lomap"
@@ -96,6 +111,10 @@ class HighLevelEnvConfig:
             raise ValueError(f"reward must be astar, euclid or sparse, not {self.reward!r}")
         if self.mover not in ("straight", "policy"):
             raise ValueError(f"mover must be straight or policy, not {self.mover!r}")
+        if self.update_rule not in ("reach", "congestion"):
+            raise ValueError(f"update_rule must be reach or congestion, not {self.update_rule!r}")
+        if self.update_check <= 0:
+            raise ValueError("update_check must be positive")
         if self.input not in ("lomap", "lidar"):
             raise ValueError(f"input must be lomap or lidar, not {self.input!r}")
         if self.maps < 1 or self.max_subgoals < 1 or self.reward_grid <= 0 or self.trail < 0:
@@ -284,9 +303,32 @@ class HighLevelEnv(gym.Env):
         clear = self.map(self.map_index).geometry.clearance(pts) >= self.robot.radius
         blocked = not clear.all()
         k = n - 1 if not blocked else max(0, int(np.argmin(clear)) - 1)
-        w.pose[:2] = pts[k]
         w.pose[2] = heading
+        if self.cfg.update_rule == "congestion":
+            every = max(1, round(self.cfg.update_check * (n - 1) / L)) if L > 1e-9 else 1
+            # the first point of the way where a decision is due, one test's way on at least
+            # (the deployed robot drives a tick before the rule is tested again)
+            for j in range(every, k, every):
+                w.pose[:2] = pts[j]
+                if L * (1.0 - j / (n - 1)) < self._update_distance():
+                    return False
+        w.pose[:2] = pts[k]
         return blocked
+
+    def _update_distance(self) -> float:
+        """The deployed update distance d_u [m] at the robot's pose (from this scan's
+        congestion)."""
+        assert self.world is not None
+        rb = self.robot
+        r, _ = adapt_scan(
+            self.world.scan(),
+            rb.lidar_angle_min,
+            rb.lidar_increment,
+            rb.lidar_range_min,
+            rb.lidar_range_max,
+            self.pcfg,
+        )
+        return update_distance(congestion(r, self.pcfg), self.pcfg)
 
     def _move_policy(self, target: np.ndarray) -> bool:
         from zenav.policy.lowlevel import LowLevelObs, subgoal_in_robot_frame
@@ -298,9 +340,14 @@ class HighLevelEnv(gym.Env):
         start_collisions = w.collisions
         for _ in range(self.cfg.policy_steps):
             x, y, yaw, v, om = w.odom()
-            if math.hypot(target[0] - x, target[1] - y) < self.cfg.policy_reach:
-                break
             out = self._perceive()
+            reach = (
+                out.update_distance
+                if self.cfg.update_rule == "congestion"
+                else self.cfg.policy_reach
+            )
+            if math.hypot(target[0] - x, target[1] - y) < reach:
+                break
             sub = subgoal_in_robot_frame((x, y, yaw), float(target[0]), float(target[1]))
             w.step(*low.act(LowLevelObs(out.ranges, out.pooled, out.points, v, om, sub)))
         return w.collisions > start_collisions
