@@ -34,6 +34,36 @@ def test_config_loads_and_converts(tmp_path: Path) -> None:
     assert c == Outer(name="x", rate=5.0, limits=(1.0, 2.0), inner=Inner(gain=2.5))
 
 
+def test_config_base_is_overridden_key_by_key(tmp_path: Path) -> None:
+    """``base:`` names the file a variant changes: its keys override the base's, nested
+    mappings merge key by key, and a base may have a base of its own."""
+    (tmp_path / "a.yaml").write_text(
+        "name: a\nrate: 5\nlimits: [1, 2]\ninner: {gain: 2.5, mode: b}\n"
+    )
+    (tmp_path / "b.yaml").write_text(f"base: {tmp_path / 'a.yaml'}\nsteps: 7\ninner: {{gain: 3}}\n")
+    (tmp_path / "c.yaml").write_text(f"base: {tmp_path / 'b.yaml'}\nname: c\n")
+    assert load(Outer, tmp_path / "c.yaml") == Outer(
+        name="c", rate=5.0, steps=7, limits=(1.0, 2.0), inner=Inner(gain=3.0, mode="b")
+    )
+
+
+@pytest.mark.parametrize(
+    "files,reason",
+    [
+        ({"c.yaml": "base: {d}/c.yaml\nname: x\n"}, "comes back"),
+        ({"c.yaml": "base: {d}/a.yaml\n", "a.yaml": "base: {d}/c.yaml\n"}, "comes back"),
+        ({"c.yaml": "base: 3\nname: x\n"}, "config file path"),
+        ({"c.yaml": "base: {d}/missing.yaml\nname: x\n"}, "cannot read"),
+        ({"c.yaml": "base: {d}/a.yaml\nname: x\n", "a.yaml": "[1, 2]\n"}, "not a mapping"),
+    ],
+)
+def test_config_base_errors_name_the_file(tmp_path: Path, files: dict[str, str], reason: str):
+    for name, text in files.items():
+        (tmp_path / name).write_text(text.format(d=tmp_path))
+    with pytest.raises(ConfigError, match=reason):
+        load(Outer, tmp_path / "c.yaml")
+
+
 @pytest.mark.parametrize(
     "text,fld,reason",
     [

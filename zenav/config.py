@@ -187,9 +187,37 @@ def from_dict(
     return obj
 
 
+def read_config(
+    path: str | Path, err: type[ConfigError] = ConfigError, _seen: tuple[str, ...] = ()
+) -> Any:
+    """The YAML mapping of a config file, with ``base: other.yaml`` resolved: the file's keys
+    override those of its base (itself read the same way; nested mappings merge key by key,
+    anything else is replaced), so a variant names only what it changes."""
+    data = read_yaml(path, err)
+    if not isinstance(data, dict) or "base" not in data:
+        return data
+    base = data.pop("base")
+    if not isinstance(base, str):
+        raise err(str(path), "base", f"expected a config file path, got {base!r}")
+    here = str(project_path(path).resolve())
+    if here in _seen:
+        raise err(str(path), "base", "the chain of bases comes back to this file")
+    parent = read_config(base, err, (*_seen, here))
+    if not isinstance(parent, dict):
+        raise err(str(path), "base", f"{base} is not a mapping")
+    return _merged(parent, data)
+
+
+def _merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 def load(cls: type[T], path: str | Path, err: type[ConfigError] = ConfigError) -> T:
-    """Load the dataclass ``cls`` from the YAML file ``path``."""
-    return from_dict(cls, read_yaml(path, err), str(path), "", err)
+    """Load the dataclass ``cls`` from the YAML file ``path`` (``base:`` as :func:`read_config`)."""
+    return from_dict(cls, read_config(path, err), str(path), "", err)
 
 
 def to_dict(obj: Any) -> Any:

@@ -472,9 +472,9 @@ def load_service_config(cls: type[Service[Any]], path: str | Path, sets: Sequenc
     """Load a service's config file and apply ``FIELD=YAML`` overrides (validated the same way)."""
     import yaml
 
-    from zenav.config import from_dict, read_yaml
+    from zenav.config import from_dict, read_config
 
-    data = read_yaml(path) or {}
+    data = read_config(path) or {}
     if not isinstance(data, dict):
         raise ConfigError(str(path), "", "must be a mapping")
     for s in sets:

@@ -1,26 +1,4 @@
 # High-level training env on larger maps (config/train/highlevel_large.yaml).
-maps: 512                     # training maps: procedural seeds map_seed .. map_seed + 511
-map_seed: 0
-eval_map_seed: 2000000        # held-out maps (evaluation, the generalization table)
+base: config/train/highlevel_env.yaml   # this file names what it changes
 procedural: config/worlds/procedural_large.yaml
-perception: config/perception.yaml
-sim: config/sim/default.yaml
-reward: astar                 # astar (paper) | euclid | sparse (the paper's ablation)
-reward_grid: 0.2              # [m] A* grid. The paper's 0.5 m closes 0.9 m doors once inflated
-                              # by the robot radius (docs/design.md, "oracle grid").
-arrival_reward: 100.0         # (paper)
-step_reward: -1.0             # per sub-goal (paper)
-progress_weight: 1.0          # mu (paper)
-bad_reward: -20.0             # sub-goal near or blocked by an obstacle (paper)
-bad_clearance: 0.05           # [m] "near": point clearance below robot radius + this
-goal_tolerance: 0.5           # [m] (paper)
 max_subgoals: 50              # decisions per episode before it is cut off (larger maps)
-min_task_distance: 4.0        # [m] start-goal distance
-history: 4                    # LOMaps of this and the previous three decisions (paper)
-goal_scale: 20.0              # [m] goal distance / this, clipped to 1, in the observation
-mover: straight               # straight (idealized, fast) | policy (the trained low level drives)
-policy_steps: 120             # ticks the low-level mover gets per sub-goal
-policy_reach: 0.5             # [m] the low-level mover is done this close to the sub-goal
-lowlevel: cpo                 # the low-level mover's policy
-lowlevel_model: ""            # its weights ("": those config/lowlevel.yaml names)
-input: lomap                  # lomap (paper) | lidar (ablation: the raw scan)

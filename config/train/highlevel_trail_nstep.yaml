@@ -1,38 +1,15 @@
 # High-level DDQN, second stage (zenav/train/highlevel.py: DQNConfig): the shipped trail model
 # (config/train/highlevel_trail.yaml) trained on with 3-step TD targets, a lower learning rate
 # and little exploration, its export chosen on 200 held-out episodes instead of 100.
-env: config/train/highlevel_env_trail.yaml
+base: config/train/highlevel_trail.yaml   # this file names what it changes
 init: models/highlevel_ddqn_trail.pt   # starts from these weights (their metadata is kept)
 n_step: 3                   # TD targets over 3 decisions (1: the one-step target)
 seed: 1
 total_steps: 16000          # agent decisions
-hidden: 256
-channels: [16, 32, 32]
-goal_sigma: 0.5
-trail_sigma: 0.5
 lr: 0.0001
-gamma: 0.95
-batch: 64
-buffer: 100000
-target_every: 500
-updates_per_step: 1
-learning_starts: 500
 eps_start: 0.1
-eps_end: 0.02
 eps_decay: 6000
-her_p: 0.5
-her_goals: 4
-demo_episodes: 3000         # demonstrations stay in the batches (margin loss) ...
-demo_fraction: 0.25
-pretrain_updates: 0         # ... but the network is trained already
-margin: 0.8
-margin_weight: 1.0
-grad_clip: 10.0
-eval_every: 2000
+pretrain_updates: 0         # the network is trained already (the demonstrations stay in the batches)
 eval_episodes: 200
-eval_seed: 777
-checkpoint_every: 2000
-threads: 1
-tensorboard: true           # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/highlevel_nstep
 model: models/highlevel_ddqn_nstep.pt

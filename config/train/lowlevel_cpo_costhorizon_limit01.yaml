@@ -1,44 +1,7 @@
 # CPO with the cost horizon of lowlevel_cpo_costhorizon.yaml and a looser cost limit: tried, not shipped (docs/learning.md).
 # `zenav train lowlevel --algo cpo --config config/train/lowlevel_cpo_costhorizon_limit01.yaml`
-algo: cpo
-env: config/train/lowlevel_env.yaml
-seed: 0
-total_steps: 1600000        # env steps (control ticks x envs)
-rollout_steps: 256          # ticks per env per iteration: 8192 steps a batch
-gamma: 0.99
-lam: 0.95
-cost_gamma: 0.95           # the cost's horizon: about the second or two in which a contact is caused
-cost_lam: 0.9
-hidden: [256, 256]          # three fully connected layers (paper)
-log_std: -0.5
-critic_lr: 0.001
-critic_epochs: 5
-critic_minibatch: 1024
-curriculum_frac: 0.5        # pedestrian cap ramps over the first half
-curriculum_start: 2
-eval_every: 10              # iterations
-eval_episodes: 192          # sub-goals on held-out maps, full pedestrian range
-eval_seed: 12345
-checkpoint_every: 5
-threads: 1                  # torch threads (the two trainings shipped ran side by side on two cores)
-tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
+base: config/train/lowlevel_cpo_costhorizon.yaml   # this file names what it changes
 run_dir: runs/lowlevel_cpo_costhorizon_limit01
 model: runs/lowlevel_cpo_costhorizon_limit01/model.pt
-ppo:                        # (unused by cpo)
-  lr: 0.0003
-  clip: 0.2
-  epochs: 10
-  minibatch: 1024
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  target_kl: 0.02
-  cost_penalty: 0.0
 cpo:
-  delta: 0.02               # KL trust region
   cost_limit: 0.01           # looser than the shipped 0.005
-  damping: 0.1
-  cg_iters: 10
-  fisher_fraction: 0.25
-  backtrack_coef: 0.8
-  backtrack_iters: 10
-  cross_fit: false          # the shipped same-batch estimates
