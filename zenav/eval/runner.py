@@ -227,19 +227,24 @@ class EvalSpec:
     highlevel_model: str = ""
     lowlevel_model: str = ""
 
-    def key(self) -> str:
+    def weights(self) -> dict[str, str]:
+        """Content hashes of the model files this run loads (:func:`model_fingerprints`)."""
+        return model_fingerprints(
+            self.highlevel, self.lowlevel, self.highlevel_model, self.lowlevel_model
+        )
+
+    def key(self, weights: dict[str, str] | None = None) -> str:
         """Identifies the run's records (a resumed run must match it): the spec and the
-        weights it runs, so records of a model since retrained are never reused. (Unset
-        options added later are left out, so older records still match.)"""
+        weights it runs (``weights``: :meth:`weights`, computed when not given), so records of
+        a model since retrained are never reused. (Unset options added later are left out, so
+        older records still match.)"""
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
         if d["lidar_noise"] is None:
             del d["lidar_noise"]
         for k in ("highlevel_model", "lowlevel_model"):
             if not d[k]:
                 del d[k]
-        d["weights"] = model_fingerprints(
-            self.highlevel, self.lowlevel, self.highlevel_model, self.lowlevel_model
-        )
+        d["weights"] = self.weights() if weights is None else weights
         return config_hash(d)
 
 
@@ -293,7 +298,8 @@ def evaluate(
 
     cfg = dataclasses.replace(load_eval_config(), backend=spec.backend)
     oracle = Oracle(load_oracle_config())
-    key = spec.key()
+    weights = spec.weights()  # the model files are hashed once per run
+    key = spec.key(weights)
     done = read_records(records, key) if records else {}
     episodes: list[Episode] = []
     with contextlib.ExitStack() as stack_ctx:
@@ -389,9 +395,7 @@ def evaluate(
             "safety": spec.safety,
             "graph": spec.graph,
             "lidar_noise": spec.lidar_noise,
-            "weights": model_fingerprints(
-                spec.highlevel, spec.lowlevel, spec.highlevel_model, spec.lowlevel_model
-            ),
+            "weights": weights,
             **{k: v for k in ("highlevel_model", "lowlevel_model") if (v := getattr(spec, k))},
         }
     )
