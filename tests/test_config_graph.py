@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from zenav.config import from_dict, load
-from zenav.errors import ConfigError, GraphError
+from zenav.errors import ConfigError, DecodeError, GraphError
 from zenav.launch.graph import describe, load_graph
 
 
@@ -201,3 +201,21 @@ def test_graph_refuses_bad_service_config(tmp_path: Path) -> None:
             )
         )
     assert "backend" in str(e.value) and str(c) in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "err",
+    [
+        ConfigError("config/x.yaml", "rate", "must be positive"),
+        GraphError("launch/x.yaml", "nodes", "duplicate id"),
+        DecodeError("ranges", "not finite", "Scan"),
+    ],
+)
+def test_errors_survive_a_process_boundary(err: Exception) -> None:
+    """A report worker's error reaches the parent as itself (a pool that cannot unpickle it
+    breaks with an unrelated TypeError instead of naming the file and field)."""
+    import pickle
+
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is type(err) and str(back) == str(err)
+    assert vars(back) == vars(err)

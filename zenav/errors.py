@@ -34,6 +34,10 @@ class ConfigError(ZenavError):
         where = f"{source}: {field}" if field else source
         super().__init__(f"{where}: {reason}")
 
+    def __reduce__(self) -> tuple[type, tuple[str, str, str]]:
+        # rebuilt from its parts when it crosses a process boundary (report workers, Ray)
+        return type(self), (self.source, self.field, self.reason)
+
 
 class GraphError(ConfigError):
     """A launch graph file is invalid."""
@@ -57,6 +61,9 @@ class DecodeError(ZenavError):
         self.msg_type = msg_type
         prefix = f"{msg_type}." if msg_type else ""
         super().__init__(f"{prefix}{field or '<payload>'}: {reason}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, str, str]]:
+        return type(self), (self.field, self.reason, self.msg_type)
 
 
 class ModelError(ZenavError):
