@@ -46,13 +46,10 @@ from zenav.perception.core import (
     LoMapHistory,
     Perception,
     PerceptionOutput,
-    adapt_scan,
-    congestion,
     finite_ranges,
     load_perception_config,
     lomap_clear_path,
     sector_polar,
-    update_distance,
 )
 from zenav.planning.highlevel import TRAIL_PAD, goal_features, trail_points
 from zenav.planning.oracle import DistanceField, Grid, OracleConfig, load_oracle_config
@@ -320,15 +317,13 @@ class HighLevelEnv(gym.Env):
         congestion)."""
         assert self.world is not None
         rb = self.robot
-        r, _ = adapt_scan(
+        return self.perception.front(
             self.world.scan(),
             rb.lidar_angle_min,
             rb.lidar_increment,
             rb.lidar_range_min,
             rb.lidar_range_max,
-            self.pcfg,
-        )
-        return update_distance(congestion(r, self.pcfg), self.pcfg)
+        ).update_distance
 
     def _move_policy(self, target: np.ndarray) -> bool:
         from zenav.policy.lowlevel import LowLevelObs, subgoal_in_robot_frame
