@@ -59,7 +59,7 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 from zenav import keys
 from zenav.bus.base import Bus, Query
-from zenav.config import load, project_path, to_dict
+from zenav.config import project_path, to_dict
 from zenav.errors import ConfigError, DecodeError, ZenavError
 from zenav.msg import Message, ServiceStatus, decode, encode
 
@@ -474,7 +474,10 @@ def load_service_config(cls: type[Service[Any]], path: str | Path, sets: Sequenc
 
     from zenav.config import from_dict, read_config
 
-    data = read_config(path) or {}
+    raw = read_config(path)
+    if not sets:
+        return from_dict(cls.config_type, raw, str(path))
+    data = raw or {}
     if not isinstance(data, dict):
         raise ConfigError(str(path), "", "must be a mapping")
     for s in sets:
@@ -486,8 +489,6 @@ def load_service_config(cls: type[Service[Any]], path: str | Path, sets: Sequenc
         for part in parts[:-1]:
             node = node.setdefault(part, {})
         node[parts[-1]] = yaml.safe_load(v)
-    if not sets:
-        return load(cls.config_type, path)
     return from_dict(cls.config_type, data, f"{path} (with --set)")
 
 
