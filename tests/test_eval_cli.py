@@ -60,6 +60,19 @@ def test_records_of_retrained_weights_are_not_reused(tmp_path: Path, monkeypatch
     assert classical.key() == c1
 
 
+def test_records_key_follows_the_scenario_file(tmp_path: Path) -> None:
+    """A scenario edited under the same name is a new run: its old records are not reused."""
+    from zenav.config import ROOT
+
+    scen = tmp_path / "mine.yaml"
+    scen.write_text((ROOT / "config/scenarios/home1.yaml").read_text())
+    spec = EvalSpec(str(scen), "direct", "dwa", 1, 5)
+    k1 = spec.key()
+    assert spec.key() == k1
+    scen.write_text(scen.read_text().replace("radius: 0.3}", "radius: 0.35}", 1))
+    assert spec.key() != k1
+
+
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     r = subprocess.run(

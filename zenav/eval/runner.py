@@ -234,11 +234,17 @@ class EvalSpec:
         )
 
     def key(self, weights: dict[str, str] | None = None) -> str:
-        """Identifies the run's records (a resumed run must match it): the spec and the
-        weights it runs (``weights``: :meth:`weights`, computed when not given), so records of
-        a model since retrained are never reused. (Unset options added later are left out, so
+        """Identifies the run's records (a resumed run must match it): the spec, the content
+        of its scenario file and the weights it runs (``weights``: :meth:`weights`, computed
+        when not given), so records of a model since retrained, or of a scenario since edited
+        under the same name, are never reused. (Unset options added later are left out, so
         older records still match.)"""
+        import hashlib
+
+        from zenav.worlds.scenario import resolve
+
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
+        d["scenario_file"] = hashlib.sha256(resolve(self.scenario).read_bytes()).hexdigest()[:16]
         if d["lidar_noise"] is None:
             del d["lidar_noise"]
         for k in ("highlevel_model", "lowlevel_model"):
