@@ -1,6 +1,6 @@
-name: office2
+name: office_maze
 description: >
-  Office with narrow channels and a long path (paper's office-2): from the lobby the only way
+  Office maze, harder than the paper's office-2 (beyond the paper; until 2026-12-18 our office2): from the lobby the only way
   north is a serpentine of 1.2 m corridors (east along the lobby, west along corridor 1, up a
   shaft, east along corridor 2) into the north office; an office block with one door off
   corridor 2 is a dead end.

@@ -25,12 +25,19 @@ from zenav.config import ROOT, load, project_path
 from zenav.errors import ZenavError
 from zenav.eval.runner import PRESETS, EvalSpec, Trace, evaluate
 
-PAPER_STATIC = {
+PAPER_STATIC = {  # the paper's Table of static scenes (SR / SRN / CT / SPL / SNT)
+    ("office1", "ppo"): "100 / 93 / 1.27 / 87.49 / 80.91",
+    ("office1", "cpo"): "100 / 100 / 0 / 92.26 / 85.12",
+    ("office1", "hrl"): "100 / 100 / 0 / 92.56 / 87.66",
+    ("office2", "ppo"): "95 / 0 / 39.30 / 73.52 / 59.95",
+    ("office2", "cpo"): "98 / 42 / 15.34 / 86.59 / 69.75",
     ("office2", "hrl"): "100 / 83 / 3.37 / 91.77 / 73.19",
-    ("office2", "cpo"): "98 / 42 / 15.34 / – / –",
+    ("home1", "ppo"): "100 / 85 / 0.32 / 92.33 / 90.57",
+    ("home1", "cpo"): "100 / 100 / 0 / 90.52 / 83.23",
+    ("home1", "hrl"): "100 / 100 / 0 / 90.87 / 84.97",
+    ("home2", "ppo"): "0 / 0 / 63.15 / 0 / 0",
+    ("home2", "cpo"): "0 / 0 / 23.72 / 0 / 0",
     ("home2", "hrl"): "97 / 92 / 0.43 / 91.16 / 84.95",
-    ("home2", "cpo"): "0 / – / – / – / –",
-    ("home2", "ppo"): "0 / – / – / – / –",
 }
 PAPER_DYNAMIC = {0: "100 / 100 / 0", 5: "100 / 100 / 0", 10: "100 / 98 / 2", 15: "100 / 96 / 7"}
 PAPER_RESTAURANT = {0.5: "100 / 100 / 0", 0.8: "97 / 90 / 0.15", 1.2: "95 / 78 / 0.75"}
