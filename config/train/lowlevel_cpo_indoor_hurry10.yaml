@@ -1,0 +1,7 @@
+# The careful indoor recipe (lowlevel_cpo_costhorizon_indoor.yaml) with a larger time penalty
+# (config/train/lowlevel_env_indoor_hurry10.yaml): does it keep the safety and regain the pace?
+# `zenav train lowlevel --algo cpo --config config/train/lowlevel_cpo_indoor_hurry10.yaml`
+base: config/train/lowlevel_cpo_costhorizon_indoor.yaml   # this file names what it changes
+env: config/train/lowlevel_env_indoor_hurry10.yaml
+run_dir: runs/lowlevel_cpo_indoor_hurry10
+model: runs/lowlevel_cpo_indoor_hurry10/model.pt
