@@ -1,6 +1,8 @@
 # zenav report (zenav/eval/report.py: ReportConfig): the paper's simulation tables on our scenes.
 episodes: 100                 # per cell (the paper's count)
-static_scenarios: [office1, office2, home1, home2, office_maze]   # office_maze: beyond the paper
+static_scenarios: [office1, office2, home1, home2, office_maze, 'procedural:4000000']
+                              # beyond the paper: office_maze, and 100 generated maps no training or
+                              # selection ever used (one per episode: seeds 4000000 + i)
 static_policies: [ppo, cpo, hrl, dwa, oracle-cpo]   # zenav eval --policy presets
 static_seed: 1000             # episode i uses seed static_seed + i
 static_lidar_noise: 0.01      # [m] range noise on the static scenes: without it a fixed-start task

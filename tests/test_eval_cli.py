@@ -176,3 +176,16 @@ def test_a_model_file_runs_instead_of_the_configured_one(tmp_path: Path) -> None
             EvalSpec("home1", "direct", "cpo", 1, seed=5, graph=True, lowlevel_model=kept),
             progress=False,
         )
+
+
+def test_a_generated_scenario_runs_a_new_map_every_episode(tmp_path: Path) -> None:
+    """``procedural:S`` evaluates episode i on map S + i: the second episode of a run is the
+    first of a run on the next map with the next seed (its record, but for the index)."""
+    from zenav.eval.runner import evaluate
+
+    _, two = evaluate(EvalSpec("procedural:3000000", "direct", "cpo", 2, 5), progress=False)
+    _, one = evaluate(EvalSpec("procedural:3000001", "direct", "cpo", 1, 6), progress=False)
+    assert two[0].start != two[1].start
+    a, b = two[1].to_dict(), one[0].to_dict()
+    a.pop("index"), b.pop("index")
+    assert a == b

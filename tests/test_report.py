@@ -96,6 +96,16 @@ def test_path_figure(tmp_path: Path):
     assert out.stat().st_size > 10_000
 
 
+def test_report_on_generated_maps_names_its_files_safely(tmp_path: Path):
+    """A generated scene (GENERATOR:SEED, a new map per episode) runs like a file; its records
+    and path figure get file-name-safe names."""
+    cfg = dataclasses.replace(small_cfg(tmp_path), static_policies=["cpo"])
+    res = report(cfg, episodes=2, scenario="procedural:4000000", progress=False, write=False)
+    assert res["procedural:4000000 cpo"]["episodes"] == 2
+    assert (tmp_path / "records" / "procedural_4000000_cpo.jsonl").exists()
+    assert (tmp_path / "figures" / "paths_procedural_4000000.png").stat().st_size > 10_000
+
+
 def test_report_on_local_ray_matches_serial(tmp_path: Path):
     scen = tmp_path / "myroom.yaml"
     scen.write_text(yaml.safe_dump(ROOM))

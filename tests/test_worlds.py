@@ -187,3 +187,22 @@ def test_no_pedestrian_walks_through_a_wall() -> None:
         assert not g.inside_solid(w.peds.pos).any()
         assert (w.peds.pos >= 0).all() and (w.peds.pos <= 16).all()
     assert worst > 0.5 * w.peds.radius
+
+
+def test_generated_scenarios_by_name() -> None:
+    """GENERATOR:SEED is that generator config's map of that seed; an evaluation's episode i
+    runs on the map i seeds after it; bad names are refused with the reason."""
+    from zenav.worlds.scenario import episode_scenario
+
+    sc = load_scenario("procedural:3000000")
+    ref = generate(3000000, load_procedural_config(), load_robot("sim").radius)
+    assert sc.name == "procedural:3000000"
+    assert sc.walls == ref.walls and sc.boxes == ref.boxes and sc.bounds == ref.bounds
+    large = load_scenario("procedural_large:3000000")
+    assert large.bounds != sc.bounds  # the generator config is part of the name
+    assert episode_scenario("procedural:3000000", 7) == "procedural:3000007"
+    assert episode_scenario("home2", 7) == "home2"
+    with pytest.raises(ScenarioError, match="no generator config 'nosuch'"):
+        load_scenario("nosuch:5")
+    with pytest.raises(ScenarioError, match="GENERATOR:SEED"):
+        load_scenario("procedural:five")

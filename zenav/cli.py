@@ -429,7 +429,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="evaluate a policy stack on seeded episodes (SR, SRN, CT, SPL, SNT)",
         description="Run seeded episodes in one process through the same cores the services use; per-episode records are appended as JSON lines (an interrupted run resumes); prints the paper's metrics.",
     )
-    s.add_argument("--scenario", required=True, help="shipped name or scenario file")
+    s.add_argument(
+        "--scenario",
+        required=True,
+        help="shipped name, scenario file, or GENERATOR:SEED for generated maps, a new one "
+        "per episode (procedural:4000000: episode i on map 4000000 + i of "
+        "config/worlds/procedural.yaml; the trainers use seeds 0-511 and select on maps from "
+        "1000000 and 2000000)",
+    )
     s.add_argument(
         "--policy",
         default="dwa",
@@ -603,7 +610,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--episodes", type=int, help="episodes per cell (default: the config's, 100)")
     s.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
-    s.add_argument("--scenario", help="a scenario file: run the static stacks on it only")
+    s.add_argument(
+        "--scenario",
+        help="a scenario file (or GENERATOR:SEED, generated maps): run the static stacks on "
+        "it only",
+    )
     s.add_argument(
         "--ray",
         metavar="ADDRESS",

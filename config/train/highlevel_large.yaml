@@ -1,4 +1,4 @@
-# High-level DDQN on larger generated maps (a trial against office2-like detours); as
+# High-level DDQN on larger generated maps (a trial against the detours of config/scenarios/office_maze.yaml); as
 # config/train/highlevel_paper.yaml otherwise. `zenav train highlevel --config` this.
 base: config/train/highlevel.yaml   # this file names what it changes
 env: config/train/highlevel_env_large.yaml

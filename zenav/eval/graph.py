@@ -14,7 +14,6 @@ import queue
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -246,20 +245,3 @@ class GraphEvaluator:
             subgoals=subgoals,
         )
         return ep, traj
-
-
-def run_graph_episodes(
-    spec: Any, oracle: Oracle, cfg: EvalConfig, progress: bool = True
-) -> list[Episode]:
-    """Every episode of an EvalSpec through the graph."""
-    from tqdm import tqdm
-
-    eps = []
-    with GraphEvaluator(spec.highlevel, spec.lowlevel, spec.safety, spec.backend) as ge:
-        it = range(spec.episodes)
-        for i in tqdm(it, desc=f"graph {spec.scenario}", unit="ep", disable=not progress):
-            ep, _ = ge.run(
-                spec.scenario, oracle, cfg, i, spec.seed + i, spec.task, spec.peds, spec.ped_speed
-            )
-            eps.append(ep)
-    return eps

@@ -136,9 +136,14 @@ def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list
     return out
 
 
+def slug(text: str) -> str:
+    """A file-name-safe form of a cell label or scene name (``procedural:4000000 hrl`` ->
+    ``procedural_4000000_hrl``)."""
+    return text.replace(" ", "_").replace(":", "_").replace("=", "").replace("+", "")
+
+
 def records_path(cfg: ReportConfig, cell: Cell) -> Path:
-    name = cell.label.replace(" ", "_").replace("=", "").replace("+", "")
-    return project_path(cfg.records) / f"{name}.jsonl"
+    return project_path(cfg.records) / f"{slug(cell.label)}.jsonl"
 
 
 def run_cell(spec: EvalSpec, records: str) -> dict[str, Any]:
@@ -447,7 +452,7 @@ def report(
                 sc,
                 cfg.static_policies,
                 cfg.static_seed,
-                fig_dir / f"paths_{Path(sc).stem}.png",
+                fig_dir / f"paths_{slug(Path(sc).stem)}.png",
                 lidar_noise=cfg.static_lidar_noise,
             )
         if not scenario:

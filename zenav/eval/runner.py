@@ -37,7 +37,7 @@ from zenav.policy.lowlevel import (
 )
 from zenav.safety.core import SafetyFilter, load_safety_config
 from zenav.sim.world import World, load_sim_config, make_world, with_lidar_noise
-from zenav.worlds.scenario import load_scenario
+from zenav.worlds.scenario import episode_scenario, load_scenario
 
 #: Policy presets: which sub-goal policy and motion policy make a named stack.
 PRESETS: dict[str, tuple[str, str]] = {
@@ -292,6 +292,27 @@ def read_records(path: Path, key: str) -> dict[int, Episode]:
     return done
 
 
+class Worlds:
+    """The world of each episode's scenario, built when the scenario changes (a generated
+    scenario has a new map every episode; a file or shipped one keeps its world)."""
+
+    def __init__(self, backend: str, sim: Any) -> None:
+        self.backend, self.sim = backend, sim
+        self.name: str | None = None
+        self.world: World | None = None
+
+    def get(self, name: str) -> World:
+        if self.world is None or name != self.name:
+            self.close()
+            self.world, self.name = make_world(self.backend, load_scenario(name), self.sim), name
+        return self.world
+
+    def close(self) -> None:
+        if self.world is not None:
+            self.world.close()
+            self.world = None
+
+
 def evaluate(
     spec: EvalSpec, records: Path | None = None, progress: bool = True
 ) -> tuple[dict[str, Any], list[Episode]]:
@@ -333,7 +354,7 @@ def evaluate(
 
             def one(i: int) -> Episode:
                 return ge.run(
-                    spec.scenario,
+                    episode_scenario(spec.scenario, i),
                     oracle,
                     cfg,
                     i,
@@ -344,8 +365,8 @@ def evaluate(
                 )[0]
         else:
             sim = with_lidar_noise(load_sim_config(), spec.lidar_noise)
-            world = make_world(cfg.backend, load_scenario(spec.scenario), sim)
-            stack_ctx.callback(world.close)
+            worlds = Worlds(cfg.backend, sim)
+            stack_ctx.callback(worlds.close)
             stack = make_stack(
                 spec.highlevel,
                 spec.lowlevel,
@@ -356,7 +377,7 @@ def evaluate(
 
             def one(i: int) -> Episode:
                 return run_episode(
-                    world,
+                    worlds.get(episode_scenario(spec.scenario, i)),
                     stack,
                     oracle,
                     cfg,

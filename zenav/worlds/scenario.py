@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -145,13 +145,11 @@ class Scenario:
 
     def with_pedestrians(self, count: int | None = None, speed: float | None = None) -> Scenario:
         """A copy with the pedestrian count and/or desired speed overridden."""
-        import dataclasses
-
         p = self.pedestrians
-        p = dataclasses.replace(
+        p = replace(
             p, count=p.count if count is None else count, speed=p.speed if speed is None else speed
         )
-        return dataclasses.replace(self, pedestrians=p)
+        return replace(self, pedestrians=p)
 
     def geometry(self) -> Geometry:
         return compile_geometry(self)
@@ -286,17 +284,49 @@ def check_tasks(sc: Scenario, robot_radius: float) -> None:
                 )
 
 
+WORLDS_DIR = ROOT / "config" / "worlds"
+
+
+def generated(name: str) -> tuple[str, int] | None:
+    """``(generator, seed)`` for a generated scenario name (``procedural:3000000``: the map of
+    seed 3000000 from the generator config ``config/worlds/procedural.yaml``), else None."""
+    head, sep, tail = name.partition(":")
+    if not sep or "/" in name or not head.isidentifier():
+        return None
+    if not tail.isdigit():
+        raise ScenarioError(name, "", "a generated scenario is GENERATOR:SEED, SEED a whole number")
+    return head, int(tail)
+
+
+def episode_scenario(name: str, index: int) -> str:
+    """The scenario of an evaluation's episode ``index``: the same scene for a file or a
+    shipped name; for a generated name, the map ``index`` places after it (each episode of
+    ``procedural:3000000`` a new held-out map, as each episode gets a new seed)."""
+    g = generated(str(name))
+    return f"{g[0]}:{g[1] + index}" if g else str(name)
+
+
 def resolve(name_or_path: str | Path) -> Path:
-    """A shipped scenario name (``home2``) or a file path -> the file."""
+    """A shipped scenario name (``home2``) or a file path -> the file; a generated name
+    (``procedural:SEED``) -> its generator's config file."""
     s = str(name_or_path)
     p = Path(s)
     if p.suffix in (".yaml", ".yml") or p.exists():
         return p
+    g = generated(s)
+    if g:
+        cfg = WORLDS_DIR / f"{g[0]}.yaml"
+        if not cfg.exists():
+            known = ", ".join(sorted(f.stem for f in WORLDS_DIR.glob("*.yaml")))
+            raise ScenarioError(s, "", f"no generator config {g[0]!r} (config/worlds: {known})")
+        return cfg
     cand = SCENARIO_DIR / f"{s}.yaml"
     if cand.exists():
         return cand
     names = ", ".join(shipped())
-    raise ScenarioError(s, "", f"no such scenario file or shipped name (shipped: {names})")
+    raise ScenarioError(
+        s, "", f"no such scenario file or shipped name (shipped: {names}; or GENERATOR:SEED)"
+    )
 
 
 def shipped() -> list[str]:
@@ -306,16 +336,22 @@ def shipped() -> list[str]:
 
 def load_scenario(name_or_path: str | Path, robot_radius: float | None = None) -> Scenario:
     """Load, validate and check a scenario (tasks against the robot radius, default the sim
-    robot's)."""
+    robot's); a generated name (``procedural:SEED``) gives that generator's map of that seed."""
     path = resolve(name_or_path)
-    data = read_yaml(path, ScenarioError)
-    if isinstance(data, dict):
-        data = {**data, "source": str(path)}
-    sc = from_dict(Scenario, data, str(path), "", ScenarioError)
     if robot_radius is None:
         from zenav.sim.robot import load_robot
 
         robot_radius = load_robot("sim").radius
+    g = generated(str(name_or_path))
+    if g and path.parent == WORLDS_DIR:
+        from zenav.worlds.procedural import generate, load_procedural_config
+
+        cfg = load_procedural_config(str(path.relative_to(ROOT)))
+        return replace(generate(g[1], cfg, robot_radius), name=str(name_or_path))
+    data = read_yaml(path, ScenarioError)
+    if isinstance(data, dict):
+        data = {**data, "source": str(path)}
+    sc = from_dict(Scenario, data, str(path), "", ScenarioError)
     check_tasks(sc, robot_radius)
     return sc
 
