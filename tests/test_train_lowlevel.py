@@ -348,6 +348,7 @@ def tiny_cfg(algo: str, tmp: Path, **cpo_fields):
         checkpoint_every=1,
         critic_epochs=2,
         threads=1,
+        select_episodes=0,  # the shipped recipe selects its export on 1536 fresh sub-goals
         run_dir=str(tmp / "run"),
         model=str(tmp / "model.pt"),
     )
