@@ -12,6 +12,7 @@ from zenav import keys
 from zenav.launch.graph import load_graph
 from zenav.launch.runner import Launcher
 from zenav.msg import EpisodeReply, EpisodeRequest, Goal, NavStatus, SimTruth, decode, encode
+from zenav.planning.highlevel import load_highlevel_config
 from zenav.testing import query_one
 
 GOAL_WAIT_S = 1.0  # the goal is not part of the lockstep join: give it time to arrive
@@ -58,6 +59,15 @@ def _episode(
                 break
             if tr.episode == rep.episode:
                 poses.append((tr.seq, tr.x, tr.y))
+    # the goal tick's truth may travel behind the status: hear the ticks after it too
+    t_end = time.monotonic() + GOAL_WAIT_S
+    while time.monotonic() < t_end:
+        try:
+            tr = truth.get(timeout=0.1)
+        except queue.Empty:
+            continue
+        if tr.episode == rep.episode:
+            poses.append((tr.seq, tr.x, tr.y))
     h1.undeclare()
     h2.undeclare()
     poses.sort()
@@ -81,7 +91,10 @@ def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(tmp_path: Path) 
     assert state1 == "reached", state1
     assert state2 == "reached"
     assert len(traj1) > 50
-    n = min(len(traj1), len(traj2))
-    assert abs(len(traj1) - len(traj2)) <= 1  # the last tick may race the status
-    assert np.allclose(traj1[:n], traj2[:n], atol=1e-9)
-    assert np.hypot(*(traj1[-1] - (10.5, 4.5))) < 0.6
+    # How many ticks after the goal this test still hears depends on the machine's load (the
+    # sim keeps stepping while the status travels); the episodes agree up to the goal tick.
+    tol = load_highlevel_config().goal_tolerance
+    arrived = [int(np.flatnonzero(np.hypot(*(t - (10.5, 4.5)).T) < tol)[0]) for t in (traj1, traj2)]
+    assert arrived[0] == arrived[1] > 50, arrived
+    k = arrived[0] + 1
+    assert np.allclose(traj1[:k], traj2[:k], atol=1e-9)
