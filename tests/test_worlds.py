@@ -189,7 +189,7 @@ def test_no_pedestrian_walks_through_a_wall() -> None:
     assert worst > 0.5 * w.peds.radius
 
 
-def test_generated_scenarios_by_name() -> None:
+def test_generated_scenarios_by_name(tmp_path: Path) -> None:
     """GENERATOR:SEED is that generator config's map of that seed; an evaluation's episode i
     runs on the map i seeds after it; bad names are refused with the reason."""
     from zenav.worlds.scenario import episode_scenario
@@ -206,3 +206,6 @@ def test_generated_scenarios_by_name() -> None:
         load_scenario("nosuch:5")
     with pytest.raises(ScenarioError, match="GENERATOR:SEED"):
         load_scenario("procedural:five")
+    odd = tmp_path / "my:5.yaml"  # a file whose name has a colon is still a file
+    odd.write_text((Path(__file__).parents[1] / "config/scenarios/home1.yaml").read_text())
+    assert episode_scenario(str(odd), 3) == str(odd) and load_scenario(str(odd)).name == "home1"

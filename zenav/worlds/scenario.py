@@ -293,6 +293,8 @@ def generated(name: str) -> tuple[str, int] | None:
     head, sep, tail = name.partition(":")
     if not sep or "/" in name or not head.isidentifier():
         return None
+    if Path(name).suffix in (".yaml", ".yml") or Path(name).exists():
+        return None  # a file whose name has a colon
     if not tail.isdigit():
         raise ScenarioError(name, "", "a generated scenario is GENERATOR:SEED, SEED a whole number")
     return head, int(tail)
