@@ -2,9 +2,9 @@ name: office2
 description: >
   Office with narrow channels (paper's office-2): a lobby, an open-plan office whose desks stand
   in a grid with 1.1 m aisles, and a meeting room, separated by partitions with 1 m doors. The
-  way to the goal runs roughly straight but zig-zags through the aisles and doors, so a low level
-  alone gets there with contacts on the way (the paper: CPO SR 98, SRN 42, SPL 87), while
-  sub-goals placed in the aisles avoid them.
+  way to the goal runs roughly straight but zig-zags through the aisles and doors: the paper's
+  low levels alone get there with contacts on the way (its CPO: SR 98, SRN 42, SPL 87), and its
+  hierarchy with fewer.
 bounds: [0, 0, 20, 14]
 wall_thickness: 0.1
 walls:
