@@ -37,7 +37,7 @@ from zenav.policy.lowlevel import (
 )
 from zenav.safety.core import SafetyFilter, load_safety_config
 from zenav.sim.world import World, load_sim_config, make_world, with_lidar_noise
-from zenav.worlds.scenario import episode_scenario, load_scenario
+from zenav.worlds.scenario import episode_scenario, load_scenario, resolve
 
 #: Policy presets: which sub-goal policy and motion policy make a named stack.
 PRESETS: dict[str, tuple[str, str]] = {
@@ -240,8 +240,6 @@ class EvalSpec:
         under the same name, are never reused. (Unset options added later are left out, so
         older records still match.)"""
         import hashlib
-
-        from zenav.worlds.scenario import resolve
 
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
         d["scenario_file"] = hashlib.sha256(resolve(self.scenario).read_bytes()).hexdigest()[:16]

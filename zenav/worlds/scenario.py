@@ -345,7 +345,7 @@ def load_scenario(name_or_path: str | Path, robot_radius: float | None = None) -
 
         robot_radius = load_robot("sim").radius
     g = generated(str(name_or_path))
-    if g and path.parent == WORLDS_DIR:
+    if g:  # resolve() gave its generator's config
         from zenav.worlds.procedural import generate, load_procedural_config
 
         cfg = load_procedural_config(str(path.relative_to(ROOT)))
