@@ -568,3 +568,75 @@ def test_congestion_rule_decides_where_the_deployed_planner_would():
             env.world.pose[:2] -= step * np.array([math.cos(heading), math.sin(heading)])
             assert ends[rule] + step >= env._update_distance() - 1e-2
     assert ends["reach"] < 1e-6 < ends["congestion"], ends
+
+
+def test_expert_labels_put_the_margin_on_the_agents_own_states():
+    """DAgger-style labels: an agent episode recorded with the oracle's sector at each state
+    is an expert sample for that sector (not for the action taken) with its own goal, never
+    when relabelled; without labels agent samples carry no margin; margin updates on random
+    acting with labels make the greedy choice follow the labels."""
+    env = HighLevelEnv(ENV_CFG)
+    rng = np.random.default_rng(1)
+    eps = []
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        rec = Recorder(env, obs, demo=False)
+        for _ in range(6):
+            a = int(rng.choice(np.flatnonzero(obs["mask"])))
+            label = env.oracle_action()
+            obs, r, term, trunc, info = env.step(a)
+            rec.add(a, obs, r, term, info, label)
+            if term or trunc:
+                break
+        eps.append(rec.finish(rng, 2))
+    items = [(ep, t) for ep in eps for t in range(ep.length)]
+    labels = torch.tensor([int(ep.expert[t]) for ep, t in items])
+    b = make_batch(items, ENV_CFG, 0.0, np.random.default_rng(0), load_dqn_config().gamma)
+    assert bool(b.expert.all()) and torch.equal(b.expert_action, labels)
+    assert bool((b.action != labels).any()), "random acting should differ from the oracle"
+    her = make_batch(items, ENV_CFG, 1.0, np.random.default_rng(0), load_dqn_config().gamma)
+    relabelled = her.goal[:, 0] != b.goal[:, 0]
+    assert bool(relabelled.any()) and not bool(her.expert[relabelled].any())
+    unlabelled = [dataclasses.replace(ep, expert=np.zeros(0, np.int64)) for ep in eps]
+    nb = make_batch(
+        [(ep, t) for ep in unlabelled for t in range(ep.length)],
+        ENV_CFG,
+        0.0,
+        np.random.default_rng(0),
+        load_dqn_config().gamma,
+    )
+    assert not bool(nb.expert.any())
+    with pytest.raises(ValueError, match="expert labels"):
+        obs, _ = env.reset(seed=0)
+        rec = Recorder(env, obs, demo=False)
+        for label in (env.oracle_action(), None):
+            a = int(np.flatnonzero(obs["mask"])[0])
+            obs, r, term, trunc, info = env.step(a)
+            rec.add(a, obs, r, term, info, label)
+        rec.finish(rng, 0)
+    learner = Learner(dataclasses.replace(load_dqn_config(), threads=1), ENV_CFG, spec())
+
+    def agreement() -> float:
+        with torch.no_grad():
+            q = masked(learner.q(b.maps, b.goal), b.mask)
+        return float((q.argmax(1) == labels).float().mean())
+
+    before = agreement()
+    for _ in range(300):
+        learner.update(b)
+    assert before < 0.3 and agreement() >= 0.9, f"{before:.0%} -> {agreement():.0%}"
+
+
+def test_tiny_run_with_expert_labels_trains_the_margin_without_demonstrations(tmp_path: Path):
+    """With expert_labels and no demonstrations the only margin samples are the agent's own
+    labelled states: the logged margin loss is non-zero once updates start."""
+    cfg = tiny_dqn_cfg(tmp_path, demo_episodes=0, pretrain_updates=0, expert_labels=True)
+    train(cfg, ENV_CFG, progress=False, references=False)
+    rows = (tmp_path / "run" / "log.csv").read_text().splitlines()
+    head = rows[0].split(",")
+    margins = [
+        float(r.split(",")[head.index("margin")])
+        for r in rows[1:]
+        if r.split(",")[head.index("margin")]
+    ]
+    assert margins and max(margins) > 0

@@ -8,7 +8,12 @@
    ``pretrain_updates`` phase fits Q to them with the TD loss plus a large-margin loss
    (Hester et al., 2018: ``max_a [Q(s, a) + margin (a != a_E)] - Q(s, a_E)`` over allowed
    sectors), so Q ranks the expert's sector first. The DESIGN notes why raw oracle actions
-   in the agent's buffer did worse; the margin loss touches only demonstration samples.
+   in the agent's buffer did worse; the margin loss touches only demonstration samples,
+   unless ``expert_labels`` is on: then every state the agent visits is also labelled with
+   the oracle's sector (DAgger, Ross et al., 2011: the agent still acts, so its failures stay
+   in its buffer; only the label is the expert's), and the margin loss applies to those
+   states with that label, so the expert is imitated where the learner goes, not only where
+   the expert went.
 2. Agent episodes with masked epsilon-greedy exploration; after every env step,
    ``updates_per_step`` gradient steps on batches drawn from both buffers
    (``demo_fraction`` of each batch from demonstrations).
@@ -73,7 +78,8 @@ class DQNConfig:
     run_dir, model. n_step: TD targets over this many decisions (the rewards summed with
     their discounts, then the bootstrap; 1: the one-step target). init: a sub-goal model whose
     weights start the training (fine-tuning; "" = from scratch); its metadata is carried into
-    the new model's."""
+    the new model's. expert_labels: label the agent's own states with the A* oracle's sector
+    and apply the margin loss to them too (DAgger-style; an addition, docs/learning.md)."""
 
     env: str = "config/train/highlevel_env.yaml"
     seed: int = 0
@@ -110,6 +116,7 @@ class DQNConfig:
     model: str = "models/highlevel_ddqn.pt"
     n_step: int = 1
     init: str = ""
+    expert_labels: bool = False
 
     def validate(self) -> None:
         if len(self.channels) != 3 or self.batch < 1 or self.total_steps < 0:
@@ -141,6 +148,9 @@ class Episode:
     bad: np.ndarray  # bool[T]
     goal: np.ndarray  # float64[2]
     demo: bool
+    # the A* oracle's sector at each state 0..T-1 (-1: none allowed); empty: no labels (a
+    # demonstration's own actions are its labels)
+    expert: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     her_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # state k
     her_dist: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # [G, T+1]
     her_reached: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), bool))  # [G, T+1]
@@ -171,11 +181,22 @@ class Recorder:
         self.rewards: list[float] = []
         self.dones: list[bool] = []
         self.bad: list[bool] = []
+        self.expert: list[int] = []
 
     def add(
-        self, action: int, obs: dict[str, np.ndarray], r: float, done: bool, info: dict
+        self,
+        action: int,
+        obs: dict[str, np.ndarray],
+        r: float,
+        done: bool,
+        info: dict,
+        expert: int | None = None,
     ) -> None:
+        """One decision; ``expert``: the oracle's sector at the state it was made in (DAgger
+        labels; give it for every decision of an episode or for none)."""
         self.actions.append(int(action))
+        if expert is not None:
+            self.expert.append(int(expert))
         self.rewards.append(r)
         self.dones.append(done)
         self.bad.append(bool(info["bad"]))
@@ -198,7 +219,10 @@ class Recorder:
             bad=np.array(self.bad, bool),
             goal=env.goal.copy(),
             demo=self.demo,
+            expert=np.array(self.expert, np.int64),
         )
+        if len(ep.expert) not in (0, ep.length):
+            raise ValueError("expert labels for some decisions of an episode but not all")
         T = ep.length
         if T >= 1 and her_goals > 0:
             ks = np.unique(rng.integers(1, T + 1, size=her_goals))
@@ -248,7 +272,9 @@ class TorchBatch:
     next_goal: torch.Tensor
     next_mask: torch.Tensor
     mask: torch.Tensor
-    expert: torch.Tensor  # bool: a demonstration sample with its own goal
+    expert: torch.Tensor  # bool: a sample with its own goal and an expert's sector
+    # int64: that sector (a demonstration's own action, or the oracle's label of an agent state)
+    expert_action: torch.Tensor
     # the bootstrap's weight: gamma ** (decisions to the next state), 0 when done
     discount: torch.Tensor
     trail: torch.Tensor | None = None  # float[B, k, 2] with a trail, else None
@@ -298,6 +324,7 @@ def make_batch(
     rews: list[float] = []
     dones: list[bool] = []
     expert: list[bool] = []
+    expert_acts: list[int] = []
     k = env_cfg.trail
     trails: list[np.ndarray] = []
     ntrails: list[np.ndarray] = []
@@ -328,7 +355,9 @@ def make_batch(
         dones.append(done)
         masks.append(ep.masks[t])
         nmasks.append(ep.masks[nxt])
-        expert.append(ep.demo and own)
+        label = int(ep.actions[t]) if ep.demo else (int(ep.expert[t]) if len(ep.expert) else -1)
+        expert.append(own and label >= 0 and bool(ep.masks[t][label]))
+        expert_acts.append(max(label, 0))
         if k:  # the positions at the earlier decisions, newest first, as the env gives them
             trails.append(trail_points(ep.poses[t], ep.poses[:t][::-1, :2], k))
             ntrails.append(trail_points(ep.poses[nxt], ep.poses[:nxt][::-1, :2], k))
@@ -343,6 +372,7 @@ def make_batch(
         next_mask=torch.from_numpy(np.array(nmasks)),
         mask=torch.from_numpy(np.array(masks)),
         expert=torch.tensor(expert),
+        expert_action=torch.tensor(expert_acts),
         discount=torch.tensor(discounts, dtype=torch.float32),
         trail=torch.from_numpy(np.array(trails)) if k else None,
         next_trail=torch.from_numpy(np.array(ntrails)) if k else None,
@@ -377,10 +407,11 @@ class Learner:
         margin = torch.zeros((), dtype=q.dtype)
         if bool(b.expert.any()):
             qe = q[b.expert]
+            ae = b.expert_action[b.expert][:, None]
             m = torch.full_like(qe, cfg.margin)
-            m.scatter_(1, b.action[b.expert][:, None], 0.0)
+            m.scatter_(1, ae, 0.0)
             best = masked(qe + m, b.mask[b.expert]).max(1).values
-            margin = (best - qa[b.expert]).mean()
+            margin = (best - qe.gather(1, ae)[:, 0]).mean()
         return td + cfg.margin_weight * margin, td, margin
 
     def update(self, b: TorchBatch) -> dict[str, float]:
@@ -761,8 +792,9 @@ def train(
         ret, n = 0.0, 0
         while True:
             a = explore(tr.learner, obs, tr.eps(), tr.rng)
+            label = tr.env.oracle_action() if cfg.expert_labels else None
             obs, r, term, trunc, info = tr.env.step(a)
-            rec.add(a, obs, r, term, info)
+            rec.add(a, obs, r, term, info, label)
             ret, n = ret + r, n + 1
             tr.steps += 1
             bar.update(1)
