@@ -640,3 +640,21 @@ def test_tiny_run_with_expert_labels_trains_the_margin_without_demonstrations(tm
         if r.split(",")[head.index("margin")]
     ]
     assert margins and max(margins) > 0
+
+
+def test_sector_oracle_reaches_the_home2_bedroom_in_the_deployed_loop():
+    """The mask's upper bound (the allowed sector nearest the goal by A* distance, what the
+    sub-goal env is checked with) drives the deployed loop into the bedroom on a near-shortest
+    path: the sectors and the mask leave the way in open; a learned policy that circles the
+    room is the policy's fault. Graph evaluation refuses it (the service has no map)."""
+    from zenav.errors import ConfigError
+    from zenav.eval.runner import PRESETS, EvalSpec, evaluate
+
+    sc = load_scenario("home2")
+    world = make_world("fast", sc)
+    oracle = Oracle(load_oracle_config())
+    hl, ll = PRESETS["oracle-sectors-cpo"]
+    ep = run_episode(world, make_stack(hl, ll), oracle, load_eval_config(), 0, 5, task=0)
+    assert ep.success and ep.path_length < 1.5 * ep.shortest_length, ep
+    with pytest.raises(ConfigError, match="one process"):
+        evaluate(EvalSpec("home2", hl, ll, 1, seed=5, graph=True), progress=False)

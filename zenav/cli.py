@@ -18,6 +18,8 @@ PRESET_HELP = {
     "hrl": "the hierarchy: DDQN sub-goals + the CPO policy (the paper's system)",
     "hrl-ppo": "DDQN sub-goals + the PPO policy",
     "oracle-cpo": "map-based upper bound: sub-goals along the shortest path + the CPO policy",
+    "oracle-sectors-cpo": "the sub-goal mask's upper bound: the allowed sector nearest the goal "
+    "by A* distance (the map's) + the CPO policy",
 }
 
 #: The laptop half of a split: ``zenav goal`` joins it where its nodes do.

@@ -23,6 +23,7 @@ from zenav.planning.highlevel import (
     HighLevel,
     HighLevelConfig,
     OraclePathPolicy,
+    OracleSectorPolicy,
     load_highlevel_config,
     make_subgoal_policy,
 )
@@ -47,6 +48,7 @@ PRESETS: dict[str, tuple[str, str]] = {
     "hrl": ("ddqn", "cpo"),
     "hrl-ppo": ("ddqn", "ppo"),
     "oracle-cpo": ("oracle", "cpo"),
+    "oracle-sectors-cpo": ("oracle-sectors", "cpo"),
 }
 
 
@@ -147,6 +149,8 @@ def run_episode(
     if isinstance(hl.policy, OraclePathPolicy):  # the map-based upper bound knows the path
         grid = oracle.grid(world.scenario)
         hl.policy.set_path(sp.path, grid.line_of_sight)
+    if isinstance(hl.policy, OracleSectorPolicy):  # the mask's upper bound knows A* distances
+        hl.policy.set_distance(oracle.grid(world.scenario).distance_field(*map(float, goal)).value)
     hl.set_goal(float(goal[0]), float(goal[1]), index, time_limit_s=limit)
     stack.lowlevel.reset()
     if stack.safety is not None:
@@ -331,6 +335,13 @@ def evaluate(
         if spec.graph:
             from zenav.eval.graph import GraphEvaluator
 
+            if spec.highlevel.startswith("oracle"):
+                raise ConfigError(
+                    "graph",
+                    "",
+                    f"the {spec.highlevel!r} sub-goal reference knows the map and runs in one "
+                    "process only (the highlevel service has no map); drop --graph",
+                )
             if spec.highlevel_model or spec.lowlevel_model:
                 raise ConfigError(
                     "graph",

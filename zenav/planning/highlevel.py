@@ -161,6 +161,34 @@ class OraclePathPolicy:
         return dist, th, -1
 
 
+class OracleSectorPolicy:
+    """The sub-goal mask's upper bound (evaluation only: it knows the map): the allowed sector
+    whose point lies nearest the goal by the map's shortest-path distance, the greedy oracle
+    the sub-goal env is checked with (``HighLevelEnv.oracle_action``), here in the deployed
+    loop. What a sub-goal policy choosing one step at a time among the same sectors could
+    reach. ``set_distance`` gives it the episode's distance function (odom frame)."""
+
+    def __init__(self, polar: np.ndarray, fallback: SubgoalPolicy) -> None:
+        self.polar = polar
+        self.fallback = fallback
+        self.distance: Callable[[float, float], float] | None = None
+
+    def set_distance(self, distance: Callable[[float, float], float]) -> None:
+        self.distance = distance
+
+    def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+        allowed = np.flatnonzero(np.asarray(obs.mask, bool))
+        if self.distance is None or len(allowed) == 0:
+            return self.fallback.choose(obs)
+        x, y, yaw = obs.pose
+        a = yaw + self.polar[allowed, 1]
+        xs = x + self.polar[allowed, 0] * np.cos(a)
+        ys = y + self.polar[allowed, 0] * np.sin(a)
+        vals = [self.distance(float(u), float(v)) for u, v in zip(xs, ys, strict=True)]
+        k = int(allowed[int(np.argmin(vals))])
+        return float(self.polar[k, 0]), float(self.polar[k, 1]), k
+
+
 @dataclass(frozen=True)
 class Decision:
     """One high-level tick: the sub-goal (odom frame), why, and the navigation state."""
@@ -343,6 +371,12 @@ def make_subgoal_policy(
         return DirectPolicy(cfg.direct_range)
     if cfg.policy == "oracle":
         return OraclePathPolicy(cfg.direct_range, lambda a, b: True, cfg.oracle_step)
+    if cfg.policy == "oracle-sectors":
+        from zenav.perception.core import load_perception_config
+
+        return OracleSectorPolicy(
+            sector_polar(pcfg or load_perception_config()), DirectPolicy(cfg.direct_range)
+        )
     if cfg.policy == "ddqn":
         from zenav.config import project_path
         from zenav.perception.core import load_perception_config
