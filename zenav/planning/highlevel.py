@@ -161,6 +161,22 @@ class OraclePathPolicy:
         return dist, th, -1
 
 
+def nearest_sector(
+    polar: np.ndarray,
+    allowed: np.ndarray,
+    pose: Sequence[float] | np.ndarray,
+    distance: Callable[[float, float], float],
+) -> int:
+    """Of the ``allowed`` sector indices, the one whose point (``polar``: d, theta in the
+    robot frame) has the smallest ``distance`` (to the goal, on the map) from ``pose``."""
+    x, y, yaw = pose[0], pose[1], pose[2]
+    a = yaw + polar[allowed, 1]
+    xs = x + polar[allowed, 0] * np.cos(a)
+    ys = y + polar[allowed, 0] * np.sin(a)
+    vals = [distance(float(u), float(v)) for u, v in zip(xs, ys, strict=True)]
+    return int(allowed[int(np.argmin(vals))])
+
+
 class OracleSectorPolicy:
     """The sub-goal mask's upper bound (evaluation only: it knows the map): the allowed sector
     whose point lies nearest the goal by the map's shortest-path distance, the greedy oracle
@@ -180,12 +196,7 @@ class OracleSectorPolicy:
         allowed = np.flatnonzero(np.asarray(obs.mask, bool))
         if self.distance is None or len(allowed) == 0:
             return self.fallback.choose(obs)
-        x, y, yaw = obs.pose
-        a = yaw + self.polar[allowed, 1]
-        xs = x + self.polar[allowed, 0] * np.cos(a)
-        ys = y + self.polar[allowed, 0] * np.sin(a)
-        vals = [self.distance(float(u), float(v)) for u, v in zip(xs, ys, strict=True)]
-        k = int(allowed[int(np.argmin(vals))])
+        k = nearest_sector(self.polar, allowed, obs.pose, self.distance)
         return float(self.polar[k, 0]), float(self.polar[k, 1]), k
 
 

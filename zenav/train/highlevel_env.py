@@ -51,7 +51,7 @@ from zenav.perception.core import (
     lomap_clear_path,
     sector_polar,
 )
-from zenav.planning.highlevel import TRAIL_PAD, goal_features, trail_points
+from zenav.planning.highlevel import TRAIL_PAD, goal_features, nearest_sector, trail_points
 from zenav.planning.oracle import DistanceField, Grid, OracleConfig, load_oracle_config
 from zenav.sim.robot import load_robot
 from zenav.sim.world import FastWorld, load_sim_config
@@ -401,10 +401,4 @@ class HighLevelEnv(gym.Env):
         allowed = np.flatnonzero(self.out.mask)
         if len(allowed) == 0:
             return -1
-        f = self.field
-        pose = self.world.pose
-        a = pose[2] + self.polar[allowed, 1]
-        xs = pose[0] + self.polar[allowed, 0] * np.cos(a)
-        ys = pose[1] + self.polar[allowed, 0] * np.sin(a)
-        vals = np.array([f.value(float(x), float(y)) for x, y in zip(xs, ys, strict=True)])
-        return int(allowed[int(np.argmin(vals))])
+        return nearest_sector(self.polar, allowed, self.world.pose, self.field.value)
