@@ -20,6 +20,7 @@ from zenav.errors import ConfigError
 from zenav.eval.metrics import Episode, summarize
 from zenav.perception.core import Perception, PerceptionConfig, load_perception_config
 from zenav.planning.highlevel import (
+    MAP_POLICIES,
     HighLevel,
     HighLevelConfig,
     OraclePathPolicy,
@@ -335,7 +336,7 @@ def evaluate(
         if spec.graph:
             from zenav.eval.graph import GraphEvaluator
 
-            if spec.highlevel.startswith("oracle"):
+            if spec.highlevel in MAP_POLICIES:
                 raise ConfigError(
                     "graph",
                     "",

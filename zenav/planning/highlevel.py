@@ -374,6 +374,11 @@ class HighLevel:
         )
 
 
+#: The sub-goal policies that know the map: evaluation's references, which the highlevel
+#: service, having no map, cannot run.
+MAP_POLICIES = ("oracle", "oracle-sectors")
+
+
 def make_subgoal_policy(
     cfg: HighLevelConfig, pcfg: PerceptionConfig | None = None
 ) -> SubgoalPolicy:
