@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from zenav.safety.core import SafetyConfig, SafetyFilter, Zone
+from zenav.safety.core import SafetyConfig, SafetyFilter, StaticReturns, Zone
 
 N = 1080
 ANG = -math.pi + np.arange(N) * 2 * math.pi / N
@@ -185,13 +185,13 @@ def _rollout_by_definition(
     return math.inf, closer
 
 
-@pytest.mark.parametrize("prune_pairs", [0, 10**9])
-def test_rollout_pruning_changes_nothing(prune_pairs: int) -> None:
-    """Leaving out the returns the rollout cannot reach gives the same time to contact and
-    the same closer-than-now flag as testing every return (with the samples' cells pruned
-    always, and never)."""
+@pytest.mark.parametrize("tree_pairs", [0, 10**9])
+def test_rollout_equals_its_definition(tree_pairs: int) -> None:
+    """The rollout's bounded nearest-return queries, by the k-d tree always or by brute force
+    always, give the same time to contact and the same closer-than-now flag as testing every
+    return at every step."""
     rng = np.random.default_rng(0)
-    f = SafetyFilter(dataclasses.replace(CFG, prune_pairs=prune_pairs))
+    f = SafetyFilter(dataclasses.replace(CFG, tree_pairs=tree_pairs))
     hits = 0
     for _ in range(300):
         pts = rng.uniform(-4, 4, (int(rng.integers(0, 200)), 2))
@@ -209,8 +209,8 @@ def test_rollout_pruning_changes_nothing(prune_pairs: int) -> None:
 
 def test_batched_rollouts_near_walls_equal_their_definition() -> None:
     """The batched rollouts over a grid of speed scales, away from the origin and among dense
-    wall-like returns (where the cells around the path leave most of them out), give each
-    scale's time to contact as testing every return at every step does."""
+    wall-like returns, give each scale's time to contact as testing every return at every step
+    does, whether the returns come as an array or with the tree the scan's half builds."""
     rng = np.random.default_rng(1)
     f = SafetyFilter(CFG)
     scales = np.linspace(1.0, 0.0, 9)
@@ -225,6 +225,7 @@ def test_batched_rollouts_near_walls_equal_their_definition() -> None:
         pose = (float(x0), float(y0), float(rng.uniform(-math.pi, math.pi)))
         v, w = float(rng.uniform(0.2, 1.2)), float(rng.uniform(-1.5, 1.5))
         got = f.ttcs(pose, v, w, scales, pts, movers)[0]
+        assert np.array_equal(got, f.ttcs(pose, v, w, scales, StaticReturns(pts), movers)[0])
         for s, g in zip(scales, got, strict=True):
             want = _rollout_by_definition(pose, s * v, s * w, pts, movers, math.inf)[0]
             assert math.isclose(g, want) or g == want == math.inf, (s, g, want)

@@ -8,8 +8,9 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    (``lap.lapjv``: as many pairs within the gate as possible, the nearest of them), their velocity
    smoothed (alpha-beta filter). Nothing from the simulator's truth is used.
 2. ``forward simulation``: the command is scaled by s in [0, 1] and rolled out over
-   ``horizon_s``; contact is predicted against every static return and against the tracks
-   moving faster than ``moving_speed`` at their predicted positions. ttc(s) is the time of the
+   ``horizon_s``; contact is predicted against every static return (a k-d tree of them, built
+   with the scan: :class:`StaticReturns`) and against the tracks moving faster than
+   ``moving_speed`` at their predicted positions. ttc(s) is the time of the
    first predicted contact (inf if none within the horizon).
 3. ``zones`` (one config block each, Nav2 collision monitor style): stop (ttc(1) < stop time ->
    factor 0), slowdown (ttc(1) < slowdown time -> factor <= slowdown factor), approach (the
@@ -26,11 +27,13 @@ Pipeline for each command (all geometry in the odom frame, SI units):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import lap
 import numpy as np
+from scipy.spatial import cKDTree
 
 from zenav.config import ROOT, load
 
@@ -68,10 +71,9 @@ class SafetyConfig:
     distance per second of prediction (plus gate_min [m]). alpha, beta: tracker gains.
     moving_speed [m/s]: slower tracks count as static. track_timeout_s: a track not seen for
     this long is dropped. max_age_s: stale inputs [s]. trap_epsilon [m]: a rollout that never
-    gets closer than the current clearance minus this passes. zones: see ``Zone``.
-    prune_pairs: a batch of rollouts with more (sample, return) pairs than this first leaves
-    out the returns outside the cells around its samples (exact either way: it only decides
-    which way is faster; one rollout against a few hundred returns is cheaper without)."""
+    gets closer than the current clearance minus this passes. tree_pairs: nearest-return
+    queries with more (sample, return) pairs use the static returns' k-d tree, smaller ones
+    brute force (speed only, exact either way: :class:`StaticReturns`). zones: see ``Zone``."""
 
     radius: float = 0.2
     static_margin: float = 0.05
@@ -91,7 +93,7 @@ class SafetyConfig:
     track_timeout_s: float = 0.5
     max_age_s: float = 0.35
     trap_epsilon: float = 0.005
-    prune_pairs: int = 20000
+    tree_pairs: int = 20000
     zones: list[Zone] = field(
         default_factory=lambda: [
             Zone("stop", 0.4),
@@ -122,23 +124,122 @@ class Verdict:
         return self.kind != ""
 
 
-def _near_samples(
-    pts: np.ndarray, qx: np.ndarray, qy: np.ndarray, x0: float, y0: float, d: float
-) -> np.ndarray:
-    """The points of ``pts`` float[n, 2] that may lie within ``d`` of a sample (x0 + qx,
-    y0 + qy): those in the 3 x 3 cells of side ``d`` around a sample's cell. A point nearer
-    than ``d`` to a sample differs from it by less than one cell in each axis, so none of
-    those is left out (a superset, exact for the rollouts' strict tests)."""
-    if len(pts) == 0 or not d > 0.0 or not math.isfinite(d):
-        return pts
-    q = np.floor(np.stack([qx.ravel(), qy.ravel()], axis=1) / d).astype(np.int64)
-    p = np.floor((pts - (x0, y0)) / d).astype(np.int64)
-    span = int(max(np.abs(q).max(), np.abs(p).max())) + 2
-    width = 2 * span + 1
-    cells = np.unique((q[:, 0] + span) * width + (q[:, 1] + span))
-    ring = (np.arange(-1, 2)[:, None] * width + np.arange(-1, 2)[None, :]).ravel()
-    wanted = np.unique((cells[:, None] + ring[None, :]).ravel())
-    return pts[np.isin((p[:, 0] + span) * width + (p[:, 1] + span), wanted)]
+class _Index:
+    """The search structures of one scan's static returns, each built on the first query that
+    needs it (most commands need neither; a command among walls and furniture needs both, then
+    reuses them for every rollout until the next scan): the k-d tree of the returns, and the
+    square cells of side ``cell`` around them, a cell marked when it or one of its 8 neighbours
+    holds a return. A sample in an unmarked cell has no return within ``cell`` of it (a nearer
+    one would lie in a neighbouring cell), so searches bounded by ``cell`` skip it."""
+
+    def __init__(self, points: np.ndarray, cell: float) -> None:
+        self.points = points
+        self.cell = cell
+        self.origin = points.min(axis=0) - cell  # every return's cell index >= 1
+
+    @functools.cached_property
+    def tree(self) -> cKDTree:
+        return cKDTree(self.points)
+
+    @functools.cached_property
+    def marked(self) -> np.ndarray:
+        ij = np.floor((self.points - self.origin) / self.cell).astype(np.int64)
+        occ = np.zeros(tuple(ij.max(axis=0) + 2), dtype=np.bool_)
+        occ[ij[:, 0], ij[:, 1]] = True
+        near = occ.copy()  # grown by one cell in each axis: the 3 x 3 neighbourhood
+        near[1:] |= occ[:-1]
+        near[:-1] |= occ[1:]
+        grown = near.copy()
+        grown[:, 1:] |= near[:, :-1]
+        grown[:, :-1] |= near[:, 1:]
+        return grown
+
+    def build(self) -> None:
+        """Both structures, now."""
+        _ = self.tree, self.marked
+
+    def candidates(self, q: np.ndarray) -> np.ndarray:
+        """bool[k]: the samples ``q`` float[k, 2] that may have a return within ``cell``."""
+        marked = self.marked
+        ij = np.floor((q - self.origin) / self.cell).astype(np.int64)
+        inside = ((ij >= 0) & (ij < marked.shape)).all(axis=1)
+        out = np.zeros(len(q), dtype=np.bool_)
+        out[inside] = marked[ij[inside, 0], ij[inside, 1]]
+        return out
+
+
+class StaticReturns:
+    """Static returns float[n, 2] (odom frame) and their distance to rollout samples.
+
+    Made with the scan (:meth:`SafetyFilter.observe`), with a k-d tree
+    (``scipy.spatial.cKDTree``) and the cells of side ``cell`` near a return (:class:`_Index`,
+    built when first needed, once per scan): among walls and furniture the approach zone's grids roll out some 320 samples against
+    several hundred returns; the cells rule out most samples at once, and the tree answers each
+    of the rest with one bounded nearest-neighbour search instead of a test against every
+    return near it. Batches of at most ``tree_pairs`` (sample, return) pairs (a command's first
+    rollout) are cheaper by brute force. Exact either way."""
+
+    __slots__ = ("_index", "points", "tree_pairs")
+
+    def __init__(
+        self,
+        points: np.ndarray,
+        tree_pairs: int = 0,
+        cell: float = 0.0,
+        index: _Index | None = None,
+    ) -> None:
+        self.points = np.asarray(points, np.float64).reshape(-1, 2)
+        self.tree_pairs = tree_pairs
+        if index is None and len(self.points):
+            index = _Index(self.points, cell)
+        self._index = index
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def build(self) -> None:
+        """Build the search structures now (they are otherwise built on first need)."""
+        if self._index is not None:
+            self._index.build()
+
+    def squared_distances(self, x: float, y: float) -> np.ndarray:
+        """Squared distance [m^2] of each return to (x, y), float[n]."""
+        return (self.points[:, 0] - x) ** 2 + (self.points[:, 1] - y) ** 2
+
+    def subset(self, keep: np.ndarray) -> StaticReturns:
+        """The returns where ``keep`` bool[n] is set, for brute force, sharing this index: the
+        two answer :meth:`nearest` alike wherever the returns left out lie beyond ``bound``."""
+        return StaticReturns(self.points[keep], self.tree_pairs, index=self._index)
+
+    def nearest(self, xs: np.ndarray, ys: np.ndarray, bound: float = math.inf) -> np.ndarray:
+        """Distance [m] from each point (``xs``, ``ys``), float arrays of one shape, to its
+        nearest return, exact where it is below ``bound``; elsewhere some value >= bound (inf
+        when no return lies within it, or there are none)."""
+        index = self._index
+        if index is None or not len(self.points):
+            return np.full(np.shape(xs), math.inf)
+        if np.size(xs) * len(self.points) <= self.tree_pairs:
+            dx = self.points[:, 0] - xs[..., None]
+            dy = self.points[:, 1] - ys[..., None]
+            return np.sqrt((dx * dx + dy * dy).min(axis=-1))
+        q = np.stack([np.ravel(xs), np.ravel(ys)], axis=1)
+        if not 0 < bound <= index.cell:
+            d, _ = index.tree.query(q, distance_upper_bound=bound)
+            return np.asarray(d, np.float64).reshape(np.shape(xs))
+        out = np.full(len(q), math.inf)
+        ask = index.candidates(q)
+        if ask.any():
+            out[ask] = index.tree.query(q[ask], distance_upper_bound=bound)[0]
+        return out.reshape(np.shape(xs))
+
+
+def as_static(
+    static: np.ndarray | StaticReturns, tree_pairs: int = 0, cell: float = 0.0
+) -> StaticReturns:
+    """``static`` as :class:`StaticReturns` (an array of returns float[n, 2] gets its index)."""
+    if isinstance(static, StaticReturns):
+        return static
+    return StaticReturns(static, tree_pairs, cell)
 
 
 def _rollout_ttc(
@@ -150,49 +251,31 @@ def _rollout_ttc(
     scales: np.ndarray,
     steps: int,
     dt: float,
-    pts: np.ndarray,
+    static: StaticReturns,
     r_static: float,
     movers: np.ndarray,
     r_moving: float,
     clear0: float,
     eps: float,
-    prune_pairs: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """For each scale s, the rollout of (s v, s w): (time of first contact or inf, whether it
     ever gets closer than clear0 - eps), float[m] and bool[m].
 
-    Only returns the rollouts can reach matter: a point farther than the contact radius plus
-    clear0 - eps from every sample can neither be touched nor come closer than clear0 - eps. So
-    those beyond max|s v| * horizon plus that from where the robot is are left out, then those
-    outside the cells around the samples (:func:`_near_samples`): along walls and furniture
-    that keeps a few dozen of many hundred returns, worth its cost when the batch would test
-    more than ``prune_pairs`` (sample, return) pairs."""
+    A return farther than the contact radius plus clear0 - eps from a sample can neither be
+    touched there nor come closer than clear0 - eps, so the static query is bounded by that."""
     sc = np.asarray(scales, np.float64).reshape(-1, 1)
     k = np.arange(steps)
     th = th0 + (sc * w) * dt * k  # heading before each step [m, steps]
     step = sc * v * dt
     xs = x0 + np.cumsum(step * np.cos(th), axis=1)
     ys = y0 + np.cumsum(step * np.sin(th), axis=1)
-    # the nearest squared distance at each step; the square roots come last (m x steps of them)
-    best = None
-    if len(pts):
-        # a return farther than this from every sample is neither touched nor closer
-        tol = r_static + (max(0.0, clear0 - eps) if math.isfinite(clear0) else 0.0)
-        reach = float(np.abs(sc * v).max()) * steps * dt + tol
-        near = pts[(pts[:, 0] - x0) ** 2 + (pts[:, 1] - y0) ** 2 < reach * reach]
-        if xs.size * len(near) > prune_pairs:
-            near = _near_samples(near, xs - x0, ys - y0, x0, y0, tol)
-        if len(near):
-            dx, dy = near[:, 0] - xs[..., None], near[:, 1] - ys[..., None]
-            best = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_static
+    tol = r_static + (max(0.0, clear0 - eps) if math.isfinite(clear0) else 0.0)
+    best = static.nearest(xs, ys, tol) - r_static  # inf beyond tol
     if len(movers):
         t = dt * (k + 1)[:, None]
         dx = movers[:, 0] + movers[:, 2] * t - xs[..., None]
         dy = movers[:, 1] + movers[:, 3] * t - ys[..., None]
-        dm = np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_moving
-        best = dm if best is None else np.minimum(best, dm)
-    if best is None:  # nothing within reach
-        return np.full(len(sc), math.inf), np.zeros(len(sc), dtype=np.bool_)
+        best = np.minimum(best, np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_moving)
     contact = best < 0.0
     first = contact.argmax(axis=1)
     hit = contact[np.arange(len(first)), first]
@@ -300,11 +383,17 @@ class SafetyFilter:
         self.tracker.reset()
         self.interventions = 0
 
+    def _static(self, static: np.ndarray | StaticReturns) -> StaticReturns:
+        """Static returns with their index, its cells as wide as the contact radius (the bound
+        of every rollout that only asks whether it touches)."""
+        return as_static(static, self.cfg.tree_pairs, self.cfg.radius + self.cfg.static_margin)
+
     def observe(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[StaticReturns, np.ndarray]:
         """Take one scan (robot-frame ranges/bearings) at the odom ``pose``: update the tracks;
-        return (static returns float[n, 2], moving tracks float[m, 4]) in the odom frame."""
+        return (the static returns with their tree, moving tracks float[m, 4]) in the odom
+        frame."""
         r = np.asarray(ranges, np.float64)
         a = np.asarray(angles, np.float64) + pose[2]
         ok = np.isfinite(r)
@@ -319,14 +408,14 @@ class SafetyFilter:
             dy = static[:, None, 1] - moving[None, :, 1]
             keep = self.cfg.pedestrian_radius + self.cfg.cluster_gap
             static = static[(dx * dx + dy * dy).min(axis=1) > keep * keep]
-        return static, moving
+        return self._static(static), moving
 
     def ttc(
         self,
         pose: tuple[float, float, float],
         v: float,
         w: float,
-        static: np.ndarray,
+        static: np.ndarray | StaticReturns,
         moving: np.ndarray,
         clear0: float = np.inf,
     ) -> tuple[float, bool]:
@@ -340,7 +429,7 @@ class SafetyFilter:
         v: float,
         w: float,
         scales: np.ndarray,
-        static: np.ndarray,
+        static: np.ndarray | StaticReturns,
         moving: np.ndarray,
         clear0: float = np.inf,
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -355,55 +444,58 @@ class SafetyFilter:
             scales,
             self._steps,
             cfg.dt_s,
-            static.reshape(-1, 2),
+            self._static(static),
             cfg.radius + cfg.static_margin,
             moving.reshape(-1, 4),
             cfg.radius + cfg.pedestrian_radius + cfg.moving_margin,
             clear0,
             cfg.trap_epsilon,
-            cfg.prune_pairs,
         )
 
     def clearance(
-        self, pose: tuple[float, float, float], static: np.ndarray, moving: np.ndarray
+        self,
+        pose: tuple[float, float, float],
+        static: np.ndarray | StaticReturns,
+        moving: np.ndarray,
     ) -> float:
         """Current distance to contact [m] (the smallest of static and moving margins)."""
-        d2 = (static[:, 0] - pose[0]) ** 2 + (static[:, 1] - pose[1]) ** 2
-        return self._clearance(pose, d2, moving)
-
-    def _clearance(
-        self, pose: tuple[float, float, float], static_d2: np.ndarray, moving: np.ndarray
-    ) -> float:
-        """:meth:`clearance` from the returns' squared distances to ``pose``."""
         cfg = self.cfg
-        c = math.inf
-        if len(static_d2):
-            c = math.sqrt(float(static_d2.min())) - cfg.radius - cfg.static_margin
-        if len(moving):
-            d = float(np.min(np.hypot(moving[:, 0] - pose[0], moving[:, 1] - pose[1])))
-            c = min(c, d - cfg.radius - cfg.pedestrian_radius - cfg.moving_margin)
-        return c
+        near = self._static(static).nearest(np.array(pose[0]), np.array(pose[1]))
+        c = float(near) - cfg.radius - cfg.static_margin
+        return min(c, self._moving_clearance(pose, moving))
+
+    def _moving_clearance(self, pose: tuple[float, float, float], moving: np.ndarray) -> float:
+        """Distance to contact with the nearest tracked moving object [m] (inf if none)."""
+        if not len(moving):
+            return math.inf
+        d = float(np.min(np.hypot(moving[:, 0] - pose[0], moving[:, 1] - pose[1])))
+        return d - self.cfg.radius - self.cfg.pedestrian_radius - self.cfg.moving_margin
 
     def filter(
         self,
         v: float,
         w: float,
         pose: tuple[float, float, float],
-        static: np.ndarray,
+        static: np.ndarray | StaticReturns,
         moving: np.ndarray,
     ) -> Verdict:
         """Scale the command (v, w) so no contact is predicted (see the module docstring)."""
         cfg = self.cfg
-        # the squared distances of the returns serve both the clearance and the cut below
-        d2 = (static[:, 0] - pose[0]) ** 2 + (static[:, 1] - pose[1]) ** 2
-        clear0 = self._clearance(pose, d2, moving)
+        r_static = cfg.radius + cfg.static_margin
+        moving_clear = self._moving_clearance(pose, moving)
         # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
-        # the current clearance, for the first) are left out once here instead of in each
-        reach = abs(v) * self._steps * cfg.dt_s + cfg.radius + cfg.static_margin + max(0.0, clear0)
-        static = static[d2 < reach**2]
+        # the current clearance, for the first) cannot matter to any; the nearest serves the
+        # clearance and whether resting here is free
+        full = self._static(static)
+        d2 = full.squared_distances(pose[0], pose[1])
+        static_clear = (math.sqrt(float(d2.min())) if len(d2) else math.inf) - r_static
+        clear0 = min(static_clear, moving_clear)
+        reach = abs(v) * self._steps * cfg.dt_s + r_static + max(0.0, clear0)
+        static = full.subset(d2 < reach * reach)
         ttc1, closer = self.ttc(pose, v, w, static, moving, clear0)
         if not closer:  # never trap the robot: moving away from everything is always allowed
             return Verdict(v, w, 1.0, "", ttc1, "")
+        rollouts = _Rollouts(self, pose, v, w, static, moving, ttc1)
         best = (1.0, "", "")
         for z in self._zones:
             if z.kind == "stop" and ttc1 < z.time_s:
@@ -411,7 +503,7 @@ class SafetyFilter:
             elif z.kind == "slowdown" and ttc1 < z.time_s:
                 f = z.factor
             elif z.kind == "approach":
-                f = self._approach_scale(pose, v, w, static, moving, z.time_s, ttc1)
+                f = self._approach_scale(rollouts, z.time_s)
             else:
                 continue
             if f < best[0]:
@@ -419,17 +511,13 @@ class SafetyFilter:
         f, kind, reason = best
         if not kind:
             return Verdict(v, w, 1.0, "", ttc1, "")
-        resting_free = self.ttc(pose, 0.0, 0.0, static, np.zeros((0, 4)))[0] == np.inf
-        if (
-            f < 1.0
-            and resting_free
-            and self.ttc(pose, f * v, f * w, static, moving)[0] < ttc1 + 0.5 * self.cfg.dt_s
-        ):
+        # at rest every rollout sample is the pose itself: free iff no static return touches it
+        resting_free = static_clear >= 0.0
+        if f < 1.0 and resting_free and rollouts.ttcs([f])[0] < ttc1 + 0.5 * cfg.dt_s:
             # suppression would not delay the contact (something is heading into the robot):
             # take the scale that delays it most, preferring the faster on ties
-            grid = np.linspace(1.0, 0.0, self.cfg.scales + 1)
-            ttcs = self.ttcs(pose, v, w, grid, static, moving)[0]
-            f = float(grid[int(np.argmax(ttcs))])
+            grid = np.linspace(1.0, 0.0, cfg.scales + 1)
+            f = float(grid[int(np.argmax(rollouts.ttcs(grid)))])
             if f == 1.0:
                 return Verdict(v, w, 1.0, "", ttc1, "")
             reason += f"; scale {f:.2f} delays it most"
@@ -437,41 +525,16 @@ class SafetyFilter:
         # when stopped, keep the rotation: turning in place does not change a circle's clearance
         return Verdict(f * v, w if f == 0.0 else f * w, f, kind, ttc1, reason)
 
-    def _approach_scale(
-        self,
-        pose: tuple[float, float, float],
-        v: float,
-        w: float,
-        static: np.ndarray,
-        moving: np.ndarray,
-        t_min: float,
-        ttc1: float,
-    ) -> float:
-        """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales (``ttc1``: ttc(1), known
-        already): the best of a coarse grid, then of a fine grid between it and the next coarse
-        point (two batched passes instead of ``scales`` bisection steps, each a rollout)."""
-        if ttc1 >= t_min:
+    def _approach_scale(self, rollouts: _Rollouts, t_min: float) -> float:
+        """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales: the best of a coarse
+        grid, then of a fine grid between it and the next coarse point (two batched passes
+        instead of ``scales`` bisection steps, each a rollout)."""
+        if rollouts.ttcs([1.0])[0] >= t_min:
             return 1.0
         coarse = 2 ** ((self.cfg.scales + 1) // 2)
         fine = 2**self.cfg.scales // coarse
-        lo = self._largest_ok(pose, v, w, static, moving, t_min, np.arange(coarse) / coarse, 0.0)
-        between = lo + np.arange(1, fine) / (coarse * fine)
-        return self._largest_ok(pose, v, w, static, moving, t_min, between, lo)
-
-    def _largest_ok(
-        self,
-        pose: tuple[float, float, float],
-        v: float,
-        w: float,
-        static: np.ndarray,
-        moving: np.ndarray,
-        t_min: float,
-        grid: np.ndarray,
-        default: float,
-    ) -> float:
-        """The largest of ``grid``'s scales with ttc >= t_min (``default`` if none)."""
-        ok = self.ttcs(pose, v, w, grid, static, moving)[0] >= t_min
-        return float(grid[np.flatnonzero(ok)[-1]]) if ok.any() else default
+        lo = rollouts.largest_ok(t_min, np.arange(coarse) / coarse, 0.0)
+        return rollouts.largest_ok(t_min, lo + np.arange(1, fine) / (coarse * fine), lo)
 
     def stale(self, cmd_stamp: float, scan_stamp: float | None, odom_stamp: float | None) -> str:
         """The stale-input reason ("" when fresh)."""
@@ -510,11 +573,15 @@ class SafetyFilter:
 
     def prepare(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> tuple[StaticReturns, np.ndarray]:
         """The scan's half of :meth:`step`, done as soon as scan and odometry are in (before
-        the command): :meth:`observe`, starting afresh when time runs backwards."""
+        the command): :meth:`observe`, starting afresh when time runs backwards, and the static
+        returns' search structures built now rather than on the command's path (where
+        :meth:`step` builds them only for a command that needs them)."""
         self._restart_before(stamp)
-        return self.observe(ranges, angles, pose, stamp)
+        static, moving = self.observe(ranges, angles, pose, stamp)
+        static.build()
+        return static, moving
 
     def decide(
         self,
@@ -522,7 +589,7 @@ class SafetyFilter:
         w: float,
         cmd_stamp: float,
         pose: tuple[float, float, float] | None,
-        observed: tuple[np.ndarray, np.ndarray] | None,
+        observed: tuple[np.ndarray | StaticReturns, np.ndarray] | None,
         scan_stamp: float | None,
         odom_stamp: float | None,
     ) -> Verdict:
@@ -534,3 +601,37 @@ class SafetyFilter:
             self.interventions += 1
             return Verdict(0.0, 0.0, 0.0, "stale", -1.0, why or "missing input")
         return self.filter(v, w, pose, *observed)
+
+
+class _Rollouts:
+    """One command's rollouts by speed scale, each rolled out once: the zones, the approach
+    search's two grids and the no-sitting-duck check ask for overlapping scales (0, 1/2, k/8
+    are all on the coarse grid)."""
+
+    def __init__(
+        self,
+        flt: SafetyFilter,
+        pose: tuple[float, float, float],
+        v: float,
+        w: float,
+        static: StaticReturns,
+        moving: np.ndarray,
+        ttc1: float,
+    ) -> None:
+        self._args = (flt, pose, v, w, static, moving)
+        self._known: dict[float, float] = {1.0: ttc1}
+
+    def ttcs(self, scales: np.ndarray | list[float]) -> np.ndarray:
+        """Time to contact [s] (inf if none) of each of ``scales``."""
+        want = [float(s) for s in scales]
+        new = list(dict.fromkeys(s for s in want if s not in self._known))
+        if new:
+            flt, pose, v, w, static, moving = self._args
+            got = flt.ttcs(pose, v, w, np.array(new), static, moving)[0]
+            self._known.update(zip(new, got.tolist(), strict=True))
+        return np.array([self._known[s] for s in want])
+
+    def largest_ok(self, t_min: float, grid: np.ndarray, default: float) -> float:
+        """The largest of ``grid``'s scales with ttc >= t_min (``default`` if none)."""
+        ok = self.ttcs(grid) >= t_min
+        return float(grid[np.flatnonzero(ok)[-1]]) if ok.any() else default
