@@ -284,3 +284,23 @@ def test_prepare_then_decide_is_step() -> None:
         0.5, 0.0, 1.0, (0.0, 0.0, 0.0), b.prepare(r, ANG, (0.0, 0.0, 0.0), 0.6), 0.6, 1.0
     )
     assert stale.kind == "stale" and stale.v == 0.0 and "scan" in stale.reason
+
+
+def test_unmarked_cells_have_no_return_within_a_cell() -> None:
+    """The cells the static returns mark (each return's cell and its 8 neighbours) hold every
+    sample that has a return within one cell of it, including samples beyond the returns'
+    bounding box; bounded queries skip the rest and still equal the plain tree's answers."""
+    rng = np.random.default_rng(3)
+    cell = 0.25
+    for _ in range(20):
+        pts = rng.uniform(-3, 3, (int(rng.integers(1, 60)), 2))
+        q = rng.uniform(-4, 4, (500, 2))
+        static = StaticReturns(pts, 0, cell)
+        d = np.sqrt(((q[:, None, :] - pts[None, :, :]) ** 2).sum(-1)).min(axis=1)
+        marked = static._index.candidates(q)  # type: ignore[union-attr]
+        assert marked[d < cell].all()
+        assert not marked.all()  # the cells do rule samples out
+        got = static.nearest(q[:, 0], q[:, 1], cell)
+        want = np.where(d < cell, d, np.inf)
+        assert np.allclose(got[d < cell], want[d < cell])
+        assert (got[d >= cell] >= cell).all()
