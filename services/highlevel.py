@@ -5,6 +5,13 @@ cannot depend on the congestion (the rule gives the same for every update distan
 can send) is answered on its odometry alone, and only a tick that is due a new sub-goal waits
 for its LOMap (perception publishes the maps last). Re-emits the current sub-goal on ticks
 without a decision (lockstep protocol).
+
+Watching for the final leg (``final_leg_watch``), each tick's LOMap is shown to the core after
+that tick is answered (:meth:`HighLevel.see`), and the next tick is answered only once it has
+been, as in-process evaluation does, so a lockstep run gives the same sub-goals: a tick waits
+for the previous tick's map only while the goal is within range and driven to by other
+sub-goals, and at the lidar rate that map is long in by then. A map that never comes is given
+up when a later one arrives.
 """
 
 from __future__ import annotations
@@ -61,18 +68,35 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         self.maps: dict[int, LoMap] = {}  # the latest ticks' LOMaps, by seq
         self.waiting: dict[int, tuple[Odom, float]] = {}  # ticks due a sub-goal, awaiting a map
         self.answered: dict[int, bool] = {}  # ticks answered before their congestion came
+        self.poses: dict[int, tuple[float, float, float]] = {}  # answered ticks' poses
+        self.unseen: int | None = None  # an answered tick whose map the core must see first
+        self.deferred: tuple[Odom, float] | None = None  # a tick waiting for that
 
     def on_goal(self, g: Goal) -> None:
         if g.id != self.core.goal_id or self.core.goal is None:
             self.log.info("new goal %d at (%.2f, %.2f)", g.id, g.x, g.y)
             self.core.set_goal(g.x, g.y, g.id)
+            self.unseen = None  # the last goal's maps show nothing about this one
+            self._release()
 
     def on_lomap(self, m: LoMap) -> None:
         self.maps[m.seq] = m
         self._forget(self.maps, m.seq)
+        if self.unseen is not None and m.seq >= self.unseen:
+            # the map awaited, or a later one (that one was lost: nothing to see)
+            if m.seq == self.unseen:
+                self.core.see(self.poses[m.seq], m.grids[0])
+            self.unseen = None
+            self._release()
         got = self.waiting.pop(m.seq, None)
         if got is not None:
             self._decide(*got, m)
+
+    def _release(self) -> None:
+        """Answer the tick that waited for the core to see the previous tick's map."""
+        if self.deferred is not None:
+            got, self.deferred = self.deferred, None
+            self._ready(*got)
 
     def on_congestion(self, m: Congestion) -> None:
         self._tick(self.join.add(keys.CONGESTION, m))
@@ -98,7 +122,15 @@ class HighLevelService(Service[HighLevelServiceConfig]):
 
     def _ready(self, odom: Odom, update_distance: float) -> None:
         """Answer now unless the update rule wants a new sub-goal, which waits for the tick's
-        map (the maps come after, off this path)."""
+        map (the maps come after, off this path); and, first, for the core to have seen the
+        previous tick's map when it watches for the final leg."""
+        if self.unseen is not None and self.unseen < odom.seq:
+            if self.deferred is None:
+                self.deferred = (odom, update_distance)
+                return
+            # a second tick while that map is still out: it is given up, both are answered
+            self.unseen = None
+            self._release()
         if not self.core.needs_map(odom.stamp, (odom.x, odom.y, odom.yaw), update_distance):
             self._decide(odom, update_distance, None)
             return
@@ -122,6 +154,15 @@ class HighLevelService(Service[HighLevelServiceConfig]):
             lomap.mask if lomap else None,
             update_distance,
         )
+        pose = (odom.x, odom.y, odom.yaw)
+        if self.core.wants_sight(pose):
+            seen = self.maps.get(odom.seq)
+            if seen is not None:
+                self.core.see(pose, seen.grids[0])
+            else:
+                self.poses[odom.seq] = pose
+                self._forget(self.poses, odom.seq)
+                self.unseen = odom.seq
         if d.new:
             self.log.info(
                 "sub-goal %d (%s): (%.2f, %.2f) sector %d", d.subgoals, d.reason, d.x, d.y, d.sector

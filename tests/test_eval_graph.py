@@ -67,6 +67,27 @@ def test_composed_graph_with_the_learned_policies_matches_in_process() -> None:
     assert (ep.collisions, ep.time, ep.subgoals) == (ref.collisions, ref.time, ref.subgoals)
 
 
+def test_final_leg_by_sight_is_taken_on_the_same_tick_through_the_graph(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The hierarchy on home2 through the launched graph, every service its own process: the
+    planner sees each tick's map after answering it (the maps come off the path, from another
+    process) and takes the final leg the tick after a map shows the goal, as in one process."""
+    from zenav.planning.highlevel import HighLevel
+
+    sightings: list[bool] = []
+    see = HighLevel.see
+
+    def counted(self, pose, lomap):  # type: ignore[no-untyped-def]
+        sightings.append(see(self, pose, lomap))
+        return sightings[-1]
+
+    monkeypatch.setattr(HighLevel, "see", counted)
+    ref, mine, ep, traj = _both("home2", "ddqn", "cpo", 3)
+    assert any(sightings)  # the in-process run took its last leg by sight
+    assert ref.success and ep.success
+    assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
+    assert (ep.collisions, ep.time, ep.subgoals) == (ref.collisions, ref.time, ref.subgoals)
+
+
 def test_lidar_noise_reaches_the_world_in_process_and_through_the_graph() -> None:
     """``zenav eval --lidar-noise``: the noisy episode differs from the noise-free one, and it
     is the same episode in one process and through the graph (the sim service seeds its noise

@@ -446,6 +446,7 @@ def bench_latency(
         stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t)
         if k >= cfg.warmup:
             inproc.append((time.perf_counter() - t0) * 1e3)
+        stack.highlevel.see((x, y, yaw), perc.lomap)  # off the path, as the service does
 
     # through the graph: every stage but the sim as processes; this process plays the sim
     def through(graph_file: str, split: bool, probes: bool) -> dict[str, Any]:

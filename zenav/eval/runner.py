@@ -166,6 +166,7 @@ def run_episode(
         perc = stack.perception.process_lidar(world.scan(), rb)
         x, y, yaw, v, w = world.odom()
         dec = hl.step(world.time, (x, y, yaw), perc.lomap, perc.mask, perc.update_distance)
+        hl.see((x, y, yaw), perc.lomap)  # the next tick takes the last leg if this map shows it
         if trace is not None:
             trace.poses.append(world.pose.copy())
             trace.pedestrians.append(world.truth().pedestrians)

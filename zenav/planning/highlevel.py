@@ -31,7 +31,9 @@ class HighLevelConfig:
     within this [m] (paper: 0.5). forced_update_s: new sub-goal after this much sim time
     without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
-    clear line of sight within range. direct_range: the direct policy clips the goal to this
+    clear line of sight within range. final_leg_watch: look for that sight in every tick's
+    LOMap, not only at decisions (:meth:`HighLevel.see`; the switch comes one tick after the
+    map that shows it, since maps come off the command's path). direct_range: the direct policy clips the goal to this
     distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
     map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
     trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
@@ -43,6 +45,7 @@ class HighLevelConfig:
     time_limit_s: float = 300.0
     history: int = 4
     final_leg: bool = True
+    final_leg_watch: bool = False
     direct_range: float = 6.0
     oracle_step: float = 0.1
     model: str = "models/highlevel_ddqn.pt"
@@ -246,6 +249,7 @@ class HighLevel:
         self.count = 0
         self.history.reset()
         self.visited: list[Point] = []  # where this goal's last decisions were, newest first
+        self.sighted = False  # a tick's LOMap showed the goal in clear sight (see)
 
     def set_goal(self, x: float, y: float, goal_id: int, time_limit_s: float | None = None) -> None:
         """A new goal (odom frame): the next tick chooses a sub-goal for it. ``time_limit_s``
@@ -272,11 +276,7 @@ class HighLevel:
         assert self.goal is not None
         gd, gth = to_polar(pose, *self.goal)
         stack = self.history.push(lomap)
-        if (
-            self.cfg.final_leg
-            and gd <= self.pcfg.range_max
-            and lomap_clear_path(lomap, gd, gth, self.pcfg)
-        ):
+        if self.cfg.final_leg and self._in_sight(pose, lomap):
             self.subgoal, self.sector, self.final = self.goal, -1, True
             reason = "final"
         else:
@@ -287,6 +287,7 @@ class HighLevel:
             self.sector = sector
         self.chosen_at = t
         self.count += 1
+        self.sighted = False
         self.visited.insert(0, (float(pose[0]), float(pose[1])))
         del self.visited[self.cfg.trail :]  # as many as the policy sees
         return reason
@@ -302,7 +303,39 @@ class HighLevel:
             return "reached"
         if t - self.chosen_at >= self.cfg.forced_update_s:
             return "timeout"
+        if self.sighted and not self.final:
+            return "sighted"
         return ""
+
+    def wants_sight(self, pose: tuple[float, float, float]) -> bool:
+        """Whether :meth:`see` could change anything with a map taken at ``pose``: watching
+        for the final leg, a goal being driven to by other sub-goals, within range."""
+        return (
+            self.cfg.final_leg
+            and self.cfg.final_leg_watch
+            and self.goal is not None
+            and self.state == "navigating"
+            and self.subgoal is not None
+            and not self.final
+            and not self.sighted
+            and math.hypot(self.goal[0] - pose[0], self.goal[1] - pose[1]) <= self.pcfg.range_max
+        )
+
+    def see(self, pose: tuple[float, float, float], lomap: np.ndarray) -> bool:
+        """A tick's LOMap, taken at ``pose``, after that tick's :meth:`step`: when it shows the
+        goal in clear sight within range, the next tick hands the last leg to the low level
+        (the decision between sub-goals may otherwise drive past a door that shows the goal:
+        the policy looks only when its sub-goal is reached). Returns whether it did."""
+        if not self.wants_sight(pose):
+            return False
+        self.sighted = self._in_sight(pose, lomap)
+        return self.sighted
+
+    def _in_sight(self, pose: tuple[float, float, float], lomap: np.ndarray) -> bool:
+        """Whether ``lomap``, taken at ``pose``, shows the goal within range in clear sight."""
+        assert self.goal is not None
+        gd, gth = to_polar(pose, *self.goal)
+        return gd <= self.pcfg.range_max and lomap_clear_path(lomap, gd, gth, self.pcfg)
 
     def needs_congestion(self, t: float, pose: tuple[float, float, float]) -> bool:
         """Whether :meth:`step` at this tick could depend on the update distance d_u: False
@@ -355,10 +388,15 @@ class HighLevel:
         reason = self._due(t, pose, update_distance)
         if reason == "timeout":
             self.final = False
+        if reason and (lomap is None or mask is None):
+            raise ValueError("a sub-goal is due: this tick's LOMap and mask are needed")
+        if reason == "sighted":  # the final leg if this tick's map still shows the goal
+            assert lomap is not None
+            self.sighted = False
+            reason = "final" if self._in_sight(pose, lomap) else ""
         new = bool(reason)
         if new:
-            if lomap is None or mask is None:
-                raise ValueError("a sub-goal is due: this tick's LOMap and mask are needed")
+            assert lomap is not None and mask is not None
             reason = self._choose(t, pose, lomap, mask, reason)
         assert self.subgoal is not None
         return Decision(
