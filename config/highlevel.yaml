@@ -6,8 +6,9 @@ forced_update_s: 30.0   # [s, sim time] (paper)
 time_limit_s: 300.0     # [s, sim time] a goal not reached by then has failed
 history: 4              # LOMaps at the last 4 decisions (paper: now + previous 3)
 final_leg: true         # a goal in clear line of sight within range is its own sub-goal
-final_leg_watch: true   # look for that sight in every tick's LOMap, not only at decisions (the switch
-                        # comes the tick after: maps come off the command's path; an addition)
+final_leg_watch: true   # look for that sight in every tick's LOMap, not only at decisions: a map that
+                        # shows the goal makes the next tick a decision (maps come off the command's
+                        # path), the final leg if that tick's map still shows it (an addition)
 direct_range: 100.0     # [m] the direct policy clips the goal to this distance. 100: the goal itself
                         # (a clipped goal can land inside an obstacle; the learned policies see
                         # sub-goal distances saturated at the lidar range anyway)

@@ -159,10 +159,11 @@ def test_final_leg_drives_straight_to_a_visible_goal() -> None:
     assert d.reason == "final" and (d.x, d.y) == (4.0, 0.0)
 
 
-def test_a_map_showing_the_goal_between_decisions_gives_the_final_leg_next_tick() -> None:
+def test_a_map_showing_the_goal_between_decisions_makes_the_next_tick_a_decision() -> None:
     """Watching for the final leg: a goal hidden at the decision, then shown by a tick's map,
-    is driven to from the next tick on; a sighting the next map no longer confirms holds the
-    sub-goal (no extra decision); without watching nothing changes between decisions."""
+    makes the next tick a decision: the policy's sub-goal from there when that tick's map hides
+    the goal again, the final leg when it still shows it; without watching, nothing changes
+    between decisions."""
     wall = FREE_MAP.copy()
     c = PCFG.lomap_size // 2
     wall[c + 10 : c + 12, c - 6 : c + 7] = 1  # a wall across the way, 0.5 m ahead
@@ -172,15 +173,17 @@ def test_a_map_showing_the_goal_between_decisions_gives_the_final_leg_next_tick(
         d = hl.step(0.0, (0.0, 0.0, 0.0), wall, MASK, 0.5)
         assert d.reason == "new_goal"  # hidden behind the wall: the policy's sub-goal
         assert hl.see((0.0, 0.0, 0.0), FREE_MAP) == watch  # the next map shows the goal
-        d = hl.step(0.1, (0.0, 0.0, 0.0), wall, MASK, 0.5)
-        assert d.reason == "hold"  # not confirmed by this tick's map: hold, no decision
-        hl.see((0.0, 0.0, 0.0), FREE_MAP)
-        d = hl.step(0.2, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+        d = hl.step(0.1, (0.5, 0.0, 0.0), wall, MASK, 0.5)
+        assert (d.reason == "sighted") == watch and d.new == watch  # hidden again: the policy
+        if watch:
+            assert (d.x, d.y, d.sector) == (3.5, 0.0, -1) and d.subgoals == 2
+        hl.see((0.5, 0.0, 0.0), FREE_MAP)
+        d = hl.step(0.2, (0.5, 0.0, 0.0), FREE_MAP, MASK, 0.5)
         assert (d.reason == "final") == watch and d.new == watch
         if watch:
-            assert (d.x, d.y, d.sector) == (4.0, 0.0, -1) and d.subgoals == 2
-            assert not hl.see((0.0, 0.0, 0.0), FREE_MAP)  # on the final leg: nothing to see
-            assert hl.step(0.3, (0.1, 0.0, 0.0), FREE_MAP, MASK, 0.5).reason == "hold"
+            assert (d.x, d.y, d.sector) == (4.0, 0.0, -1) and d.subgoals == 3
+            assert not hl.see((0.5, 0.0, 0.0), FREE_MAP)  # on the final leg: nothing to see
+            assert hl.step(0.3, (0.6, 0.0, 0.0), FREE_MAP, MASK, 0.5).reason == "hold"
 
 
 def _ep(

@@ -32,8 +32,8 @@ class HighLevelConfig:
     without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. final_leg_watch: look for that sight in every tick's
-    LOMap, not only at decisions (:meth:`HighLevel.see`; the switch comes one tick after the
-    map that shows it, since maps come off the command's path). direct_range: the direct policy clips the goal to this
+    LOMap, not only at decisions (:meth:`HighLevel.see`: a map that shows it makes the next
+    tick a decision, since maps come off the command's path). direct_range: the direct policy clips the goal to this
     distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
     map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
     trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
@@ -323,9 +323,10 @@ class HighLevel:
 
     def see(self, pose: tuple[float, float, float], lomap: np.ndarray) -> bool:
         """A tick's LOMap, taken at ``pose``, after that tick's :meth:`step`: when it shows the
-        goal in clear sight within range, the next tick hands the last leg to the low level
-        (the decision between sub-goals may otherwise drive past a door that shows the goal:
-        the policy looks only when its sub-goal is reached). Returns whether it did."""
+        goal in clear sight within range, the next tick is a decision ("sighted"): the last leg
+        if that tick's map still shows the goal, else the policy's sub-goal from there (the
+        policy looks only when its sub-goal is reached, and may otherwise drive past a door
+        that shows the goal). Returns whether it did."""
         if not self.wants_sight(pose):
             return False
         self.sighted = self._in_sight(pose, lomap)
@@ -390,10 +391,6 @@ class HighLevel:
             self.final = False
         if reason and (lomap is None or mask is None):
             raise ValueError("a sub-goal is due: this tick's LOMap and mask are needed")
-        if reason == "sighted":  # the final leg if this tick's map still shows the goal
-            assert lomap is not None
-            self.sighted = False
-            reason = "final" if self._in_sight(pose, lomap) else ""
         new = bool(reason)
         if new:
             assert lomap is not None and mask is not None
