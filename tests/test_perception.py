@@ -16,6 +16,7 @@ from zenav.perception.core import (
     adapt_scan,
     build_lomap,
     congestion,
+    lomap_clear_path,
     min_pool,
     obstacle_list,
     padded_obstacles,
@@ -272,3 +273,39 @@ def test_lomap_history_keeps_the_last_four_newest_first() -> None:
     for k in range(1, 6):
         st = h.push(maps[k])
     assert [int(st[i, 0, 0]) for i in range(4)] == [5, 4, 3, 2]
+
+
+def _clear_path_by_definition(
+    lomap: np.ndarray, d: float, th: float, cfg: PerceptionConfig
+) -> bool:
+    """The last-leg test sample by sample: each sample on the map, free, with no occupied cell
+    in the square of the robot radius around it."""
+    res, n = cfg.lomap_resolution, lomap.shape[0]
+    rad = int(math.ceil(cfg.robot_radius / res))
+    steps = int(math.ceil(d / (res * cfg.lomap_step))) + 1
+    for k in range(steps + 1):
+        t = d * k / steps
+        i = int(math.floor(math.cos(th) * t / res + n / 2.0))
+        j = int(math.floor(math.sin(th) * t / res + n / 2.0))
+        if not (0 <= i < n and 0 <= j < n) or lomap[i, j] != FREE:
+            return False
+        if (lomap[max(0, i - rad) : i + rad + 1, max(0, j - rad) : j + rad + 1] == OCCUPIED).any():
+            return False
+    return True
+
+
+def test_clear_path_equals_its_definition() -> None:
+    """The vectorized last-leg test answers as testing each sample in turn, on random maps of
+    obstacles and unknown cells, lines of every bearing and length (some leave the map)."""
+    cfg = PerceptionConfig()
+    n = cfg.lomap_size
+    rng = np.random.default_rng(5)
+    clear = 0
+    for _ in range(600):
+        m = np.where(rng.random((n, n)) < rng.uniform(0, 0.03), OCCUPIED, FREE).astype(np.uint8)
+        m[rng.random((n, n)) < rng.uniform(0, 0.05)] = UNKNOWN
+        d, th = float(rng.uniform(0, 8)), float(rng.uniform(-math.pi, math.pi))
+        want = _clear_path_by_definition(m, d, th, cfg)
+        assert lomap_clear_path(m, d, th, cfg) == want, (d, th)
+        clear += want
+    assert 50 < clear < 550

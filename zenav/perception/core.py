@@ -494,21 +494,24 @@ class Perception:
 
 def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
     """Whether the straight line from the robot to the robot-frame point (d, theta) runs
-    through observed-free LOMap cells with the robot radius to spare (the last-leg test)."""
+    through observed-free LOMap cells with the robot radius to spare (the last-leg test):
+    every sample along it (``lomap_step`` cells apart) in the map, on a free cell, with no
+    occupied cell in the square of the robot radius around it."""
     res = cfg.lomap_resolution
     n = lomap.shape[0]
     half = n / 2.0
     rad = int(math.ceil(cfg.robot_radius / res))
     steps = int(math.ceil(d / (res * cfg.lomap_step))) + 1
-    for k in range(steps + 1):
-        t = d * k / steps
-        i = int(math.floor(math.cos(theta) * t / res + half))
-        j = int(math.floor(math.sin(theta) * t / res + half))
-        if not (0 <= i < n and 0 <= j < n):
-            return False
-        if lomap[i, j] != FREE:
-            return False
-        window = lomap[max(0, i - rad) : i + rad + 1, max(0, j - rad) : j + rad + 1]
-        if (window == OCCUPIED).any():
-            return False
-    return True
+    t = d * np.arange(steps + 1) / steps
+    i = np.floor(math.cos(theta) * t / res + half).astype(np.int64)
+    j = np.floor(math.sin(theta) * t / res + half).astype(np.int64)
+    if not ((i >= 0) & (i < n) & (j >= 0) & (j < n)).all():
+        return False
+    if (lomap[i, j] != FREE).any():
+        return False
+    # occupied cells in each sample's square (clipped to the map), from a summed-area table
+    sat = np.zeros((n + 1, n + 1), np.int64)
+    sat[1:, 1:] = (lomap == OCCUPIED).cumsum(axis=0).cumsum(axis=1)
+    i0, i1 = np.maximum(i - rad, 0), np.minimum(i + rad + 1, n)
+    j0, j1 = np.maximum(j - rad, 0), np.minimum(j + rad + 1, n)
+    return not (sat[i1, j1] - sat[i0, j1] - sat[i1, j0] + sat[i0, j0]).any()
