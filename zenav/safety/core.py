@@ -154,10 +154,6 @@ class _Index:
         grown[:, :-1] |= near[:, 1:]
         return grown
 
-    def build(self) -> None:
-        """Both structures, now."""
-        _ = self.tree, self.marked
-
     def candidates(self, q: np.ndarray) -> np.ndarray:
         """bool[k]: the samples ``q`` float[k, 2] that may have a return within ``cell``."""
         marked = self.marked
@@ -173,8 +169,8 @@ class StaticReturns:
 
     Made with the scan (:meth:`SafetyFilter.observe`), with a k-d tree
     (``scipy.spatial.cKDTree``) and the cells of side ``cell`` near a return (:class:`_Index`,
-    built when first needed, once per scan): among walls and furniture the approach zone's grids roll out some 320 samples against
-    several hundred returns; the cells rule out most samples at once, and the tree answers each
+    built when first needed, once per scan): among walls and furniture the approach zone's
+    grids roll out some 320 samples against several hundred returns; the cells rule out most samples at once, and the tree answers each
     of the rest with one bounded nearest-neighbour search instead of a test against every
     return near it. Batches of at most ``tree_pairs`` (sample, return) pairs (a command's first
     rollout) are cheaper by brute force. Exact either way."""
@@ -196,11 +192,6 @@ class StaticReturns:
 
     def __len__(self) -> int:
         return len(self.points)
-
-    def build(self) -> None:
-        """Build the search structures now (they are otherwise built on first need)."""
-        if self._index is not None:
-            self._index.build()
 
     def squared_distances(self, x: float, y: float) -> np.ndarray:
         """Squared distance [m^2] of each return to (x, y), float[n]."""
@@ -575,13 +566,13 @@ class SafetyFilter:
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
     ) -> tuple[StaticReturns, np.ndarray]:
         """The scan's half of :meth:`step`, done as soon as scan and odometry are in (before
-        the command): :meth:`observe`, starting afresh when time runs backwards, and the static
-        returns' search structures built now rather than on the command's path (where
-        :meth:`step` builds them only for a command that needs them)."""
+        the command): :meth:`observe`, starting afresh when time runs backwards. The static
+        returns' search structures are left to the first command that needs them: built here,
+        on every scan, they measured alike through this 2-core machine's graph
+        (docs/benchmarks.md), and built on need they cost nothing for the many commands that
+        need no search."""
         self._restart_before(stamp)
-        static, moving = self.observe(ranges, angles, pose, stamp)
-        static.build()
-        return static, moving
+        return self.observe(ranges, angles, pose, stamp)
 
     def decide(
         self,
