@@ -492,6 +492,13 @@ class Perception:
         return self.rays.lomap(ranges), self.sectors.mask(ranges)
 
 
+def goal_in_sight(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
+    """Whether the robot-frame goal (d, theta) is within lidar range with a clear path on the
+    LOMap: where the planner hands the last leg to the low level, and the training env ends
+    an episode."""
+    return d <= cfg.range_max and lomap_clear_path(lomap, d, theta, cfg)
+
+
 def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
     """Whether the straight line from the robot to the robot-frame point (d, theta) runs
     through observed-free LOMap cells with the robot radius to spare (the last-leg test):

@@ -19,7 +19,7 @@ from typing import Protocol
 import numpy as np
 
 from zenav.config import ROOT, load
-from zenav.perception.core import LoMapHistory, PerceptionConfig, lomap_clear_path, sector_polar
+from zenav.perception.core import LoMapHistory, PerceptionConfig, goal_in_sight, sector_polar
 from zenav.policy.lowlevel import subgoal_in_robot_frame
 
 Point = tuple[float, float]
@@ -33,8 +33,8 @@ class HighLevelConfig:
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. final_leg_watch: look for that sight in every tick's
     LOMap, not only at decisions (:meth:`HighLevel.see`: a map that shows it makes the next
-    tick a decision, since maps come off the command's path). direct_range: the direct policy clips the goal to this
-    distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
+    tick a decision, since maps come off the command's path). direct_range: the direct policy
+    clips the goal to this distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
     map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
     trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
     threads: torch threads for inference."""
@@ -335,8 +335,7 @@ class HighLevel:
     def _in_sight(self, pose: tuple[float, float, float], lomap: np.ndarray) -> bool:
         """Whether ``lomap``, taken at ``pose``, shows the goal within range in clear sight."""
         assert self.goal is not None
-        gd, gth = to_polar(pose, *self.goal)
-        return gd <= self.pcfg.range_max and lomap_clear_path(lomap, gd, gth, self.pcfg)
+        return goal_in_sight(lomap, *to_polar(pose, *self.goal), self.pcfg)
 
     def needs_congestion(self, t: float, pose: tuple[float, float, float]) -> bool:
         """Whether :meth:`step` at this tick could depend on the update distance d_u: False
@@ -389,11 +388,10 @@ class HighLevel:
         reason = self._due(t, pose, update_distance)
         if reason == "timeout":
             self.final = False
-        if reason and (lomap is None or mask is None):
-            raise ValueError("a sub-goal is due: this tick's LOMap and mask are needed")
         new = bool(reason)
         if new:
-            assert lomap is not None and mask is not None
+            if lomap is None or mask is None:
+                raise ValueError("a sub-goal is due: this tick's LOMap and mask are needed")
             reason = self._choose(t, pose, lomap, mask, reason)
         assert self.subgoal is not None
         return Decision(

@@ -47,8 +47,8 @@ from zenav.perception.core import (
     Perception,
     PerceptionOutput,
     finite_ranges,
+    goal_in_sight,
     load_perception_config,
-    lomap_clear_path,
     sector_polar,
 )
 from zenav.planning.highlevel import TRAIL_PAD, goal_features, nearest_sector, trail_points
@@ -221,7 +221,7 @@ class HighLevelEnv(gym.Env):
         d, th = self.goal_polar(pose, goal)
         if d < self.cfg.goal_tolerance:
             return True
-        return d <= self.pcfg.range_max and lomap_clear_path(lomap, d, th, self.pcfg)
+        return goal_in_sight(lomap, d, th, self.pcfg)
 
     def _obs(self) -> dict[str, np.ndarray]:
         assert self.world is not None and self.out is not None
