@@ -44,7 +44,7 @@ class Observed:
     """One scan taken by the filter (:meth:`SafetyFilter.prepare`) at its odometry's pose."""
 
     seq: int
-    static: StaticReturns  # with its k-d tree, built as the scan arrived
+    static: StaticReturns  # its search structures built by the first command that needs them
     moving: np.ndarray
     pose: tuple[float, float, float]
     scan_stamp: float

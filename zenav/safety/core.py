@@ -8,8 +8,8 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    (``lap.lapjv``: as many pairs within the gate as possible, the nearest of them), their velocity
    smoothed (alpha-beta filter). Nothing from the simulator's truth is used.
 2. ``forward simulation``: the command is scaled by s in [0, 1] and rolled out over
-   ``horizon_s``; contact is predicted against every static return (a k-d tree of them, built
-   with the scan: :class:`StaticReturns`) and against the tracks moving faster than
+   ``horizon_s``; contact is predicted against every static return (searched in a k-d tree
+   and marked cells, built once per scan when first needed: :class:`StaticReturns`) and against the tracks moving faster than
    ``moving_speed`` at their predicted positions. ttc(s) is the time of the
    first predicted contact (inf if none within the horizon).
 3. ``zones`` (one config block each, Nav2 collision monitor style): stop (ttc(1) < stop time ->
@@ -383,8 +383,8 @@ class SafetyFilter:
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
     ) -> tuple[StaticReturns, np.ndarray]:
         """Take one scan (robot-frame ranges/bearings) at the odom ``pose``: update the tracks;
-        return (the static returns with their tree, moving tracks float[m, 4]) in the odom
-        frame."""
+        return (the static returns, with their search structures, and the moving tracks
+        float[m, 4]) in the odom frame."""
         r = np.asarray(ranges, np.float64)
         a = np.asarray(angles, np.float64) + pose[2]
         ok = np.isfinite(r)
