@@ -32,9 +32,9 @@ class HighLevelConfig:
     without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
     clear line of sight within range. final_leg_watch: look for that sight in every tick's
-    LOMap, not only at decisions (:meth:`HighLevel.see`: a map that shows it makes the next
-    tick a decision, since maps come off the command's path). direct_range: the direct policy
-    clips the goal to this distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
+    LOMap, not only at decisions (:meth:`HighLevel.see`: a map that shows it makes the next tick a
+    decision, since maps come off the command's path). direct_range: the direct policy clips the
+    goal to this distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
     map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
     trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
     threads: torch threads for inference."""

@@ -8,10 +8,10 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    (``lap.lapjv``: as many pairs within the gate as possible, the nearest of them), their velocity
    smoothed (alpha-beta filter). Nothing from the simulator's truth is used.
 2. ``forward simulation``: the command is scaled by s in [0, 1] and rolled out over
-   ``horizon_s``; contact is predicted against every static return (searched in a k-d tree
-   and marked cells, built once per scan when first needed: :class:`StaticReturns`) and against the tracks moving faster than
-   ``moving_speed`` at their predicted positions. ttc(s) is the time of the
-   first predicted contact (inf if none within the horizon).
+   ``horizon_s``; contact is predicted against every static return (searched in a k-d tree and
+   marked cells, built once per scan when first needed: :class:`StaticReturns`) and against the
+   tracks moving faster than ``moving_speed`` at their predicted positions. ttc(s) is the time of
+   the first predicted contact (inf if none within the horizon).
 3. ``zones`` (one config block each, Nav2 collision monitor style): stop (ttc(1) < stop time ->
    factor 0), slowdown (ttc(1) < slowdown time -> factor <= slowdown factor), approach (the
    largest s with ttc(s) >= approach time). The most restrictive wins, by the explicit order
@@ -167,13 +167,13 @@ class _Index:
 class StaticReturns:
     """Static returns float[n, 2] (odom frame) and their distance to rollout samples.
 
-    Made with the scan (:meth:`SafetyFilter.observe`), with a k-d tree
-    (``scipy.spatial.cKDTree``) and the cells of side ``cell`` near a return (:class:`_Index`,
-    built when first needed, once per scan): among walls and furniture the approach zone's
-    grids roll out some 320 samples against several hundred returns; the cells rule out most samples at once, and the tree answers each
-    of the rest with one bounded nearest-neighbour search instead of a test against every
-    return near it. Batches of at most ``tree_pairs`` (sample, return) pairs (a command's first
-    rollout) are cheaper by brute force. Exact either way."""
+    Made with the scan (:meth:`SafetyFilter.observe`), with a k-d tree (``scipy.spatial.cKDTree``)
+    and the cells of side ``cell`` near a return (:class:`_Index`, built when first needed, once per
+    scan): among walls and furniture the approach zone's grids roll out some 320 samples against
+    several hundred returns; the cells rule out most samples at once, and the tree answers each of
+    the rest with one bounded nearest-neighbour search instead of a test against every return near
+    it. Batches of at most ``tree_pairs`` (sample, return) pairs (a command's first rollout) are
+    cheaper by brute force. Exact either way."""
 
     __slots__ = ("_index", "points", "tree_pairs")
 
