@@ -36,3 +36,12 @@ recovery:               # learned policies pinned against an obstacle (zenav/pol
   clear_half_angle: 1.65  # [rad] ... within this of the heading (a little over 90 deg)
   turn_speed: 1.0       # [rad/s]
   max_ticks: 40         # give control back after this many ticks in any case
+crowd:                  # a second model of the learned policy among moving objects (docs/learning.md)
+  models:
+    cpo: models/lowlevel_cpo_berth.pt   # the CPO recipe with a 0.3 m berth for people in its cost
+  tracking: config/safety.yaml          # the safety filter's tracker finds them in the scan
+  moving_speed: 0.2     # [m/s] a track this fast ...
+  min_travel: 0.8       # [m] ... this far from where it was first seen is moving (a static
+                        # object's centroid shifts as the robot passes it, never this far) ...
+  distance: 3.0         # [m] ... and one this near (d_s) selects the crowd model ...
+  hold_s: 2.0           # [s] ... until none has been for this long

@@ -1,7 +1,8 @@
 """Low-level controller service: (scan or obstacles, odom, sub-goal) joined by seq -> (v, w).
 
 The motion policy is chosen by name in config (``dwa`` reads the scan; learned policies read
-the obstacle encoding). An inactive sub-goal or a degraded scan gives a stop command. A new
+the obstacle encoding, and the scan as well when they switch to a crowd model among moving
+objects). An inactive sub-goal or a degraded scan gives a stop command. A new
 goal, or ticks starting over (a new episode), resets the policy's frame history.
 """
 
@@ -18,9 +19,12 @@ from zenav.msg import Obstacles, Odom, Scan, Subgoal, Twist
 from zenav.node import In, Out, SeqJoin, Service, main
 from zenav.perception.core import adapt_scan_msg, load_perception_config, min_pool, obstacle_list
 from zenav.policy.lowlevel import (
+    LowLevelConfig,
     LowLevelObs,
     load_lowlevel_config,
     make_motion_policy,
+    reads_obstacles,
+    reads_scan,
     subgoal_in_robot_frame,
 )
 
@@ -43,28 +47,31 @@ class LowLevelService(Service[LowLevelServiceConfig]):
     config_type = LowLevelServiceConfig
 
     @classmethod
-    def _policy(cls, cfg: LowLevelServiceConfig) -> str:
-        return cfg.policy or load_lowlevel_config(cfg.lowlevel).policy
+    def _lowlevel(cls, cfg: LowLevelServiceConfig) -> LowLevelConfig:
+        lcfg = load_lowlevel_config(cfg.lowlevel)
+        return dataclasses.replace(lcfg, policy=cfg.policy) if cfg.policy else lcfg
+
+    @classmethod
+    def _sensors(cls, lcfg: LowLevelConfig) -> list[str]:
+        return [keys.OBSTACLES] * reads_obstacles(lcfg) + [keys.SCAN] * reads_scan(lcfg)
 
     @classmethod
     def ports(cls, cfg: LowLevelServiceConfig) -> tuple[list[In], list[Out]]:
-        sensor = (
-            In(keys.SCAN, Scan, "on_scan")
-            if cls._policy(cfg) == "dwa"
-            else In(keys.OBSTACLES, Obstacles, "on_obstacles")
-        )
-        return [sensor, In(keys.ODOM, Odom, "on_odom"), In(keys.SUBGOAL, Subgoal, "on_subgoal")], [
+        sensors = {
+            keys.OBSTACLES: In(keys.OBSTACLES, Obstacles, "on_obstacles"),
+            keys.SCAN: In(keys.SCAN, Scan, "on_scan"),
+        }
+        ins = [sensors[k] for k in cls._sensors(cls._lowlevel(cfg))]
+        return [*ins, In(keys.ODOM, Odom, "on_odom"), In(keys.SUBGOAL, Subgoal, "on_subgoal")], [
             Out(cfg.cmd_topic, Twist)
         ]
 
     def setup(self) -> None:
-        lcfg = dataclasses.replace(
-            load_lowlevel_config(self.cfg.lowlevel), policy=self._policy(self.cfg)
-        )
+        lcfg = self._lowlevel(self.cfg)
         self.pcfg = load_perception_config(self.cfg.perception)
         self.policy = make_motion_policy(lcfg, self.pcfg)
-        self.sensor = keys.SCAN if lcfg.policy == "dwa" else keys.OBSTACLES
-        self.join = SeqJoin([self.sensor, keys.ODOM, keys.SUBGOAL])
+        self.sensors = self._sensors(lcfg)
+        self.join = SeqJoin([*self.sensors, keys.ODOM, keys.SUBGOAL])
         self._episode: tuple[int, int] = (-1, -1)  # (goal id, last seq)
 
     def on_scan(self, m: Scan) -> None:
@@ -89,28 +96,31 @@ class LowLevelService(Service[LowLevelServiceConfig]):
             self.policy.reset()  # a new goal or a new episode: no history from the last one
         self._episode = (sub.goal_id, odom.seq)
         v = w = 0.0
-        if self.sensor == keys.SCAN:
+        ranges = np.zeros(0, np.float32)
+        degraded = ""  # the input whose scan is degraded
+        if keys.SCAN in got:
             scan: Scan = got[keys.SCAN]
             ranges, invalid = adapt_scan_msg(scan, self.pcfg)
-            degraded = invalid > self.pcfg.max_invalid_fraction
+            degraded = keys.SCAN if invalid > self.pcfg.max_invalid_fraction else ""
+        if keys.OBSTACLES in got:
+            obs: Obstacles = got[keys.OBSTACLES]
+            pooled, points = obs.pooled, obs.points
+            degraded = degraded or (keys.OBSTACLES if obs.degraded else "")
+        else:
             pooled, bearings = min_pool(ranges, self.pcfg)
             points = obstacle_list(pooled, bearings, self.pcfg)
-        else:
-            obs: Obstacles = got[keys.OBSTACLES]
-            ranges, pooled, points, degraded = (
-                np.zeros(0, np.float32),
-                obs.pooled,
-                obs.points,
-                obs.degraded,
-            )
         if degraded:
-            self.note_error(self.sensor, "degraded", f"tick {odom.seq}: degraded scan, stopping")
+            self.note_error(degraded, "degraded", f"tick {odom.seq}: degraded scan, stopping")
         elif sub.active:
             rel = subgoal_in_robot_frame((odom.x, odom.y, odom.yaw), sub.x, sub.y)
             try:
-                v, w = self.policy.act(LowLevelObs(ranges, pooled, points, odom.v, odom.w, rel))
+                pose = (odom.x, odom.y, odom.yaw)
+                o = LowLevelObs(ranges, pooled, points, odom.v, odom.w, rel, pose, odom.stamp)
+                v, w = self.policy.act(o)
             except ValueError as e:  # garbage in: stop, say why
-                self.note_error(self.sensor, "bad_input", f"tick {odom.seq}: {e}, stopping")
+                self.note_error(
+                    ", ".join(self.sensors), "bad_input", f"tick {odom.seq}: {e}, stopping"
+                )
                 v = w = 0.0
         self.publish(self.cfg.cmd_topic, Twist(v=v, w=w, stamp=odom.stamp, seq=odom.seq))
 

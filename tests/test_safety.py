@@ -258,6 +258,7 @@ def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> N
     tr = core.Tracker(CFG)
     tr.tracks = np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
     tr.seen = np.zeros(2)
+    tr.origin = tr.tracks[:, :2].copy()
     tr.stamp = 0.0
     cents = np.array([[0.6, 0.0], [1.55, 0.0]])
     monkeypatch.setattr(core, "_clusters", lambda *a: cents)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import time
@@ -271,13 +272,24 @@ def test_safety_service_lockstep(zbus: ZenohBus, start_service) -> None:  # type
 
 
 def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
-    """policy: cpo reads the obstacle encoding: an open field and a sub-goal 3 m ahead give a
-    forward command; the sub-goal to the left turns it left; a degraded scan stops it."""
+    """policy: cpo reads the obstacle encoding, and the scan for its crowd switch: an open field
+    and a sub-goal 3 m ahead give a forward command; the sub-goal to the left turns it left; a
+    degraded encoding or scan stops it."""
     cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
     start_service("lowlevel", sets=["policy=cpo"])
     open_field = np.full(36, 6.0, np.float32)
 
-    def tick(seq: int, sub: tuple[float, float], degraded: bool = False, v: float = 0.3) -> Twist:
+    def tick(
+        seq: int,
+        sub: tuple[float, float],
+        degraded: bool = False,
+        v: float = 0.3,
+        scan_nan: bool = False,
+    ) -> Twist:
+        scan = wall_scan(seq, dist=100.0, stamp=0.1 * seq)  # nothing in range
+        if scan_nan:
+            scan = dataclasses.replace(scan, ranges=np.full(1080, np.nan, np.float32))
+        zbus.put(K(keys.SCAN), encode(scan))
         zbus.put(
             K(keys.OBSTACLES),
             encode(
@@ -316,6 +328,8 @@ def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service)
     assert b.w > 0.3  # turn toward the sub-goal on the left
     c = tick(2, (3.0, 0.0), degraded=True)
     assert (c.v, c.w) == (0.0, 0.0)
+    d = tick(3, (3.0, 0.0), scan_nan=True)
+    assert (d.v, d.w) == (0.0, 0.0)
 
 
 @pytest.mark.parametrize(

@@ -26,6 +26,8 @@ from zenav.perception.core import (
 )
 from zenav.policy.features import FeatureSpec, obstacles_batch, pool_batch, to_command
 from zenav.policy.lowlevel import (
+    CrowdConfig,
+    CrowdSwitch,
     LearnedPolicy,
     LowLevelObs,
     load_lowlevel_config,
@@ -586,6 +588,77 @@ def test_learned_policy_refuses_a_nan_observation():
     )
     with pytest.raises(ValueError, match="non-finite"):
         policy.act(obs)
+
+
+def circles_scan(circles: list[tuple[float, float, float]], pose: tuple[float, float, float]):
+    """Policy-geometry ranges from ``pose`` to circles (x, y, r) in the odom frame (inf: none)."""
+    a = PCFG.angles() + pose[2]
+    c, s = np.cos(a), np.sin(a)
+    r = np.full(a.shape, np.inf)
+    for cx, cy, rad in circles:
+        dx, dy = cx - pose[0], cy - pose[1]
+        proj = dx * c + dy * s
+        perp2 = dx * dx + dy * dy - proj * proj
+        hit = (perp2 <= rad * rad) & (proj > 0)
+        r = np.where(hit, np.minimum(r, proj - np.sqrt(np.maximum(rad * rad - perp2, 0))), r)
+    return np.where(r <= PCFG.range_max, r, np.inf)
+
+
+def test_crowd_switch_sees_a_walker_not_the_furniture_the_robot_passes():
+    cfg = CrowdConfig(models={"cpo": "x"})
+    switch = CrowdSwitch(cfg, PCFG)
+    legs = [(x, 0.8, 0.04) for x in np.arange(0.5, 6.0, 0.45)]  # a row of chair legs
+    legs += [(x, -1.0, 0.25) for x in (1.5, 3.5)]  # and two bins on the other side
+    for k in range(60):  # the robot drives past them at 0.8 m/s
+        pose = (0.08 * k, 0.0, 0.0)
+        assert not switch.update(circles_scan(legs, pose), pose, 0.1 * k), f"tick {k}"
+    switch.reset()
+    on = []
+    for k in range(90):  # the robot stands; a person crosses 2 m ahead at 1 m/s
+        stamp = 0.1 * k
+        person = (2.0, -1.5 + 1.0 * stamp, 0.25)
+        on.append(switch.update(circles_scan([person], (0.0, 0.0, 0.0)), (0.0, 0.0, 0.0), stamp))
+    first = on.index(True)
+    # not before the person has walked min_travel from where the tracker first saw them
+    assert 0.1 * first >= cfg.min_travel / 1.0 - 0.1
+    last = len(on) - 1 - on[::-1].index(True)
+    assert all(on[first : last + 1])  # on throughout once on
+    # beyond d_s (3 m) for y > 2.24, i.e. from t = 3.74 s: off once hold_s has passed after that
+    assert 3.74 + cfg.hold_s <= 0.1 * (last + 1) <= 3.74 + cfg.hold_s + 0.5
+
+
+def test_learned_policy_takes_the_crowd_models_action_while_the_switch_is_on(monkeypatch):
+    lcfg = dataclasses.replace(load_lowlevel_config(), policy="cpo")
+    assert lcfg.crowd.models.get("cpo"), "the shipped config names a crowd model for cpo"
+    policy = make_motion_policy(lcfg, PCFG)
+    assert isinstance(policy, LearnedPolicy) and policy.needs_scan
+    assert policy.crowd is not None
+    crowd_mean, switch = policy.crowd
+    pooled = np.full(36, 6.0, np.float32)
+    obs = LowLevelObs(
+        circles_scan([], (0.0, 0.0, 0.0)),
+        pooled,
+        np.zeros((0, 2), np.float32),
+        0.3,
+        0.0,
+        (2.0, 1.0),
+    )
+    got = {}
+    for on in (False, True):
+        monkeypatch.setattr(switch, "update", lambda *a, on=on: on)
+        policy.reset()
+        got[on] = policy.act(obs)
+    hist = policy.history.obs()
+    for on, mean in ((False, policy.mean), (True, crowd_mean)):
+        want = to_command(mean(hist), lcfg.v_min, policy.spec.v_max, policy.spec.w_max)[0]
+        np.testing.assert_allclose(got[on], want, atol=1e-6)
+    assert not np.allclose(got[False], got[True]), "two different models, two actions"
+
+
+def test_crowd_switch_refuses_a_scan_of_the_wrong_size():
+    switch = CrowdSwitch(CrowdConfig(models={"cpo": "x"}), PCFG)
+    with pytest.raises(ValueError, match="crowd switch: scan of 0 beams"):
+        switch.update(np.zeros(0), (0.0, 0.0, 0.0), 0.0)
 
 
 # -- recovery -----------------------------------------------------------------------------------

@@ -440,6 +440,8 @@ def bench_latency(
                     v,
                     om,
                     subgoal_in_robot_frame((x, y, yaw), dec.x, dec.y),
+                    (x, y, yaw),
+                    t,
                 )
             )
         assert stack.safety is not None
@@ -722,7 +724,8 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     obs = LowLevelObs(out.ranges, out.pooled, out.points, 0.3, 0.1, (3.0, 1.0))
     for name in ("cpo", "ppo"):
         pol = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=name), pcfg)
-        label = f"low level ({name}): obstacles + odom + sub-goal -> (v, w)"
+        tracks = " + scan tracked (crowd switch)" if getattr(pol, "needs_scan", False) else ""
+        label = f"low level ({name}): obstacles{tracks} + odom + sub-goal -> (v, w)"
         row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
         if name == "cpo" and isinstance(pol, LearnedPolicy):
             # the baseline: the same step with the actor's forward pass in torch

@@ -181,7 +181,10 @@ def run_episode(
         cmd = (0.0, 0.0)
         if dec.active:
             sub = subgoal_in_robot_frame((x, y, yaw), dec.x, dec.y)
-            cmd = stack.lowlevel.act(LowLevelObs(perc.ranges, perc.pooled, perc.points, v, w, sub))
+            obs = LowLevelObs(
+                perc.ranges, perc.pooled, perc.points, v, w, sub, (x, y, yaw), world.time
+            )
+            cmd = stack.lowlevel.act(obs)
         if stack.safety is not None:
             t = world.time
             verdict = stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Protocol, TypeVar
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 import numpy as np
 
@@ -18,6 +18,28 @@ from zenav.policy.features import FeatureHistory, FeatureSpec, frame_features, t
 from zenav.policy.recovery import Recovery, RecoveryConfig
 from zenav.sim.robot import RobotProfile, load_robot
 
+if TYPE_CHECKING:
+    from zenav.policy.nets import NumpyMLP
+
+
+@dataclass(frozen=True)
+class CrowdConfig:
+    """A second model of a learned policy, run while moving objects are near (an addition to
+    the paper, docs/learning.md). models: the crowd model of each learned policy (none: the
+    policy runs its one model throughout). tracking: the safety config whose tracker settings
+    (clustering, association, gains) find the moving objects in the scan. moving_speed [m/s]:
+    a track this fast, min_travel [m] from where it was first seen (a static object's
+    centroid shifts as the robot passes it, never far), is moving. distance [m]: one this near
+    the robot (centre to centre) selects the crowd model ... hold_s [s]: ... until none has
+    been for this long."""
+
+    models: dict[str, str] = field(default_factory=dict)
+    tracking: str = "config/safety.yaml"
+    moving_speed: float = 0.2
+    min_travel: float = 0.8
+    distance: float = 3.0
+    hold_s: float = 2.0
+
 
 @dataclass(frozen=True)
 class LowLevelConfig:
@@ -25,7 +47,8 @@ class LowLevelConfig:
     commands. dwa: DWA parameters. models: model file of each learned policy. hidden,
     history, v_min: what the learned policies were trained with (checked against the model's
     metadata on load). threads: torch threads for inference. recovery: what the learned
-    policies do when pinned against an obstacle (zenav/policy/recovery.py)."""
+    policies do when pinned against an obstacle (zenav/policy/recovery.py). crowd: the learned
+    policies' second model among moving objects (``CrowdConfig``)."""
 
     policy: str = "dwa"
     robot: str = "sim"
@@ -38,6 +61,7 @@ class LowLevelConfig:
     v_min: float = 0.0
     threads: int = 1
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
+    crowd: CrowdConfig = field(default_factory=CrowdConfig)
 
 
 def load_lowlevel_config(path: str = "config/lowlevel.yaml") -> LowLevelConfig:
@@ -48,7 +72,8 @@ def load_lowlevel_config(path: str = "config/lowlevel.yaml") -> LowLevelConfig:
 class LowLevelObs:
     """One control tick: policy-geometry ranges float32[n] [m], pooled float32[36] [m],
     obstacles float32[k, 2] (d, theta), odometry twist (v [m/s], w [rad/s]), sub-goal in the
-    robot frame (x, y) [m]."""
+    robot frame (x, y) [m]; the odometry pose (x, y, yaw) and its time [s], which only a policy
+    that tracks moving objects reads (``MotionPolicy.needs_scan``)."""
 
     ranges: np.ndarray
     pooled: np.ndarray
@@ -56,9 +81,14 @@ class LowLevelObs:
     v: float
     w: float
     subgoal: tuple[float, float]
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    stamp: float = 0.0
 
 
 class MotionPolicy(Protocol):
+    #: whether ``act`` reads the full scan (``LowLevelObs.ranges``) and the pose
+    needs_scan: bool
+
     def act(self, obs: LowLevelObs) -> tuple[float, float]: ...
     def reset(self) -> None: ...
 
@@ -67,6 +97,7 @@ class DWAPolicy:
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         self.dwa = DWA(cfg.dwa, robot)
         self.angles = pcfg.angles()
+        self.needs_scan = True
 
     def reset(self) -> None:
         pass
@@ -75,9 +106,50 @@ class DWAPolicy:
         return self.dwa.calc_control(obs.ranges, self.angles, obs.v, obs.w, obs.subgoal)
 
 
+class CrowdSwitch:
+    """Whether moving objects are near: the safety filter's tracker on the scan (odom frame;
+    nothing from a simulator's truth), a track at least ``moving_speed`` fast within
+    ``distance`` of the robot, held for ``hold_s`` after the last such sighting."""
+
+    def __init__(self, cfg: CrowdConfig, pcfg: PerceptionConfig) -> None:
+        from zenav.safety.core import Tracker, load_safety_config
+
+        self.cfg = cfg
+        self.tracker = Tracker(load_safety_config(cfg.tracking))
+        self.angles = pcfg.angles().astype(np.float64)
+        self.reset()
+
+    def reset(self) -> None:
+        self.tracker.reset()
+        self.last_seen = -math.inf
+        self.active = False
+
+    def update(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
+        r = np.asarray(ranges, np.float64)
+        if r.shape != self.angles.shape:
+            raise ValueError(
+                f"crowd switch: scan of {r.size} beams, expected {self.angles.size} "
+                "(the learned policy's crowd model needs the full scan)"
+            )
+        a = self.angles + pose[2]
+        rf = np.where(np.isfinite(r), r, 0.0)
+        pts = np.stack([pose[0] + rf * np.cos(a), pose[1] + rf * np.sin(a)], axis=1)
+        tracks = self.tracker.update(pts, r, stamp)
+        fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
+        tr = self.tracker
+        went = np.hypot(tracks[:, 0] - tr.origin[:, 0], tracks[:, 1] - tr.origin[:, 1])
+        near = np.hypot(tracks[:, 0] - pose[0], tracks[:, 1] - pose[1]) <= self.cfg.distance
+        if (fast & near & (went >= self.cfg.min_travel)).any():
+            self.last_seen = stamp
+        self.active = stamp - self.last_seen <= self.cfg.hold_s
+        return self.active
+
+
 class LearnedPolicy:
     """A trained actor (CPO or PPO) behind the paper's observation, with its own frame history
-    (reset on every new goal). Deterministic: the Gaussian's mean."""
+    (reset on every new goal). Deterministic: the Gaussian's mean. With a crowd model
+    (``CrowdConfig``) the mean of that actor is taken while the ``CrowdSwitch`` is on; both see
+    the same history."""
 
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         import torch
@@ -90,6 +162,14 @@ class LearnedPolicy:
         self.path = project_path(cfg.models[cfg.policy])
         self.actor = load_actor(self.path, self.spec, cfg.hidden, algo=cfg.policy)
         self.mean = NumpyMLP(self.actor.net)  # the Gaussian's mean, computed in numpy
+        #: the crowd model's mean and its switch, when ``cfg.crowd`` names one for this policy
+        self.crowd: tuple[NumpyMLP, CrowdSwitch] | None = None
+        crowd_model = cfg.crowd.models.get(cfg.policy, "")
+        if crowd_model:
+            self.crowd_path = project_path(crowd_model)
+            crowd_actor = load_actor(self.crowd_path, self.spec, cfg.hidden, algo=cfg.policy)
+            self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
+        self.needs_scan = self.crowd is not None
         self.history = FeatureHistory(1, self.spec)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
@@ -98,6 +178,8 @@ class LearnedPolicy:
     def reset(self) -> None:
         self._fresh = True
         self.recovery.reset()
+        if self.crowd is not None:
+            self.crowd[1].reset()
 
     def features(self, obs: LowLevelObs) -> np.ndarray:
         """float32[1, frame_dim]: this tick's frame, as the training env builds it."""
@@ -123,12 +205,26 @@ class LearnedPolicy:
             self._fresh = False
         else:
             self.history.push(frame)
-        a = self.mean(self.history.obs())
+        mean = self.mean
+        if self.crowd is not None and self.crowd[1].update(obs.ranges, obs.pose, obs.stamp):
+            mean = self.crowd[0]
+        a = mean(self.history.obs())
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
         return self.recovery.filter((float(v), float(w)), obs.v, obs.pooled)
 
 
 MOTION_POLICIES = ("dwa", "cpo", "ppo")
+
+
+def reads_scan(cfg: LowLevelConfig) -> bool:
+    """Whether ``cfg``'s motion policy needs the full scan: DWA, or a learned policy with a
+    crowd model (its switch tracks moving objects in the scan)."""
+    return cfg.policy == "dwa" or bool(cfg.crowd.models.get(cfg.policy))
+
+
+def reads_obstacles(cfg: LowLevelConfig) -> bool:
+    """Whether ``cfg``'s motion policy reads the obstacle encoding (the learned ones)."""
+    return cfg.policy != "dwa"
 
 
 def with_policy(cfg: LowLevelConfig, policy: str, model: str = "") -> LowLevelConfig:

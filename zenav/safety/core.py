@@ -30,12 +30,15 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import lap
 import numpy as np
-from scipy.spatial import cKDTree
 
 from zenav.config import ROOT, load
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
@@ -139,6 +142,8 @@ class _Index:
 
     @functools.cached_property
     def tree(self) -> cKDTree:
+        from scipy.spatial import cKDTree  # here: the tracker alone (the low level's) needs none
+
         return cKDTree(self.points)
 
     @functools.cached_property
@@ -303,7 +308,8 @@ def _clusters(
 
 
 class Tracker:
-    """Moving-object tracks from scan clusters (odom frame): state (x, y, vx, vy)."""
+    """Moving-object tracks from scan clusters (odom frame): state (x, y, vx, vy); ``origin``
+    float[m, 2] is where each track was first seen."""
 
     def __init__(self, cfg: SafetyConfig) -> None:
         self.cfg = cfg
@@ -312,6 +318,7 @@ class Tracker:
     def reset(self) -> None:
         self.tracks = np.zeros((0, 4))
         self.seen = np.zeros(0)
+        self.origin = np.zeros((0, 2))
         self.stamp: float | None = None
 
     def update(self, points: np.ndarray, ranges: np.ndarray, stamp: float) -> np.ndarray:
@@ -353,10 +360,12 @@ class Tracker:
             self.tracks[~keep, :2] = pred[~keep]
         self.tracks = self.tracks[~stale]
         self.seen = self.seen[~stale]
+        self.origin = self.origin[~stale]
         new = cents[~used]
         if len(new):
             self.tracks = np.vstack([self.tracks, np.hstack([new, np.zeros((len(new), 2))])])
             self.seen = np.concatenate([self.seen, np.full(len(new), stamp)])
+            self.origin = np.vstack([self.origin, new])
         return self.tracks
 
 

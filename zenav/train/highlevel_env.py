@@ -344,7 +344,8 @@ class HighLevelEnv(gym.Env):
             if math.hypot(target[0] - x, target[1] - y) < reach:
                 break
             sub = subgoal_in_robot_frame((x, y, yaw), float(target[0]), float(target[1]))
-            w.step(*low.act(LowLevelObs(out.ranges, out.pooled, out.points, v, om, sub)))
+            obs = LowLevelObs(out.ranges, out.pooled, out.points, v, om, sub, (x, y, yaw), w.time)
+            w.step(*low.act(obs))
         return w.collisions > start_collisions
 
     def _low_policy(self) -> Any:
