@@ -165,3 +165,17 @@ def test_report_workers_exit_when_the_report_is_killed(tmp_path) -> None:  # typ
     else:
         os.kill(worker, signal.SIGKILL)
         raise AssertionError("the pool worker outlived the killed report")
+
+
+def test_models_table_names_each_shipped_models_role() -> None:
+    from zenav.config import ROOT
+    from zenav.eval.report import models_table
+
+    rows = {
+        r.split("|")[1].strip(): r.split("|")[2].strip()
+        for r in models_table(ROOT / "models").splitlines()[2:]
+    }
+    assert rows["`lowlevel_cpo.pt`"] == "**default**"
+    assert rows["`lowlevel_ppo.pt`"] == "**default**"
+    assert rows["`lowlevel_cpo_berth.pt`"] == "**default** among moving objects"
+    assert rows["`lowlevel_cpo_v1.pt`"] == "kept"

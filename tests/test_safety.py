@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scans import circle_ranges
 
 from zenav.safety.core import SafetyConfig, SafetyFilter, StaticReturns, Zone
 
@@ -21,20 +22,7 @@ def scan_with(
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> np.ndarray:
     """Ranges from ``pose`` to circles (x, y, r) and an infinite wall x = wall_x (odom frame)."""
-    r = np.full(N, np.inf)
-    a = ANG + pose[2]
-    c, s = np.cos(a), np.sin(a)
-    for cx, cy, rad in circles:
-        dx, dy = cx - pose[0], cy - pose[1]
-        proj = dx * c + dy * s
-        perp2 = dx * dx + dy * dy - proj * proj
-        hit = (perp2 <= rad * rad) & (proj > 0)
-        r = np.where(hit, np.minimum(r, proj - np.sqrt(np.maximum(rad * rad - perp2, 0))), r)
-    if wall_x is not None:
-        with np.errstate(divide="ignore"):
-            t = (wall_x - pose[0]) / c
-        r = np.where((t > 0) & np.isfinite(t), np.minimum(r, t), r)
-    return np.where(r <= 6.0, r, np.inf)
+    return circle_ranges(ANG, list(circles), pose, wall_x)
 
 
 def run(

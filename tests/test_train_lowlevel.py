@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
+from scans import circle_ranges
 from scipy.optimize import minimize
 
 from zenav.config import project_path
@@ -592,16 +593,7 @@ def test_learned_policy_refuses_a_nan_observation():
 
 def circles_scan(circles: list[tuple[float, float, float]], pose: tuple[float, float, float]):
     """Policy-geometry ranges from ``pose`` to circles (x, y, r) in the odom frame (inf: none)."""
-    a = PCFG.angles() + pose[2]
-    c, s = np.cos(a), np.sin(a)
-    r = np.full(a.shape, np.inf)
-    for cx, cy, rad in circles:
-        dx, dy = cx - pose[0], cy - pose[1]
-        proj = dx * c + dy * s
-        perp2 = dx * dx + dy * dy - proj * proj
-        hit = (perp2 <= rad * rad) & (proj > 0)
-        r = np.where(hit, np.minimum(r, proj - np.sqrt(np.maximum(rad * rad - perp2, 0))), r)
-    return np.where(r <= PCFG.range_max, r, np.inf)
+    return circle_ranges(PCFG.angles(), circles, pose, range_max=PCFG.range_max)
 
 
 def test_crowd_switch_sees_a_walker_not_the_furniture_the_robot_passes():

@@ -294,17 +294,20 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
 
 def models_table(models: Path) -> str:
     """The model files, from their metadata: whether the stack runs them by default (the
-    files config/highlevel.yaml and config/lowlevel.yaml name) or they are kept candidates, how
-    each was trained and how it scored on held-out maps during training."""
+    files config/highlevel.yaml and config/lowlevel.yaml name; the low level's crowd models
+    among moving objects) or they are kept candidates, how each was trained and how it scored
+    on held-out maps during training."""
     import json
 
     from zenav.config import project_path
     from zenav.planning.highlevel import load_highlevel_config
     from zenav.policy.lowlevel import load_lowlevel_config
 
+    lcfg = load_lowlevel_config()
     defaults = {project_path(load_highlevel_config().model).resolve()} | {
-        project_path(f).resolve() for f in load_lowlevel_config().models.values()
+        project_path(f).resolve() for f in lcfg.models.values()
     }
+    crowd = {project_path(f).resolve() for f in lcfg.crowd.models.values()}
     out = [
         "| model | role | algorithm | steps | wall time | steps/s | held-out evaluation in training | trained |",
         "|---|---|---|---|---|---|---|---|",
@@ -329,7 +332,11 @@ def models_table(models: Path) -> str:
             steps = f"{m['steps']:,}"
             rate = f"{m.get('steps_per_s', float('nan')):.0f}"
         pt = meta_path.with_suffix(".pt")
-        role = "**default**" if pt.resolve() in defaults else "kept"
+        role = "kept"
+        if pt.resolve() in defaults:
+            role = "**default**"
+        elif pt.resolve() in crowd:
+            role = "**default** among moving objects"
         out.append(
             f"| `{pt.name}` | {role} | {m['algo']} | {steps} | "
             f"{m['wall_time_s'] / 60:.0f} min | {rate} | {score} | {m['date']}, {m['commit']} |"
