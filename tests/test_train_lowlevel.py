@@ -596,8 +596,9 @@ def circles_scan(circles: list[tuple[float, float, float]], pose: tuple[float, f
     return circle_ranges(PCFG.angles(), circles, pose, range_max=PCFG.range_max)
 
 
-def test_crowd_switch_sees_a_walker_not_the_furniture_the_robot_passes():
-    cfg = CrowdConfig(models={"cpo": "x"})
+@pytest.mark.parametrize("detector", ["track", "freespace"])
+def test_crowd_switch_sees_a_walker_not_the_furniture_the_robot_passes(detector: str):
+    cfg = CrowdConfig(models={"cpo": "x"}, detector=detector)
     switch = CrowdSwitch(cfg, PCFG)
     legs = [(x, 0.8, 0.04) for x in np.arange(0.5, 6.0, 0.45)]  # a row of chair legs
     legs += [(x, -1.0, 0.25) for x in (1.5, 3.5)]  # and two bins on the other side
@@ -611,8 +612,10 @@ def test_crowd_switch_sees_a_walker_not_the_furniture_the_robot_passes():
         person = (2.0, -1.5 + 1.0 * stamp, 0.25)
         on.append(switch.update(circles_scan([person], (0.0, 0.0, 0.0)), (0.0, 0.0, 0.0), stamp))
     first = on.index(True)
-    # not before the person has walked min_travel from where the tracker first saw them
-    assert 0.1 * first >= cfg.min_travel / 1.0 - 0.1
+    if detector == "track":  # not before the person has walked min_travel from where first seen
+        assert 0.1 * first >= cfg.min_travel / 1.0 - 0.1
+    else:  # as soon as there is a scan lag ticks old to compare with
+        assert first == cfg.lag
     last = len(on) - 1 - on[::-1].index(True)
     assert all(on[first : last + 1])  # on throughout once on
     # beyond d_s (3 m) for y > 2.24, i.e. from t = 3.74 s: off once hold_s has passed after that
@@ -645,6 +648,22 @@ def test_learned_policy_takes_the_crowd_models_action_while_the_switch_is_on(mon
         want = to_command(mean(hist), lcfg.v_min, policy.spec.v_max, policy.spec.w_max)[0]
         np.testing.assert_allclose(got[on], want, atol=1e-6)
     assert not np.allclose(got[False], got[True]), "two different models, two actions"
+
+
+def test_crowd_switch_freespace_ignores_a_static_scene_seen_while_turning_and_driving():
+    """Returns of static objects never lie where an earlier scan saw through, whatever the
+    robot's motion between the two scans; a bin that rolls in does."""
+    cfg = CrowdConfig(models={"cpo": "x"}, detector="freespace")
+    switch = CrowdSwitch(cfg, PCFG)
+    scene = [(1.2, 0.3, 0.2), (2.0, -0.9, 0.05), (0.4, 1.5, 0.3), (-1.5, -1.0, 0.4)]
+    for k in range(40):  # a curve: forward 0.06 m and 0.15 rad a tick
+        pose = (0.5 * math.sin(0.15 * k), 0.5 - 0.5 * math.cos(0.15 * k), 0.15 * k)
+        assert not switch.update(circles_scan(scene, pose), pose, 0.1 * k), f"tick {k}"
+    switch.reset()
+    for k in range(10):  # standing; a bin rolls toward the robot at 0.6 m/s
+        bin_ = (2.5 - 0.06 * k, 0.0, 0.3)
+        on = switch.update(circles_scan([bin_], (0.0, 0.0, 0.0)), (0.0, 0.0, 0.0), 0.1 * k)
+    assert on
 
 
 def test_crowd_switch_refuses_a_scan_of_the_wrong_size():

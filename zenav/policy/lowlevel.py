@@ -3,6 +3,7 @@ motion policy chosen by name. Shared by the lowlevel service and in-process eval
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -31,7 +32,10 @@ class CrowdConfig:
     a track this fast, min_travel [m] from where it was first seen (a static object's
     centroid shifts as the robot passes it, never far), is moving. distance [m]: one this near
     the robot (centre to centre) selects the crowd model ... hold_s [s]: ... until none has
-    been for this long."""
+    been for this long. detector: "track" (the above) or "freespace": something moved in where
+    the scan ``lag`` ticks before saw through, i.e. at least ``min_run`` consecutive returns
+    within ``distance`` lie ``free_margin`` [m] or more nearer than that scan's ray toward them
+    (and its neighbours') reached; static returns never do, whatever the robot's motion."""
 
     models: dict[str, str] = field(default_factory=dict)
     tracking: str = "config/safety.yaml"
@@ -39,6 +43,16 @@ class CrowdConfig:
     min_travel: float = 0.8
     distance: float = 3.0
     hold_s: float = 2.0
+    detector: str = "track"
+    lag: int = 3
+    free_margin: float = 0.15
+    min_run: int = 4
+
+    def __post_init__(self) -> None:
+        if self.detector not in ("track", "freespace"):
+            raise ValueError("crowd.detector must be 'track' or 'freespace'")
+        if self.lag < 1 or self.min_run < 1 or self.free_margin < 0:
+            raise ValueError("crowd: need lag >= 1, min_run >= 1 and free_margin >= 0")
 
 
 @dataclass(frozen=True)
@@ -117,20 +131,43 @@ class CrowdSwitch:
         self.cfg = cfg
         self.tracker = Tracker(load_safety_config(cfg.tracking))
         self.angles = pcfg.angles().astype(np.float64)
+        self.angle_min, self.increment = float(pcfg.angle_min), float(pcfg.increment)
+        self.range_max = float(pcfg.range_max)
         self.reset()
 
     def reset(self) -> None:
         self.tracker.reset()
+        self.scans: collections.deque[tuple[np.ndarray, tuple[float, float, float]]] = (
+            collections.deque(maxlen=self.cfg.lag + 1)
+        )
         self.last_seen = -math.inf
         self.active = False
 
-    def update(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
-        r = np.asarray(ranges, np.float64)
-        if r.shape != self.angles.shape:
-            raise ValueError(
-                f"crowd switch: scan of {r.size} beams, expected {self.angles.size} "
-                "(the learned policy's crowd model needs the full scan)"
-            )
+    def _moved_in(self, r: np.ndarray, pose: tuple[float, float, float]) -> bool:
+        """Free-space test against the scan ``lag`` ticks before (see ``CrowdConfig``)."""
+        self.scans.append((np.where(np.isfinite(r), r, self.range_max), pose))
+        if len(self.scans) <= self.cfg.lag:
+            return False
+        old, (ox, oy, oyaw) = self.scans[0]
+        near = np.isfinite(r) & (r <= self.cfg.distance)
+        rn = np.where(near, r, 0.0)
+        a = self.angles + pose[2]
+        dx = pose[0] + rn * np.cos(a) - ox
+        dy = pose[1] + rn * np.sin(a) - oy
+        rr = np.hypot(dx, dy)  # each return's range and beam as the old scan saw its place
+        n = old.size
+        j = np.rint((np.arctan2(dy, dx) - oyaw - self.angle_min) / self.increment)
+        j = j.astype(np.int64) % n
+        seen = np.minimum(np.minimum(old[j], old[(j + 1) % n]), old[(j - 1) % n])
+        hit = near & (seen > rr + self.cfg.free_margin)
+        if not hit.any():
+            return False
+        # the longest run of consecutive beams that moved in
+        edges = np.diff(np.concatenate([[0], hit.astype(np.int8), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        return bool((ends - starts).max() >= self.cfg.min_run)
+
+    def _tracked(self, r: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
         a = self.angles + pose[2]
         rf = np.where(np.isfinite(r), r, 0.0)
         pts = np.stack([pose[0] + rf * np.cos(a), pose[1] + rf * np.sin(a)], axis=1)
@@ -139,7 +176,21 @@ class CrowdSwitch:
         tr = self.tracker
         went = np.hypot(tracks[:, 0] - tr.origin[:, 0], tracks[:, 1] - tr.origin[:, 1])
         near = np.hypot(tracks[:, 0] - pose[0], tracks[:, 1] - pose[1]) <= self.cfg.distance
-        if (fast & near & (went >= self.cfg.min_travel)).any():
+        return bool((fast & near & (went >= self.cfg.min_travel)).any())
+
+    def update(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
+        r = np.asarray(ranges, np.float64)
+        if r.shape != self.angles.shape:
+            raise ValueError(
+                f"crowd switch: scan of {r.size} beams, expected {self.angles.size} "
+                "(the learned policy's crowd model needs the full scan)"
+            )
+        moving = (
+            self._moved_in(r, pose)
+            if self.cfg.detector == "freespace"
+            else self._tracked(r, pose, stamp)
+        )
+        if moving:
             self.last_seen = stamp
         self.active = stamp - self.last_seen <= self.cfg.hold_s
         return self.active
