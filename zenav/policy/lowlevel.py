@@ -43,7 +43,7 @@ class CrowdConfig:
     min_travel: float = 0.8
     distance: float = 3.0
     hold_s: float = 2.0
-    detector: str = "track"
+    detector: str = "freespace"
     lag: int = 3
     free_margin: float = 0.15
     min_run: int = 4
