@@ -724,7 +724,7 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     obs = LowLevelObs(out.ranges, out.pooled, out.points, 0.3, 0.1, (3.0, 1.0))
     for name in ("cpo", "ppo"):
         pol = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=name), pcfg)
-        tracks = " + scan tracked (crowd switch)" if getattr(pol, "needs_scan", False) else ""
+        tracks = " + scan (crowd switch)" if getattr(pol, "needs_scan", False) else ""
         label = f"low level ({name}): obstacles{tracks} + odom + sub-goal -> (v, w)"
         row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
         if name == "cpo" and isinstance(pol, LearnedPolicy):
