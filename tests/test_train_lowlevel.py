@@ -33,6 +33,7 @@ from zenav.policy.lowlevel import (
     LowLevelObs,
     load_lowlevel_config,
     make_motion_policy,
+    reads_scan,
     subgoal_in_robot_frame,
 )
 from zenav.policy.nets import Actor, load_actor, read_model, save_model
@@ -626,7 +627,7 @@ def test_learned_policy_takes_the_crowd_models_action_while_the_switch_is_on(mon
     lcfg = dataclasses.replace(load_lowlevel_config(), policy="cpo")
     assert lcfg.crowd.models.get("cpo"), "the shipped config names a crowd model for cpo"
     policy = make_motion_policy(lcfg, PCFG)
-    assert isinstance(policy, LearnedPolicy) and policy.needs_scan
+    assert isinstance(policy, LearnedPolicy) and reads_scan(lcfg)
     assert policy.crowd is not None
     crowd_mean, switch = policy.crowd
     pooled = np.full(36, 6.0, np.float32)

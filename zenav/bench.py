@@ -702,6 +702,7 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
         LowLevelObs,
         load_lowlevel_config,
         make_motion_policy,
+        reads_scan,
     )
     from zenav.sim.world import make_world
     from zenav.worlds.scenario import load_scenario
@@ -723,8 +724,9 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
 
     obs = LowLevelObs(out.ranges, out.pooled, out.points, 0.3, 0.1, (3.0, 1.0))
     for name in ("cpo", "ppo"):
-        pol = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=name), pcfg)
-        tracks = " + scan (crowd switch)" if getattr(pol, "needs_scan", False) else ""
+        lcfg = dataclasses.replace(load_lowlevel_config(), policy=name)
+        pol = make_motion_policy(lcfg, pcfg)
+        tracks = " + scan (crowd switch)" if reads_scan(lcfg) else ""
         label = f"low level ({name}): obstacles{tracks} + odom + sub-goal -> (v, w)"
         row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
         if name == "cpo" and isinstance(pol, LearnedPolicy):

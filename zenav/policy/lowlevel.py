@@ -87,7 +87,7 @@ class LowLevelObs:
     """One control tick: policy-geometry ranges float32[n] [m], pooled float32[36] [m],
     obstacles float32[k, 2] (d, theta), odometry twist (v [m/s], w [rad/s]), sub-goal in the
     robot frame (x, y) [m]; the odometry pose (x, y, yaw) and its time [s], which only a policy
-    that tracks moving objects reads (``MotionPolicy.needs_scan``)."""
+    with a crowd switch reads (as it reads the full scan: :func:`reads_scan`)."""
 
     ranges: np.ndarray
     pooled: np.ndarray
@@ -100,9 +100,6 @@ class LowLevelObs:
 
 
 class MotionPolicy(Protocol):
-    #: whether ``act`` reads the full scan (``LowLevelObs.ranges``) and the pose
-    needs_scan: bool
-
     def act(self, obs: LowLevelObs) -> tuple[float, float]: ...
     def reset(self) -> None: ...
 
@@ -111,7 +108,6 @@ class DWAPolicy:
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         self.dwa = DWA(cfg.dwa, robot)
         self.angles = pcfg.angles()
-        self.needs_scan = True
 
     def reset(self) -> None:
         pass
@@ -121,22 +117,26 @@ class DWAPolicy:
 
 
 class CrowdSwitch:
-    """Whether moving objects are near: the safety filter's tracker on the scan (odom frame;
-    nothing from a simulator's truth), a track at least ``moving_speed`` fast within
-    ``distance`` of the robot, held for ``hold_s`` after the last such sighting."""
+    """Whether moving objects are near, from the scan and odometry alone (nothing from a
+    simulator's truth): by ``cfg.detector``, returns where an earlier scan saw through, or the
+    safety filter's tracks; held for ``hold_s`` after the last sighting (``CrowdConfig``)."""
 
     def __init__(self, cfg: CrowdConfig, pcfg: PerceptionConfig) -> None:
         from zenav.safety.core import Tracker, load_safety_config
 
         self.cfg = cfg
-        self.tracker = Tracker(load_safety_config(cfg.tracking))
+        #: the safety filter's tracker, for ``detector: track`` only
+        self.tracker = (
+            Tracker(load_safety_config(cfg.tracking)) if cfg.detector == "track" else None
+        )
         self.angles = pcfg.angles().astype(np.float64)
         self.angle_min, self.increment = float(pcfg.angle_min), float(pcfg.increment)
         self.range_max = float(pcfg.range_max)
         self.reset()
 
     def reset(self) -> None:
-        self.tracker.reset()
+        if self.tracker is not None:
+            self.tracker.reset()
         self.scans: collections.deque[tuple[np.ndarray, tuple[float, float, float]]] = (
             collections.deque(maxlen=self.cfg.lag + 1)
         )
@@ -168,12 +168,12 @@ class CrowdSwitch:
         return bool((ends - starts).max() >= self.cfg.min_run)
 
     def _tracked(self, r: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
-        a = self.angles + pose[2]
-        rf = np.where(np.isfinite(r), r, 0.0)
-        pts = np.stack([pose[0] + rf * np.cos(a), pose[1] + rf * np.sin(a)], axis=1)
-        tracks = self.tracker.update(pts, r, stamp)
-        fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
+        from zenav.safety.core import odom_points
+
         tr = self.tracker
+        assert tr is not None  # built for detector: track
+        tracks = tr.update(odom_points(r, self.angles, pose)[0], r, stamp)
+        fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
         went = np.hypot(tracks[:, 0] - tr.origin[:, 0], tracks[:, 1] - tr.origin[:, 1])
         near = np.hypot(tracks[:, 0] - pose[0], tracks[:, 1] - pose[1]) <= self.cfg.distance
         return bool((fast & near & (went >= self.cfg.min_travel)).any())
@@ -220,7 +220,6 @@ class LearnedPolicy:
             self.crowd_path = project_path(crowd_model)
             crowd_actor = load_actor(self.crowd_path, self.spec, cfg.hidden, algo=cfg.policy)
             self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
-        self.needs_scan = self.crowd is not None
         self.history = FeatureHistory(1, self.spec)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])

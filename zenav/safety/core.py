@@ -307,6 +307,19 @@ def _clusters(
     return np.stack([cx[keep], cy[keep]], axis=1)
 
 
+def odom_points(
+    ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """A robot-frame scan (ranges, bearings) at the odom ``pose`` -> (its returns in the odom
+    frame float[n, 2], in beam order, and whether each beam has one, bool[n]). A beam without a
+    return (no return in range, unknown) gets the robot's position (the cluster pass skips it)."""
+    r = np.asarray(ranges, np.float64)
+    a = np.asarray(angles, np.float64) + pose[2]
+    ok = np.isfinite(r)
+    rf = np.where(ok, r, 0.0)
+    return np.stack([pose[0] + rf * np.cos(a), pose[1] + rf * np.sin(a)], axis=1), ok
+
+
 class Tracker:
     """Moving-object tracks from scan clusters (odom frame): state (x, y, vx, vy); ``origin``
     float[m, 2] is where each track was first seen."""
@@ -395,10 +408,7 @@ class SafetyFilter:
         return (the static returns, with their search structures, and the moving tracks
         float[m, 4]) in the odom frame."""
         r = np.asarray(ranges, np.float64)
-        a = np.asarray(angles, np.float64) + pose[2]
-        ok = np.isfinite(r)
-        rf = np.where(ok, r, 0.0)  # no return / unknown: no point (the cluster pass skips them)
-        pts = np.stack([pose[0] + rf * np.cos(a), pose[1] + rf * np.sin(a)], axis=1)
+        pts, ok = odom_points(r, angles, pose)
         tracks = self.tracker.update(pts, r, stamp)
         moving = tracks[np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed]
         static = pts[ok]
