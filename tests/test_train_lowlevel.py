@@ -25,7 +25,14 @@ from zenav.perception.core import (
     obstacle_list,
     padded_obstacles,
 )
-from zenav.policy.features import FeatureSpec, obstacles_batch, pool_batch, to_command
+from zenav.policy.features import (
+    FeatureSpec,
+    MoverHistory,
+    in_runs,
+    obstacles_batch,
+    pool_batch,
+    to_command,
+)
 from zenav.policy.lowlevel import (
     CrowdConfig,
     CrowdSwitch,
@@ -82,7 +89,7 @@ def test_env_observation_equals_what_the_controller_builds():
     scans = env.world.scans()
     perc = Perception(PCFG)
     fake = LearnedPolicy.__new__(LearnedPolicy)
-    fake.pcfg, fake.spec = PCFG, spec
+    fake.pcfg, fake.spec, fake.movers = PCFG, spec, None
     rb = env.robot
     for e in range(2):
         out = perc.process_lidar(scans[e], rb)
@@ -91,6 +98,57 @@ def test_env_observation_equals_what_the_controller_builds():
         v, w = env.world.twist[e]
         frame = fake.features(LowLevelObs(out.ranges, out.pooled, out.points, v, w, sub))
         np.testing.assert_allclose(obs[e, : spec.frame_dim], frame[0], atol=1e-5)
+
+
+def test_env_mover_flags_equal_what_the_controller_builds():
+    """With mover flags, every tick's frame of the env (pedestrians walking, the robot
+    driving) equals the deployed policy's for the same scans and poses; the flags fire."""
+    cfg = dataclasses.replace(small_env_cfg(2), movers=True, pedestrians=(12, 12))
+    env = SubgoalVecEnv(cfg, seed=5, autoreset=False)
+    env.set_max_pedestrians(12)
+    obs, _ = env.reset(seed=5)
+    spec = env.feature_spec
+    assert spec.movers and spec.frame_dim == spec.sectors * 4 + 5
+    perc = Perception(PCFG)
+    fakes = []
+    for _ in range(2):
+        fake = LearnedPolicy.__new__(LearnedPolicy)
+        fake.pcfg, fake.spec = PCFG, spec
+        fake.movers = MoverHistory(1, PCFG.beams, PCFG, cfg.mover_test)
+        fakes.append(fake)
+    fired = 0
+    for tick in range(12):
+        if tick:
+            obs, *_ = env.step(np.array([[0.3, 0.2], [0.1, -0.3]], np.float32))
+        scans = env.world.scans()
+        for e, fake in enumerate(fakes):
+            out = perc.process_lidar(scans[e], env.robot)
+            x, y, yaw = env.world.pose[e]
+            sub = subgoal_in_robot_frame((x, y, yaw), *env.subgoal[e])
+            v, w = env.world.twist[e]
+            o = LowLevelObs(out.ranges, out.pooled, out.points, v, w, sub, (x, y, yaw), 0.1 * tick)
+            frame = fake.features(o)
+            np.testing.assert_allclose(obs[e, : spec.frame_dim], frame[0], atol=1e-5)
+            fired += int(frame[0, spec.sectors * 3 + 5 :].sum())
+    assert fired > 0, "twelve pedestrians walked and no sector was flagged"
+
+
+def test_in_runs_marks_exactly_the_long_runs():
+    rng = np.random.default_rng(0)
+    hit = rng.uniform(size=(6, 40)) < 0.6
+    for run in (1, 3, 4):
+        got = in_runs(hit, run)
+        for row, want in zip(hit, got, strict=True):
+            brute = np.zeros_like(row)
+            i = 0
+            while i < len(row):
+                j = i
+                while j < len(row) and row[j]:
+                    j += 1
+                if j - i >= run:
+                    brute[i:j] = True
+                i = max(j, i + 1)
+            np.testing.assert_array_equal(want, brute)
 
 
 # -- env --------------------------------------------------------------------------------------

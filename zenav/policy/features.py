@@ -10,6 +10,11 @@ Scaling (so every input is O(1)): ranges / range_max, obstacle distances / d_s, 
 v / v_max, w / w_max, sub-goal distance / range_max (clipped to 1) and its bearing as
 (cos, sin) so that a sub-goal straight behind does not jump between +1 and -1.
 
+Optionally (``FeatureSpec.movers``, an addition to the paper: docs/learning.md) a frame also
+carries one flag per pooled sector: whether a moving object is in it, by the free-space test
+of the crowd switch (a run of returns within ``mover_distance`` where the scan ``mover_lag``
+ticks before saw through; :func:`moved_in`), from the scan and odometry alone.
+
 Everything is batched over a leading env axis: the training env calls it for N envs, the
 deployed controller for one.
 """
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -38,11 +44,25 @@ class FeatureSpec:
     v_max: float
     w_max: float
     history: int
+    #: the mover flags per sector and their free-space test (lag [ticks], margin [m], run
+    #: [beams], distance [m]); models from before the flags have none (``OLD_DEFAULTS``)
+    movers: bool = False
+    mover_lag: int = 3
+    mover_margin: float = 0.15
+    mover_run: int = 4
+    mover_distance: float = 3.0
 
     @classmethod
     def make(
-        cls, pcfg: PerceptionConfig, v_min: float, v_max: float, w_max: float, history: int
+        cls,
+        pcfg: PerceptionConfig,
+        v_min: float,
+        v_max: float,
+        w_max: float,
+        history: int,
+        movers: MoverTest | None = None,
     ) -> FeatureSpec:
+        m = movers or MoverTest()
         return cls(
             pcfg.beams,
             pcfg.pool,
@@ -52,7 +72,18 @@ class FeatureSpec:
             float(v_max),
             float(w_max),
             int(history),
+            movers is not None,
+            m.lag,
+            m.margin,
+            m.run,
+            m.distance,
         )
+
+    @property
+    def mover_test(self) -> MoverTest | None:
+        if not self.movers:
+            return None
+        return MoverTest(self.mover_lag, self.mover_margin, self.mover_run, self.mover_distance)
 
     @property
     def sectors(self) -> int:
@@ -60,7 +91,7 @@ class FeatureSpec:
 
     @property
     def frame_dim(self) -> int:
-        return self.sectors * 3 + 2 + 3
+        return self.sectors * (4 if self.movers else 3) + 2 + 3
 
     @property
     def obs_dim(self) -> int:
@@ -101,8 +132,10 @@ def frame_features(
     sub_d: np.ndarray,
     sub_th: np.ndarray,
     spec: FeatureSpec,
+    movers: np.ndarray | None = None,
 ) -> np.ndarray:
-    """float32[N, frame_dim]: one scaled frame per env (see the module docstring)."""
+    """float32[N, frame_dim]: one scaled frame per env (see the module docstring); ``movers``
+    bool[N, sectors], the mover flags, when ``spec.movers``."""
     n = pooled.shape[0]
     out = np.empty((n, spec.frame_dim), np.float32)
     k = spec.sectors
@@ -114,7 +147,132 @@ def frame_features(
     out[:, 3 * k + 2] = np.minimum(sub_d / spec.range_max, 1.0)
     out[:, 3 * k + 3] = np.cos(sub_th)
     out[:, 3 * k + 4] = np.sin(sub_th)
+    if spec.movers:
+        if movers is None:
+            raise ValueError("features: the spec has mover flags and none were given")
+        out[:, 3 * k + 5 :] = movers
     return out
+
+
+@dataclass(frozen=True)
+class MoverTest:
+    """The free-space test for moving objects (``CrowdConfig`` in zenav/policy/lowlevel.py
+    names the same parameters): a return within ``distance`` [m] moved in when its place, seen
+    from the pose of the scan ``lag`` ticks before, lies ``margin`` [m] or more nearer than
+    that scan's ray toward it and both neighbours reached, on ``run`` or more consecutive
+    beams."""
+
+    lag: int = 3
+    margin: float = 0.15
+    run: int = 4
+    distance: float = 3.0
+
+    def __post_init__(self) -> None:
+        if self.lag < 1 or self.run < 1 or self.margin < 0:
+            raise ValueError("mover test: need lag >= 1, run >= 1 and margin >= 0")
+
+    def fields(self) -> dict[str, Any]:
+        return {
+            "mover_lag": self.lag,
+            "mover_margin": self.margin,
+            "mover_run": self.run,
+            "mover_distance": self.distance,
+        }
+
+
+def moved_in(
+    r: np.ndarray,
+    pose: np.ndarray,
+    old: np.ndarray,
+    old_pose: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    test: MoverTest,
+) -> np.ndarray:
+    """bool[N, beams]: the returns of scans ``r`` float[N, beams] (inf or NaN: none) at poses
+    float[N, 3] that moved in since scans ``old`` (no return read as range_max) at
+    ``old_pose``, in runs of at least ``test.run`` consecutive beams (see :class:`MoverTest`).
+    A static return never does: the earlier ray toward it ended at it or before it."""
+    r = np.asarray(r, np.float64)
+    near = np.isfinite(r) & (r <= test.distance)
+    rn = np.where(near, r, 0.0)
+    a = angles[None, :] + pose[:, 2:3]
+    dx = pose[:, 0:1] + rn * np.cos(a) - old_pose[:, 0:1]
+    dy = pose[:, 1:2] + rn * np.sin(a) - old_pose[:, 1:2]
+    rr = np.hypot(dx, dy)  # each return's range and beam as the old scan saw its place
+    n = r.shape[1]
+    j = np.rint((np.arctan2(dy, dx) - old_pose[:, 2:3] - angle_min) / increment)
+    j = j.astype(np.int64) % n
+    seen = np.minimum(
+        np.minimum(np.take_along_axis(old, j, 1), np.take_along_axis(old, (j + 1) % n, 1)),
+        np.take_along_axis(old, (j - 1) % n, 1),
+    )
+    hit = near & (seen > rr + test.margin)
+    return in_runs(hit, test.run)
+
+
+def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
+    """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
+    consecutive true entries along the last axis (not wrapping round)."""
+    if run <= 1:
+        return np.asarray(hit, bool)
+    c = np.concatenate([np.zeros((hit.shape[0], 1), np.int64), np.cumsum(hit, 1)], 1)
+    full = (c[:, run:] - c[:, :-run]) == run  # full[i]: hit[i : i + run] all true
+    out = np.zeros_like(hit)
+    for k in range(run):  # a beam is in a run when one of the windows covering it is full
+        out[:, k : k + full.shape[1]] |= full
+    return out
+
+
+def sector_any(beams: np.ndarray, pool: int) -> np.ndarray:
+    """bool[N, beams // pool]: whether any beam of each pooled sector is set."""
+    return np.asarray(beams.reshape(beams.shape[0], -1, pool).any(axis=2), bool)
+
+
+class MoverHistory:
+    """The scans of the last ``test.lag`` ticks of N envs, for :func:`moved_in`: ``update``
+    stores this tick's scan and returns the sector flags (none until ``lag`` earlier scans)."""
+
+    def __init__(self, n: int, beams: int, pcfg: PerceptionConfig, test: MoverTest) -> None:
+        self.test = test
+        self.angles = pcfg.angles().astype(np.float64)
+        self.angle_min, self.increment = float(pcfg.angle_min), float(pcfg.increment)
+        self.range_max, self.pool = float(pcfg.range_max), pcfg.pool
+        self.scans = np.zeros((n, test.lag + 1, beams))
+        self.poses = np.zeros((n, test.lag + 1, 3))
+        self.count = np.zeros(n, np.int64)
+        self.head = np.zeros(n, np.int64)
+
+    def restart(self, idx: np.ndarray) -> None:
+        """Forget envs ``idx``'s scans (a new world or goal)."""
+        self.count[idx] = 0
+
+    def update(self, idx: np.ndarray, scans: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Store envs ``idx``'s scans float[k, beams] at poses float[k, 3]; bool[k, sectors]."""
+        idx = np.asarray(idx, np.int64)
+        self.head[idx] = (self.head[idx] + 1) % (self.test.lag + 1)
+        r = np.asarray(scans, np.float64)
+        self.scans[idx, self.head[idx]] = np.where(np.isfinite(r), r, self.range_max)
+        self.poses[idx, self.head[idx]] = poses
+        self.count[idx] += 1
+        out = np.zeros((len(idx), r.shape[1] // self.pool), bool)
+        ready = self.count[idx] > self.test.lag
+        if ready.any():
+            e = idx[ready]
+            oldest = (self.head[e] + 1) % (self.test.lag + 1)
+            beams = moved_in(
+                r[ready],
+                np.asarray(poses, np.float64)[ready],
+                self.scans[e, oldest],
+                self.poses[e, oldest],
+                self.angles,
+                self.angle_min,
+                self.increment,
+                self.test,
+            )
+            out[ready] = sector_any(beams, self.pool)
+        return out
 
 
 class FeatureHistory:

@@ -15,7 +15,15 @@ from zenav.config import ROOT, load, project_path
 from zenav.errors import ConfigError
 from zenav.perception.core import PerceptionConfig, padded_obstacles
 from zenav.policy.dwa import DWA, DWAConfig
-from zenav.policy.features import FeatureHistory, FeatureSpec, frame_features, to_command
+from zenav.policy.features import (
+    FeatureHistory,
+    FeatureSpec,
+    MoverHistory,
+    MoverTest,
+    frame_features,
+    moved_in,
+    to_command,
+)
 from zenav.policy.recovery import Recovery, RecoveryConfig
 from zenav.sim.robot import RobotProfile, load_robot
 
@@ -53,6 +61,11 @@ class CrowdConfig:
             raise ValueError("crowd.detector must be 'track' or 'freespace'")
         if self.lag < 1 or self.min_run < 1 or self.free_margin < 0:
             raise ValueError("crowd: need lag >= 1, min_run >= 1 and free_margin >= 0")
+
+    @property
+    def test(self) -> MoverTest:
+        """The free-space test of ``detector: freespace``."""
+        return MoverTest(self.lag, self.free_margin, self.min_run, self.distance)
 
 
 @dataclass(frozen=True)
@@ -148,24 +161,18 @@ class CrowdSwitch:
         self.scans.append((np.where(np.isfinite(r), r, self.range_max), pose))
         if len(self.scans) <= self.cfg.lag:
             return False
-        old, (ox, oy, oyaw) = self.scans[0]
-        near = np.isfinite(r) & (r <= self.cfg.distance)
-        rn = np.where(near, r, 0.0)
-        a = self.angles + pose[2]
-        dx = pose[0] + rn * np.cos(a) - ox
-        dy = pose[1] + rn * np.sin(a) - oy
-        rr = np.hypot(dx, dy)  # each return's range and beam as the old scan saw its place
-        n = old.size
-        j = np.rint((np.arctan2(dy, dx) - oyaw - self.angle_min) / self.increment)
-        j = j.astype(np.int64) % n
-        seen = np.minimum(np.minimum(old[j], old[(j + 1) % n]), old[(j - 1) % n])
-        hit = near & (seen > rr + self.cfg.free_margin)
-        if not hit.any():
-            return False
-        # the longest run of consecutive beams that moved in
-        edges = np.diff(np.concatenate([[0], hit.astype(np.int8), [0]]))
-        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-        return bool((ends - starts).max() >= self.cfg.min_run)
+        old, old_pose = self.scans[0]
+        beams = moved_in(
+            r[None],
+            np.array([pose], np.float64),
+            old[None],
+            np.array([old_pose], np.float64),
+            self.angles,
+            self.angle_min,
+            self.increment,
+            self.cfg.test,
+        )
+        return bool(beams.any())
 
     def _tracked(self, r: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
         from zenav.safety.core import odom_points
@@ -209,8 +216,12 @@ class LearnedPolicy:
 
         torch.set_num_threads(cfg.threads)
         self.pcfg = pcfg
-        self.spec = FeatureSpec.make(pcfg, cfg.v_min, robot.v_max, robot.w_max, cfg.history)
+        from zenav.policy.nets import model_spec
+
         self.path = project_path(cfg.models[cfg.policy])
+        spec = FeatureSpec.make(pcfg, cfg.v_min, robot.v_max, robot.w_max, cfg.history)
+        #: the layout the config fixes, with the mover flags the model reads if it does
+        self.spec = model_spec(self.path, spec)
         self.actor = load_actor(self.path, self.spec, cfg.hidden, algo=cfg.policy)
         self.mean = NumpyMLP(self.actor.net)  # the Gaussian's mean, computed in numpy
         #: the crowd model's mean and its switch, when ``cfg.crowd`` names one for this policy
@@ -221,6 +232,8 @@ class LearnedPolicy:
             crowd_actor = load_actor(self.crowd_path, self.spec, cfg.hidden, algo=cfg.policy)
             self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
         self.history = FeatureHistory(1, self.spec)
+        test = self.spec.mover_test
+        self.movers = None if test is None else MoverHistory(1, pcfg.beams, pcfg, test)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
         self._fresh = True
@@ -230,12 +243,23 @@ class LearnedPolicy:
         self.recovery.reset()
         if self.crowd is not None:
             self.crowd[1].reset()
+        if self.movers is not None:
+            self.movers.restart(np.array([0]))
 
     def features(self, obs: LowLevelObs) -> np.ndarray:
         """float32[1, frame_dim]: this tick's frame, as the training env builds it."""
         pooled = np.asarray(obs.pooled, np.float32).reshape(1, -1)
         obst = padded_obstacles(np.asarray(obs.points, np.float32).reshape(-1, 2), self.pcfg)
         sx, sy = obs.subgoal
+        movers = None
+        if self.movers is not None:
+            r = np.asarray(obs.ranges, np.float64).reshape(1, -1)
+            if r.shape[1] != self.pcfg.beams:
+                raise ValueError(
+                    f"learned policy: scan of {r.shape[1]} beams, expected {self.pcfg.beams} "
+                    "(its model reads mover flags from the full scan)"
+                )
+            movers = self.movers.update(np.array([0]), r, np.array([obs.pose], np.float64))
         return frame_features(
             pooled,
             obst[None],
@@ -244,6 +268,7 @@ class LearnedPolicy:
             np.array([math.hypot(sx, sy)]),
             np.array([math.atan2(sy, sx)]),
             self.spec,
+            movers,
         )
 
     def act(self, obs: LowLevelObs) -> tuple[float, float]:
@@ -268,8 +293,16 @@ MOTION_POLICIES = ("dwa", "cpo", "ppo")
 
 def reads_scan(cfg: LowLevelConfig) -> bool:
     """Whether ``cfg``'s motion policy needs the full scan: DWA, or a learned policy with a
-    crowd model (its switch tracks moving objects in the scan)."""
-    return cfg.policy == "dwa" or bool(cfg.crowd.models.get(cfg.policy))
+    crowd model (its switch finds moving objects in the scan) or whose model reads mover flags
+    (by the model file's metadata)."""
+    if cfg.policy == "dwa" or cfg.crowd.models.get(cfg.policy):
+        return True
+    if cfg.policy not in cfg.models:
+        return False
+    from zenav.policy.nets import read_model
+
+    spec = read_model(project_path(cfg.models[cfg.policy]))[1].get("spec")
+    return isinstance(spec, dict) and bool(spec.get("movers"))
 
 
 def reads_obstacles(cfg: LowLevelConfig) -> bool:

@@ -25,7 +25,7 @@ import torch
 from torch import nn
 
 from zenav.errors import ModelError
-from zenav.policy.features import FeatureSpec, to_command
+from zenav.policy.features import FeatureSpec, MoverTest, to_command
 
 __all__ = ["Actor", "Critic", "NumpyMLP", "load_actor", "save_model", "to_command"]
 
@@ -142,11 +142,39 @@ def read_actor(
     """An actor and its metadata, checked to be trained for this observation layout and
     network (and ``algo`` when given)."""
     state, meta = read_model(path)
-    check_meta(path, meta, "spec", dataclasses.asdict(spec))
+    got = dict(meta.get("spec") or {})
+    if got and "movers" not in got:  # a model from before the mover flags has none
+        got.update(movers=False, **MoverTest().fields())
+    check_meta(path, {**meta, "spec": got}, "spec", dataclasses.asdict(spec))
     check_meta(path, meta, "net", {"hidden": list(hidden)})
     if algo and meta.get("algo") != algo:
         raise ModelError(f"{path}: trained with {meta.get('algo')!r}, config asks for {algo!r}")
     return load_weights(path, Actor(spec.obs_dim, hidden, 0.0), state), meta
+
+
+def model_spec(path: Path, spec: FeatureSpec) -> FeatureSpec:
+    """``spec`` with the mover flags (and their test) that the model at ``path`` was trained
+    with, by its metadata: the config fixes the rest of the layout, the model this input."""
+    got = read_model(path)[1].get("spec")
+    if not isinstance(got, dict) or not got.get("movers"):
+        return dataclasses.replace(spec, movers=False)
+    try:
+        test = MoverTest(
+            int(got["mover_lag"]),
+            float(got["mover_margin"]),
+            int(got["mover_run"]),
+            float(got["mover_distance"]),
+        )
+    except (KeyError, TypeError, ValueError) as e:
+        raise ModelError(f"{path}: metadata spec has mover flags but no valid test ({e})") from e
+    return dataclasses.replace(
+        spec,
+        movers=True,
+        mover_lag=test.lag,
+        mover_margin=test.margin,
+        mover_run=test.run,
+        mover_distance=test.distance,
+    )
 
 
 def load_actor(path: Path, spec: FeatureSpec, hidden: list[int], algo: str = "") -> Actor:

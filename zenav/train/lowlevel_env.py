@@ -37,6 +37,8 @@ from zenav.perception.core import PerceptionConfig, load_perception_config
 from zenav.policy.features import (
     FeatureHistory,
     FeatureSpec,
+    MoverHistory,
+    MoverTest,
     frame_features,
     obstacles_batch,
     pool_batch,
@@ -76,6 +78,8 @@ class LowLevelEnvConfig:
     policy must do all the avoiding: trained only among pedestrians who yield, a policy learns to
     drive at people and let them make room (0: all see it, as in every test scene). history:
     frames per observation (paper: 4). v_min [m/s]: the policy's lowest speed command.
+    movers: each frame also carries the mover flag of each pooled sector, by ``mover_test``
+    (the crowd switch's free-space test, from the scans alone; an addition to the paper).
     """
 
     num_envs: int = 32
@@ -110,6 +114,8 @@ class LowLevelEnvConfig:
     unyielding_p: float = 0.0
     history: int = 4
     v_min: float = 0.0
+    movers: bool = False
+    mover_test: MoverTest = field(default_factory=MoverTest)
 
     def validate(self) -> None:
         if self.num_envs < 1 or self.maps < 1 or self.max_steps < 1 or self.history < 1:
@@ -133,7 +139,8 @@ def load_env_config(path: str = "config/train/lowlevel_env.yaml") -> LowLevelEnv
 
 
 def feature_spec(cfg: LowLevelEnvConfig, pcfg: PerceptionConfig, v_max: float, w_max: float):
-    return FeatureSpec.make(pcfg, cfg.v_min, v_max, w_max, cfg.history)
+    movers = cfg.mover_test if cfg.movers else None
+    return FeatureSpec.make(pcfg, cfg.v_min, v_max, w_max, cfg.history, movers)
 
 
 class MapPool:
@@ -189,6 +196,11 @@ class SubgoalVecEnv(VectorEnv):
             cfg, cfg.eval_map_seed if evaluation else cfg.map_seed, self.robot.radius
         )
         self.history = FeatureHistory(self.num_envs, self.feature_spec)
+        test = self.feature_spec.mover_test
+        self.movers = (
+            None if test is None else MoverHistory(self.num_envs, self.pcfg.beams, self.pcfg, test)
+        )
+        self._flags = np.zeros((self.num_envs, self.feature_spec.sectors), bool)
         d = self.feature_spec.obs_dim
         self.single_observation_space = gym.spaces.Box(-1.0, 1.0, (d,), np.float32)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -304,13 +316,22 @@ class SubgoalVecEnv(VectorEnv):
         th = np.arctan2(dy, dx) - pose[:, 2]
         return np.hypot(dx, dy), (th + math.pi) % (2 * math.pi) - math.pi
 
-    def _frames(self) -> tuple[np.ndarray, np.ndarray]:
-        pooled, bearings = pool_batch(self.world.scans(), self.pcfg)
+    def _frames(self, advance: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """This tick's frames and sub-goal distances; ``advance``: the envs whose scan is new
+        since the last call (their mover flags move on; the others' stand)."""
+        scans = self.world.scans()
+        if self.movers is not None and advance is not None and len(advance):
+            self._flags[advance] = self.movers.update(
+                advance, scans[advance], self.world.pose[advance]
+            )
+        pooled, bearings = pool_batch(scans, self.pcfg)
         self._nearest = pooled.min(axis=1)
         obst = obstacles_batch(pooled, bearings, self.pcfg.safe_distance)
         d, th = self._polar()
         tw = self.world.twist
-        return frame_features(pooled, obst, tw[:, 0], tw[:, 1], d, th, self.feature_spec), d
+        flags = self._flags if self.movers is not None else None
+        spec = self.feature_spec
+        return frame_features(pooled, obst, tw[:, 0], tw[:, 1], d, th, spec, flags), d
 
     def _cost(self) -> np.ndarray:
         """``contact_cost`` per tick in contact, plus ``onset_cost`` on its first tick;
@@ -351,7 +372,10 @@ class SubgoalVecEnv(VectorEnv):
             self.rng = np.random.default_rng(seed)
         for e in range(self.num_envs):
             self._start_fresh(e)
-        frames, d = self._frames()
+        every = np.arange(self.num_envs)
+        if self.movers is not None:
+            self.movers.restart(every)
+        frames, d = self._frames(every)
         self.history.fill(np.arange(self.num_envs), frames)
         self.prev_dist = d
         self.ep_return[:] = 0
@@ -369,7 +393,7 @@ class SubgoalVecEnv(VectorEnv):
         cfg = self.cfg
         self.world.step(self.commands(actions))
         self.steps += 1
-        frames, d = self._frames()
+        frames, d = self._frames(np.arange(self.num_envs))
         cost = self._cost()
         arrived = d < cfg.arrive_radius
         reward = (
@@ -409,7 +433,9 @@ class SubgoalVecEnv(VectorEnv):
                     else:
                         self._start_fresh(int(e))
                         fresh.append(int(e))
-                frames, d = self._frames()
+                if self.movers is not None:  # a new world: no earlier scans
+                    self.movers.restart(np.array(fresh, np.int64))
+                frames, d = self._frames(np.array(fresh, np.int64))
                 if fresh:
                     self.history.fill(np.array(fresh), frames[fresh])
                 # a continued episode keeps its history; its newest frame gets the new sub-goal
