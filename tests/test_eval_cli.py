@@ -58,6 +58,21 @@ def test_records_of_retrained_weights_are_not_reused(tmp_path: Path, monkeypatch
     model.write_bytes(model.read_bytes() + b"retrained")
     assert learned.key() != k1
     assert classical.key() == c1
+    # the crowd model (config/lowlevel.yaml's crowd:) counts as well, and only when named
+    crowd = tmp_path / "crowd.pt"
+    shutil.copy(ROOT / "models/lowlevel_cpo_berth.pt", crowd)
+    with_crowd = dataclasses.replace(
+        base,
+        models={**base.models, "cpo": str(model)},
+        crowd=dataclasses.replace(base.crowd, models={"cpo": str(crowd)}),
+    )
+    monkeypatch.setattr(runner, "load_lowlevel_config", lambda: with_crowd)
+    k2 = learned.key()
+    crowd.write_bytes(crowd.read_bytes() + b"retrained")
+    assert learned.key() != k2 and classical.key() == c1
+    alone = dataclasses.replace(with_crowd, crowd=dataclasses.replace(base.crowd, models={}))
+    monkeypatch.setattr(runner, "load_lowlevel_config", lambda: alone)
+    assert "lowlevel_crowd" not in learned.weights() and learned.key() != k2
 
 
 def test_records_key_follows_the_scenario_file(tmp_path: Path) -> None:

@@ -265,7 +265,8 @@ def model_fingerprints(
     highlevel: str, lowlevel: str, highlevel_model: str = "", lowlevel_model: str = ""
 ) -> dict[str, str]:
     """Content hashes of the model files a stack loads (none for the classical policies);
-    the ``*_model`` files instead of the configured ones where given."""
+    the ``*_model`` files instead of the configured ones where given, and the learned low
+    level's crowd model where the config names one (``crowd:``)."""
     import hashlib
 
     from zenav.config import project_path
@@ -276,6 +277,8 @@ def model_fingerprints(
     lcfg = load_lowlevel_config()
     if lowlevel in lcfg.models:
         files["lowlevel"] = lowlevel_model or lcfg.models[lowlevel]
+        if lcfg.crowd.models.get(lowlevel):
+            files["lowlevel_crowd"] = lcfg.crowd.models[lowlevel]
     return {
         k: hashlib.sha256(project_path(f).read_bytes()).hexdigest()[:16] for k, f in files.items()
     }
