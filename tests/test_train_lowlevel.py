@@ -89,7 +89,7 @@ def test_env_observation_equals_what_the_controller_builds():
     scans = env.world.scans()
     perc = Perception(PCFG)
     fake = LearnedPolicy.__new__(LearnedPolicy)
-    fake.pcfg, fake.spec, fake.movers = PCFG, spec, None
+    fake.pcfg, fake.spec, fake.frame_spec, fake.movers = PCFG, spec, spec, None
     rb = env.robot
     for e in range(2):
         out = perc.process_lidar(scans[e], rb)
@@ -113,7 +113,7 @@ def test_env_mover_flags_equal_what_the_controller_builds():
     fakes = []
     for _ in range(2):
         fake = LearnedPolicy.__new__(LearnedPolicy)
-        fake.pcfg, fake.spec = PCFG, spec
+        fake.pcfg, fake.spec, fake.frame_spec = PCFG, spec, spec
         fake.movers = MoverHistory(1, PCFG.beams, PCFG, cfg.mover_test)
         fakes.append(fake)
     fired = 0
@@ -707,6 +707,48 @@ def test_learned_policy_takes_the_crowd_models_action_while_the_switch_is_on(mon
         want = to_command(mean(hist), lcfg.v_min, policy.spec.v_max, policy.spec.w_max)[0]
         np.testing.assert_allclose(got[on], want, atol=1e-6)
     assert not np.allclose(got[False], got[True]), "two different models, two actions"
+
+
+@pytest.mark.parametrize("movers_is", ["model", "crowd model"])
+def test_a_model_with_mover_flags_runs_beside_one_without(movers_is: str):
+    """The kept mover-flag model as the policy's model beside the crowd model, or as the crowd
+    model beside the shipped one: the history carries the flags (they fire for a person
+    crossing ahead), and each model reads its own layout of it."""
+    base = load_lowlevel_config()
+    movers, other = "models/lowlevel_cpo_movers.pt", base.models["cpo"]
+    if movers_is == "model":
+        other = base.crowd.models["cpo"]
+    main, crowd = (movers, other) if movers_is == "model" else (other, movers)
+    lcfg = dataclasses.replace(
+        base,
+        policy="cpo",
+        models={**base.models, "cpo": main},
+        crowd=dataclasses.replace(base.crowd, models={"cpo": crowd}),
+        recovery=dataclasses.replace(base.recovery, enabled=False),
+    )
+    policy = make_motion_policy(lcfg, PCFG)
+    assert isinstance(policy, LearnedPolicy) and policy.crowd is not None and reads_scan(lcfg)
+    assert policy.frame_spec.movers and policy.spec.movers == (movers_is == "model")
+    k = policy.frame_spec.sectors
+    flagged = 0
+    pose = (0.0, 0.0, 0.0)
+    for tick in range(12):
+        person = (2.0, -1.5 + 0.1 * tick, 0.25)
+        r = circles_scan([person], pose)
+        out = Perception(PCFG).process_lidar(r, load_robot("sim"))
+        obs = LowLevelObs(
+            out.ranges, out.pooled, out.points, 0.0, 0.0, (3.0, 0.0), pose, 0.1 * tick
+        )
+        v, w = policy.act(obs)
+        flagged += int(policy.history.buf[0, 0, 3 * k + 5 :].any())
+        on = policy.crowd[1].active
+        mean, dim = (
+            (policy.crowd[0], policy.crowd_dim) if on else (policy.mean, policy.spec.frame_dim)
+        )
+        x = policy.history.buf[:, :, :dim].reshape(1, -1)
+        want = to_command(mean(x), 0.0, policy.spec.v_max, policy.spec.w_max)[0]
+        np.testing.assert_allclose((v, w), want, atol=1e-6)
+    assert flagged > 0, "a person crossing 2 m ahead and no sector flagged"
 
 
 def test_crowd_switch_freespace_ignores_a_static_scene_seen_while_turning_and_driving():

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Protocol, TypeVar
 import numpy as np
 
 from zenav.config import ROOT, load, project_path
-from zenav.errors import ConfigError
+from zenav.errors import ConfigError, ModelError
 from zenav.perception.core import PerceptionConfig, padded_obstacles
 from zenav.policy.dwa import DWA, DWAConfig
 from zenav.policy.features import (
@@ -226,13 +226,25 @@ class LearnedPolicy:
         self.mean = NumpyMLP(self.actor.net)  # the Gaussian's mean, computed in numpy
         #: the crowd model's mean and its switch, when ``cfg.crowd`` names one for this policy
         self.crowd: tuple[NumpyMLP, CrowdSwitch] | None = None
+        #: the frame layout of the history: with mover flags if either model reads them (they
+        #: come last in a frame, so a model without them reads each frame's head)
+        self.frame_spec = self.spec
+        self.crowd_dim = self.spec.frame_dim
         crowd_model = cfg.crowd.models.get(cfg.policy, "")
         if crowd_model:
             self.crowd_path = project_path(crowd_model)
-            crowd_actor = load_actor(self.crowd_path, self.spec, cfg.hidden, algo=cfg.policy)
+            crowd_spec = model_spec(self.crowd_path, spec)
+            if crowd_spec.movers and self.spec.movers and crowd_spec != self.spec:
+                raise ModelError(
+                    f"{self.crowd_path}: reads mover flags by another test than {self.path}"
+                )
+            crowd_actor = load_actor(self.crowd_path, crowd_spec, cfg.hidden, algo=cfg.policy)
             self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
-        self.history = FeatureHistory(1, self.spec)
-        test = self.spec.mover_test
+            self.crowd_dim = crowd_spec.frame_dim
+            if crowd_spec.movers:
+                self.frame_spec = crowd_spec
+        self.history = FeatureHistory(1, self.frame_spec)
+        test = self.frame_spec.mover_test
         self.movers = None if test is None else MoverHistory(1, pcfg.beams, pcfg, test)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
@@ -247,7 +259,8 @@ class LearnedPolicy:
             self.movers.restart(np.array([0]))
 
     def features(self, obs: LowLevelObs) -> np.ndarray:
-        """float32[1, frame_dim]: this tick's frame, as the training env builds it."""
+        """float32[1, frame_dim]: this tick's frame, as the training env builds it (in the
+        history's layout, ``frame_spec``)."""
         pooled = np.asarray(obs.pooled, np.float32).reshape(1, -1)
         obst = padded_obstacles(np.asarray(obs.points, np.float32).reshape(-1, 2), self.pcfg)
         sx, sy = obs.subgoal
@@ -267,7 +280,7 @@ class LearnedPolicy:
             np.array([obs.w]),
             np.array([math.hypot(sx, sy)]),
             np.array([math.atan2(sy, sx)]),
-            self.spec,
+            self.frame_spec,
             movers,
         )
 
@@ -280,10 +293,10 @@ class LearnedPolicy:
             self._fresh = False
         else:
             self.history.push(frame)
-        mean = self.mean
+        mean, dim = self.mean, self.spec.frame_dim
         if self.crowd is not None and self.crowd[1].update(obs.ranges, obs.pose, obs.stamp):
-            mean = self.crowd[0]
-        a = mean(self.history.obs())
+            mean, dim = self.crowd[0], self.crowd_dim
+        a = mean(self.history.buf[:, :, :dim].reshape(1, -1))
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
         return self.recovery.filter((float(v), float(w)), obs.v, obs.pooled)
 
