@@ -45,7 +45,8 @@ class FeatureSpec:
     w_max: float
     history: int
     #: the mover flags per sector and their free-space test (lag [ticks], margin [m], run
-    #: [beams], distance [m]); models from before the flags have none (``OLD_DEFAULTS``)
+    #: [beams], distance [m]); a model from before the flags reads as without them
+    #: (zenav.policy.nets.read_actor)
     movers: bool = False
     mover_lag: int = 3
     mover_margin: float = 0.15
@@ -231,8 +232,9 @@ def sector_any(beams: np.ndarray, pool: int) -> np.ndarray:
 
 
 class MoverHistory:
-    """The scans of the last ``test.lag`` ticks of N envs, for :func:`moved_in`: ``update``
-    stores this tick's scan and returns the sector flags (none until ``lag`` earlier scans)."""
+    """This tick's and the last ``test.lag`` ticks' scans and poses of N envs, for
+    :func:`moved_in`: ``update`` stores this tick's scan and returns the sector flags (none
+    set until there are ``lag`` earlier scans)."""
 
     def __init__(self, n: int, beams: int, pcfg: PerceptionConfig, test: MoverTest) -> None:
         self.test = test
