@@ -193,6 +193,35 @@ def test_a_model_file_runs_instead_of_the_configured_one(tmp_path: Path) -> None
         )
 
 
+def test_the_crowd_model_can_be_named_or_dropped(tmp_path: Path) -> None:
+    """--crowd-model FILE runs that crowd model in the switch, none runs the one model
+    throughout; the records' key and the summary say which; a classical policy refuses."""
+    import pytest
+
+    from zenav.config import project_path
+    from zenav.errors import ConfigError
+    from zenav.eval.runner import make_stack
+    from zenav.policy.lowlevel import LearnedPolicy
+
+    kept = "models/lowlevel_cpo_movers.pt"
+    shipped = make_stack("direct", "cpo").lowlevel
+    named = make_stack("direct", "cpo", crowd_model=kept).lowlevel
+    alone = make_stack("direct", "cpo", crowd_model="none").lowlevel
+    assert isinstance(shipped, LearnedPolicy) and shipped.crowd is not None
+    assert isinstance(named, LearnedPolicy) and named.crowd_path == project_path(kept)
+    assert isinstance(alone, LearnedPolicy) and alone.crowd is None
+    with pytest.raises(ConfigError, match="learned motion policy"):
+        make_stack("direct", "dwa", crowd_model=kept)
+    specs = [
+        EvalSpec("home1", "direct", "cpo", 1, seed=5, task=1, crowd_model=c)
+        for c in ("", kept, "none")
+    ]
+    assert len({s.key() for s in specs}) == 3
+    assert "lowlevel_crowd" not in specs[2].weights()
+    summary, _ = evaluate(specs[2], tmp_path / "r.jsonl", progress=False)
+    assert summary["crowd_model"] == "none"
+
+
 def test_a_generated_scenario_runs_a_new_map_every_episode(tmp_path: Path) -> None:
     """``procedural:S`` evaluates episode i on map S + i: the second episode of a run is the
     first of a run on the next map with the next seed (its record, but for the index)."""

@@ -131,6 +131,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         lidar_noise=a.lidar_noise,
         highlevel_model=a.highlevel_model or "",
         lowlevel_model=a.lowlevel_model or "",
+        crowd_model=a.crowd_model or "",
     )
     records = (
         Path(a.records)
@@ -457,6 +458,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="motion model to run instead of the one config/lowlevel.yaml names for the "
         "learned policy (e.g. a kept candidate: models/lowlevel_cpo_indoor.pt)",
+    )
+    s.add_argument(
+        "--crowd-model",
+        metavar="FILE|none",
+        help="crowd model of the learned policy's switch instead of the one config/lowlevel.yaml "
+        "names (crowd:); none: no switch, the one model throughout",
     )
     s.add_argument("--episodes", type=int, default=100)
     s.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i")

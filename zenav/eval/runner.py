@@ -88,14 +88,16 @@ def make_stack(
     safety: bool = False,
     highlevel_model: str = "",
     lowlevel_model: str = "",
+    crowd_model: str = "",
 ) -> Stack:
-    """The cores of one stack. highlevel_model / lowlevel_model: weights to run instead of
-    those config/highlevel.yaml and config/lowlevel.yaml name ("": those)."""
+    """The cores of one stack. highlevel_model / lowlevel_model / crowd_model: weights to run
+    instead of those config/highlevel.yaml and config/lowlevel.yaml name ("": those; a crowd
+    model "none": no crowd switch)."""
     import dataclasses
 
     pcfg = load_perception_config()
     hcfg = dataclasses.replace(load_highlevel_config(), policy=highlevel)
-    lcfg = with_policy(load_lowlevel_config(), lowlevel, lowlevel_model)
+    lcfg = with_policy(load_lowlevel_config(), lowlevel, lowlevel_model, crowd_model)
     if highlevel_model:
         if highlevel != "ddqn":
             raise ConfigError(
@@ -235,11 +237,16 @@ class EvalSpec:
     lidar_noise: float | None = None
     highlevel_model: str = ""
     lowlevel_model: str = ""
+    crowd_model: str = ""
 
     def weights(self) -> dict[str, str]:
         """Content hashes of the model files this run loads (:func:`model_fingerprints`)."""
         return model_fingerprints(
-            self.highlevel, self.lowlevel, self.highlevel_model, self.lowlevel_model
+            self.highlevel,
+            self.lowlevel,
+            self.highlevel_model,
+            self.lowlevel_model,
+            self.crowd_model,
         )
 
     def key(self, weights: dict[str, str] | None = None) -> str:
@@ -254,7 +261,7 @@ class EvalSpec:
         d["scenario_file"] = hashlib.sha256(resolve(self.scenario).read_bytes()).hexdigest()[:16]
         if d["lidar_noise"] is None:
             del d["lidar_noise"]
-        for k in ("highlevel_model", "lowlevel_model"):
+        for k in ("highlevel_model", "lowlevel_model", "crowd_model"):
             if not d[k]:
                 del d[k]
         d["weights"] = self.weights() if weights is None else weights
@@ -262,11 +269,15 @@ class EvalSpec:
 
 
 def model_fingerprints(
-    highlevel: str, lowlevel: str, highlevel_model: str = "", lowlevel_model: str = ""
+    highlevel: str,
+    lowlevel: str,
+    highlevel_model: str = "",
+    lowlevel_model: str = "",
+    crowd_model: str = "",
 ) -> dict[str, str]:
     """Content hashes of the model files a stack loads (none for the classical policies);
     the ``*_model`` files instead of the configured ones where given, and the learned low
-    level's crowd model where the config names one (``crowd:``)."""
+    level's crowd model where one runs (``crowd:``, or ``crowd_model``; "none": none)."""
     import hashlib
 
     from zenav.config import project_path
@@ -277,8 +288,9 @@ def model_fingerprints(
     lcfg = load_lowlevel_config()
     if lowlevel in lcfg.models:
         files["lowlevel"] = lowlevel_model or lcfg.models[lowlevel]
-        if lcfg.crowd.models.get(lowlevel):
-            files["lowlevel_crowd"] = lcfg.crowd.models[lowlevel]
+        crowd = crowd_model or lcfg.crowd.models.get(lowlevel, "")
+        if crowd and crowd != "none":
+            files["lowlevel_crowd"] = crowd
     return {
         k: hashlib.sha256(project_path(f).read_bytes()).hexdigest()[:16] for k, f in files.items()
     }
@@ -350,7 +362,7 @@ def evaluate(
                     f"the {spec.highlevel!r} sub-goal reference knows the map and runs in one "
                     "process only (the highlevel service has no map); drop --graph",
                 )
-            if spec.highlevel_model or spec.lowlevel_model:
+            if spec.highlevel_model or spec.lowlevel_model or spec.crowd_model:
                 raise ConfigError(
                     "graph",
                     "",
@@ -390,6 +402,7 @@ def evaluate(
                 spec.safety,
                 spec.highlevel_model,
                 spec.lowlevel_model,
+                spec.crowd_model,
             )
 
             def one(i: int) -> Episode:
@@ -440,7 +453,11 @@ def evaluate(
             "graph": spec.graph,
             "lidar_noise": spec.lidar_noise,
             "weights": weights,
-            **{k: v for k in ("highlevel_model", "lowlevel_model") if (v := getattr(spec, k))},
+            **{
+                k: v
+                for k in ("highlevel_model", "lowlevel_model", "crowd_model")
+                if (v := getattr(spec, k))
+            },
         }
     )
     if not all(math.isfinite(float(summary[k])) for k in ("SR", "SRN", "CT", "SPL", "SNT")):

@@ -323,19 +323,30 @@ def reads_obstacles(cfg: LowLevelConfig) -> bool:
     return cfg.policy != "dwa"
 
 
-def with_policy(cfg: LowLevelConfig, policy: str, model: str = "") -> LowLevelConfig:
+def with_policy(
+    cfg: LowLevelConfig, policy: str, model: str = "", crowd_model: str = ""
+) -> LowLevelConfig:
     """``cfg`` set to run ``policy``, with the weights file ``model`` instead of the one
-    ``cfg.models`` names for it ("": that one; a file for a classical policy is refused)."""
-    if not model:
-        return dataclasses.replace(cfg, policy=policy)
-    if policy not in cfg.models:
-        raise ConfigError(
-            "lowlevel_model",
-            "",
-            f"a motion model file needs a learned motion policy ({', '.join(cfg.models)}), "
-            f"not {policy!r}",
-        )
-    return dataclasses.replace(cfg, policy=policy, models={**cfg.models, policy: model})
+    ``cfg.models`` names for it ("": that one; a file for a classical policy is refused), and
+    the crowd model ``crowd_model`` instead of the one ``cfg.crowd`` names ("": that one;
+    "none": no crowd model, the one model throughout)."""
+    for what, f in (("lowlevel_model", model), ("crowd_model", crowd_model)):
+        if f and policy not in cfg.models:
+            raise ConfigError(
+                what,
+                "",
+                f"a motion model file needs a learned motion policy ({', '.join(cfg.models)}), "
+                f"not {policy!r}",
+            )
+    cfg = dataclasses.replace(cfg, policy=policy)
+    if model:
+        cfg = dataclasses.replace(cfg, models={**cfg.models, policy: model})
+    if crowd_model:
+        crowd = {k: v for k, v in cfg.crowd.models.items() if k != policy}
+        if crowd_model != "none":
+            crowd[policy] = crowd_model
+        cfg = dataclasses.replace(cfg, crowd=dataclasses.replace(cfg.crowd, models=crowd))
+    return cfg
 
 
 def make_motion_policy(
