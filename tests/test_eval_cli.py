@@ -220,6 +220,13 @@ def test_the_crowd_model_can_be_named_or_dropped(tmp_path: Path) -> None:
     assert "lowlevel_crowd" not in specs[2].weights()
     summary, _ = evaluate(specs[2], tmp_path / "r.jsonl", progress=False)
     assert summary["crowd_model"] == "none"
+    # the lowlevel service joins the scan when a crowd model or the model's mover flags need it
+    from zenav.policy.lowlevel import load_lowlevel_config, reads_scan, with_policy
+
+    base = load_lowlevel_config()
+    assert not reads_scan(with_policy(base, "cpo", crowd_model="none"))
+    assert reads_scan(with_policy(base, "cpo", kept, crowd_model="none"))
+    assert reads_scan(with_policy(base, "cpo"))
 
 
 def test_a_generated_scenario_runs_a_new_map_every_episode(tmp_path: Path) -> None:
