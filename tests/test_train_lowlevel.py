@@ -114,7 +114,7 @@ def test_env_mover_flags_equal_what_the_controller_builds():
     for _ in range(2):
         fake = LearnedPolicy.__new__(LearnedPolicy)
         fake.pcfg, fake.spec, fake.frame_spec = PCFG, spec, spec
-        fake.movers = MoverHistory(1, PCFG.beams, PCFG, cfg.mover_test)
+        fake.movers = MoverHistory(1, PCFG, cfg.mover_test)
         fakes.append(fake)
     fired = 0
     for tick in range(12):

@@ -236,12 +236,12 @@ class MoverHistory:
     :func:`moved_in`: ``update`` stores this tick's scan and returns the sector flags (none
     set until there are ``lag`` earlier scans)."""
 
-    def __init__(self, n: int, beams: int, pcfg: PerceptionConfig, test: MoverTest) -> None:
+    def __init__(self, n: int, pcfg: PerceptionConfig, test: MoverTest) -> None:
         self.test = test
         self.angles = pcfg.angles().astype(np.float64)
         self.angle_min, self.increment = float(pcfg.angle_min), float(pcfg.increment)
         self.range_max, self.pool = float(pcfg.range_max), pcfg.pool
-        self.scans = np.zeros((n, test.lag + 1, beams))
+        self.scans = np.zeros((n, test.lag + 1, pcfg.beams))
         self.poses = np.zeros((n, test.lag + 1, 3))
         self.count = np.zeros(n, np.int64)
         self.head = np.zeros(n, np.int64)

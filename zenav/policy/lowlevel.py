@@ -3,7 +3,6 @@ motion policy chosen by name. Shared by the lowlevel service and in-process eval
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -21,7 +20,6 @@ from zenav.policy.features import (
     MoverHistory,
     MoverTest,
     frame_features,
-    moved_in,
     to_command,
 )
 from zenav.policy.recovery import Recovery, RecoveryConfig
@@ -142,37 +140,24 @@ class CrowdSwitch:
         self.tracker = (
             Tracker(load_safety_config(cfg.tracking)) if cfg.detector == "track" else None
         )
+        #: the scans the free-space test compares, for ``detector: freespace`` only
+        self.freespace = MoverHistory(1, pcfg, cfg.test) if cfg.detector == "freespace" else None
         self.angles = pcfg.angles().astype(np.float64)
-        self.angle_min, self.increment = float(pcfg.angle_min), float(pcfg.increment)
-        self.range_max = float(pcfg.range_max)
         self.reset()
 
     def reset(self) -> None:
         if self.tracker is not None:
             self.tracker.reset()
-        self.scans: collections.deque[tuple[np.ndarray, tuple[float, float, float]]] = (
-            collections.deque(maxlen=self.cfg.lag + 1)
-        )
+        if self.freespace is not None:
+            self.freespace.restart(np.array([0]))
         self.last_seen = -math.inf
         self.active = False
 
     def _moved_in(self, r: np.ndarray, pose: tuple[float, float, float]) -> bool:
         """Free-space test against the scan ``lag`` ticks before (see ``CrowdConfig``)."""
-        self.scans.append((np.where(np.isfinite(r), r, self.range_max), pose))
-        if len(self.scans) <= self.cfg.lag:
-            return False
-        old, old_pose = self.scans[0]
-        beams = moved_in(
-            r[None],
-            np.array([pose], np.float64),
-            old[None],
-            np.array([old_pose], np.float64),
-            self.angles,
-            self.angle_min,
-            self.increment,
-            self.cfg.test,
-        )
-        return bool(beams.any())
+        fs = self.freespace
+        assert fs is not None  # built for detector: freespace
+        return bool(fs.update(np.array([0]), r[None], np.array([pose], np.float64)).any())
 
     def _tracked(self, r: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
         from zenav.safety.core import odom_points
@@ -212,17 +197,14 @@ class LearnedPolicy:
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         import torch
 
-        from zenav.policy.nets import NumpyMLP, load_actor
+        from zenav.policy.nets import NumpyMLP, read_deployed_actor
 
         torch.set_num_threads(cfg.threads)
         self.pcfg = pcfg
-        from zenav.policy.nets import model_spec
-
         self.path = project_path(cfg.models[cfg.policy])
         spec = FeatureSpec.make(pcfg, cfg.v_min, robot.v_max, robot.w_max, cfg.history)
         #: the layout the config fixes, with the mover flags the model reads if it does
-        self.spec = model_spec(self.path, spec)
-        self.actor = load_actor(self.path, self.spec, cfg.hidden, algo=cfg.policy)
+        self.actor, self.spec = read_deployed_actor(self.path, spec, cfg.hidden, cfg.policy)
         self.mean = NumpyMLP(self.actor.net)  # the Gaussian's mean, computed in numpy
         #: the crowd model's mean and its switch, when ``cfg.crowd`` names one for this policy
         self.crowd: tuple[NumpyMLP, CrowdSwitch] | None = None
@@ -233,19 +215,20 @@ class LearnedPolicy:
         crowd_model = cfg.crowd.models.get(cfg.policy, "")
         if crowd_model:
             self.crowd_path = project_path(crowd_model)
-            crowd_spec = model_spec(self.crowd_path, spec)
+            crowd_actor, crowd_spec = read_deployed_actor(
+                self.crowd_path, spec, cfg.hidden, cfg.policy
+            )
             if crowd_spec.movers and self.spec.movers and crowd_spec != self.spec:
                 raise ModelError(
                     f"{self.crowd_path}: reads mover flags by another test than {self.path}"
                 )
-            crowd_actor = load_actor(self.crowd_path, crowd_spec, cfg.hidden, algo=cfg.policy)
             self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
             self.crowd_dim = crowd_spec.frame_dim
             if crowd_spec.movers:
                 self.frame_spec = crowd_spec
         self.history = FeatureHistory(1, self.frame_spec)
         test = self.frame_spec.mover_test
-        self.movers = None if test is None else MoverHistory(1, pcfg.beams, pcfg, test)
+        self.movers = None if test is None else MoverHistory(1, pcfg, test)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
         self._fresh = True

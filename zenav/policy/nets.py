@@ -142,20 +142,22 @@ def read_actor(
     """An actor and its metadata, checked to be trained for this observation layout and
     network (and ``algo`` when given)."""
     state, meta = read_model(path)
-    got = dict(meta.get("spec") or {})
-    if got and "movers" not in got:  # a model from before the mover flags has none
-        got.update(movers=False, **MoverTest().fields())
-    check_meta(path, {**meta, "spec": got}, "spec", dataclasses.asdict(spec))
-    check_meta(path, meta, "net", {"hidden": list(hidden)})
-    if algo and meta.get("algo") != algo:
-        raise ModelError(f"{path}: trained with {meta.get('algo')!r}, config asks for {algo!r}")
-    return load_weights(path, Actor(spec.obs_dim, hidden, 0.0), state), meta
+    return _checked_actor(path, state, meta, spec, hidden, algo), meta
 
 
-def model_spec(path: Path, spec: FeatureSpec) -> FeatureSpec:
-    """``spec`` with the mover flags (and their test) that the model at ``path`` was trained
-    with, by its metadata: the config fixes the rest of the layout, the model this input."""
-    got = read_model(path)[1].get("spec")
+def read_deployed_actor(
+    path: Path, spec: FeatureSpec, hidden: list[int], algo: str = ""
+) -> tuple[Actor, FeatureSpec]:
+    """An actor and the layout it reads: ``spec`` (what the config fixes) with the mover flags
+    and their test that the model was trained with, by its metadata; checked as
+    :func:`read_actor` checks. The file is read once."""
+    state, meta = read_model(path)
+    spec = _with_model_movers(path, meta, spec)
+    return _checked_actor(path, state, meta, spec, hidden, algo), spec
+
+
+def _with_model_movers(path: Path, meta: dict[str, Any], spec: FeatureSpec) -> FeatureSpec:
+    got = meta.get("spec")
     if not isinstance(got, dict) or not got.get("movers"):
         return dataclasses.replace(spec, movers=False)
     try:
@@ -167,14 +169,25 @@ def model_spec(path: Path, spec: FeatureSpec) -> FeatureSpec:
         )
     except (KeyError, TypeError, ValueError) as e:
         raise ModelError(f"{path}: metadata spec has mover flags but no valid test ({e})") from e
-    return dataclasses.replace(
-        spec,
-        movers=True,
-        mover_lag=test.lag,
-        mover_margin=test.margin,
-        mover_run=test.run,
-        mover_distance=test.distance,
-    )
+    return dataclasses.replace(spec, movers=True, **test.fields())
+
+
+def _checked_actor(
+    path: Path,
+    state: dict[str, torch.Tensor],
+    meta: dict[str, Any],
+    spec: FeatureSpec,
+    hidden: list[int],
+    algo: str,
+) -> Actor:
+    got = dict(meta.get("spec") or {})
+    if got and "movers" not in got:  # a model from before the mover flags has none
+        got.update(movers=False, **MoverTest().fields())
+    check_meta(path, {**meta, "spec": got}, "spec", dataclasses.asdict(spec))
+    check_meta(path, meta, "net", {"hidden": list(hidden)})
+    if algo and meta.get("algo") != algo:
+        raise ModelError(f"{path}: trained with {meta.get('algo')!r}, config asks for {algo!r}")
+    return load_weights(path, Actor(spec.obs_dim, hidden, 0.0), state)
 
 
 def load_actor(path: Path, spec: FeatureSpec, hidden: list[int], algo: str = "") -> Actor:

@@ -197,9 +197,7 @@ class SubgoalVecEnv(VectorEnv):
         )
         self.history = FeatureHistory(self.num_envs, self.feature_spec)
         test = self.feature_spec.mover_test
-        self.movers = (
-            None if test is None else MoverHistory(self.num_envs, self.pcfg.beams, self.pcfg, test)
-        )
+        self.movers = None if test is None else MoverHistory(self.num_envs, self.pcfg, test)
         self._flags = np.zeros((self.num_envs, self.feature_spec.sectors), bool)
         d = self.feature_spec.obs_dim
         self.single_observation_space = gym.spaces.Box(-1.0, 1.0, (d,), np.float32)
@@ -302,6 +300,8 @@ class SubgoalVecEnv(VectorEnv):
             self.world.reset(e, int(self.rng.integers(2**31)), start=start, goal=goal)
         self.subgoal[e] = goal
         self.steps[e] = 0
+        if self.movers is not None:  # a new world: no earlier scans to compare with
+            self.movers.restart(np.array([e]))
 
     def _next_subgoal(self, e: int) -> None:
         self.subgoal[e] = self._sample_subgoal(e, self.world.pose[e])
@@ -373,10 +373,8 @@ class SubgoalVecEnv(VectorEnv):
         for e in range(self.num_envs):
             self._start_fresh(e)
         every = np.arange(self.num_envs)
-        if self.movers is not None:
-            self.movers.restart(every)
         frames, d = self._frames(every)
-        self.history.fill(np.arange(self.num_envs), frames)
+        self.history.fill(every, frames)
         self.prev_dist = d
         self.ep_return[:] = 0
         self.ep_cost[:] = 0
@@ -433,8 +431,6 @@ class SubgoalVecEnv(VectorEnv):
                     else:
                         self._start_fresh(int(e))
                         fresh.append(int(e))
-                if self.movers is not None:  # a new world: no earlier scans
-                    self.movers.restart(np.array(fresh, np.int64))
                 frames, d = self._frames(np.array(fresh, np.int64))
                 if fresh:
                     self.history.fill(np.array(fresh), frames[fresh])
