@@ -250,6 +250,41 @@ def test_pedestrian_berth_costs_like_a_near_miss():
         assert env._cost()[0] == (cfg.near_cost if expected else 0.0), (berth, gap)
 
 
+def test_berth_for_movers_only_costs_where_a_flag_covers_the_pedestrian():
+    """``berth_movers_only``: the berth costs only for a pedestrian in a sector whose mover
+    flag is set (the sector it stands in, or one its body covers); a flag elsewhere, or none,
+    leaves it to the walls' near zone; without mover flags the option is refused."""
+    cfg = dataclasses.replace(
+        small_env_cfg(1), ped_near_distance=0.3, movers=True, berth_movers_only=True
+    )
+    env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+    env.reset(seed=0)
+    w = env.world
+    w.npeds[0] = 1
+    gap = 0.2
+    bearing = 1.0  # [rad] from the robot's heading
+    reach = env.robot.radius + w.ped_r[0] + gap
+    w.ped_pos[0, 0] = w.pose[0, :2] + reach * np.array(
+        [math.cos(w.pose[0, 2] + bearing), math.sin(w.pose[0, 2] + bearing)]
+    )
+    env._nearest[:] = np.inf
+    w.in_collision[:] = False
+    width = PCFG.increment * PCFG.pool
+    own = int((bearing - PCFG.angle_min) // width)  # the sector the pedestrian's centre is in
+    k = env._flags.shape[1]
+    for flagged, expected in (
+        ((), False),
+        ((own,), True),
+        (((own + 1) % k,), True),  # its body reaches the next sector at this range
+        (((own + k // 2) % k,), False),  # behind the robot
+    ):
+        env._flags[:] = False
+        env._flags[0, list(flagged)] = True
+        assert env._cost()[0] == (cfg.near_cost if expected else 0.0), flagged
+    with pytest.raises(ValueError, match="berth_movers_only"):
+        dataclasses.replace(cfg, movers=False).validate()
+
+
 def test_contact_onset_costs_once_per_contact():
     """``onset_cost`` is paid on the first tick of a contact only; every tick in contact pays
     ``contact_cost``; a new contact after a clear tick pays the onset again."""

@@ -71,6 +71,10 @@ class LowLevelEnvConfig:
     evaluation counts contacts, not their length: a robot pinned for 200 ticks is one collision,
     yet per tick it outweighs twenty brief ones). ped_near_distance [m]: the same near cost for
     a pedestrian this close (a wider berth than for walls, which doors do not allow; 0: off).
+    berth_movers_only: the berth applies only to a pedestrian whose place the observation flags
+    as a mover's (a pooled sector it covers has its flag set; needs ``movers``), so that the
+    policy can tell from its input where the wider berth costs: a person standing or walking
+    away costs as a wall does.
     ped_cost_scale: a tick's cost is multiplied by this when a pedestrian is within
     near_distance of the robot's surface (touching it or nearly: 1 weighs walls and people
     alike). unyielding_p: share of fresh starts whose pedestrians do not see the robot (their
@@ -110,6 +114,7 @@ class LowLevelEnvConfig:
     contact_cost: float = 1.0
     onset_cost: float = 0.0
     ped_near_distance: float = 0.0
+    berth_movers_only: bool = False
     ped_cost_scale: float = 1.0
     unyielding_p: float = 0.0
     history: int = 4
@@ -127,6 +132,8 @@ class LowLevelEnvConfig:
             raise ValueError("pedestrians must be 0 <= min <= max")
         if min(self.near_cost, self.contact_cost, self.onset_cost, self.ped_cost_scale) < 0:
             raise ValueError("near_cost, contact_cost, onset_cost, ped_cost_scale must be >= 0")
+        if self.berth_movers_only and not (self.movers and self.ped_near_distance > 0):
+            raise ValueError("berth_movers_only needs movers: true and ped_near_distance > 0")
         if not 0.0 <= self.unyielding_p <= 1.0:
             raise ValueError("unyielding_p must be in [0, 1]")
         for m in self.ped_modes:
@@ -343,9 +350,13 @@ class SubgoalVecEnv(VectorEnv):
         near = self._nearest <= self.robot.radius + cfg.near_distance
         # the pedestrians' gaps only when a pedestrian term is on (this runs every tick)
         ped_terms = cfg.ped_near_distance > 0 or cfg.ped_cost_scale != 1.0
-        ped_gap = self._ped_gap() if ped_terms else None
-        if ped_gap is not None and cfg.ped_near_distance > 0:
-            near |= ped_gap <= cfg.ped_near_distance
+        gaps = self._ped_gaps() if ped_terms else None
+        ped_gap = None if gaps is None else gaps.min(axis=1, initial=np.inf)
+        if gaps is not None and cfg.ped_near_distance > 0:
+            berth = gaps <= cfg.ped_near_distance
+            if cfg.berth_movers_only:
+                berth &= self._flagged_peds()
+            near |= berth.any(axis=1)
         contact = self.world.in_collision
         onset = contact & ~self._was_contact
         self._was_contact = contact.copy()
@@ -355,13 +366,28 @@ class SubgoalVecEnv(VectorEnv):
             cost *= np.where(ped_gap <= cfg.near_distance, cfg.ped_cost_scale, 1.0)
         return cost
 
-    def _ped_gap(self) -> np.ndarray:
-        """Per env: the smallest gap between the robot's and a pedestrian's surface [m]."""
+    def _ped_gaps(self) -> np.ndarray:
+        """float[N, P]: the gap between the robot's and each pedestrian's surface [m] (inf
+        for the unused slots)."""
         w = self.world
         d = np.hypot(w.ped_pos[..., 0] - w.pose[:, None, 0], w.ped_pos[..., 1] - w.pose[:, None, 1])
         valid = np.arange(d.shape[1])[None, :] < w.npeds[:, None]
-        gap = np.where(valid, d - self.robot.radius - w.ped_r[:, None], np.inf)
-        return gap.min(axis=1) if gap.shape[1] else np.full(len(d), np.inf)
+        return np.where(valid, d - self.robot.radius - w.ped_r[:, None], np.inf)
+
+    def _flagged_peds(self) -> np.ndarray:
+        """bool[N, P]: the pedestrians that cover (by their bearing and angular size from the
+        robot) a pooled sector whose mover flag is set in this tick's frame."""
+        w, p = self.world, self.pcfg
+        dx = w.ped_pos[..., 0] - w.pose[:, None, 0]
+        dy = w.ped_pos[..., 1] - w.pose[:, None, 1]
+        d = np.hypot(dx, dy)
+        bearing = np.arctan2(dy, dx) - w.pose[:, None, 2]
+        half = np.arcsin(np.clip(w.ped_r[:, None] / np.maximum(d, 1e-9), 0.0, 1.0))
+        width = p.increment * p.pool
+        centres = p.angle_min + width * (np.arange(self._flags.shape[1]) + 0.5)
+        off = (centres[None, None, :] - bearing[..., None] + math.pi) % (2 * math.pi) - math.pi
+        covers = np.abs(off) <= half[..., None] + width / 2
+        return (covers & self._flags[:, None, :]).any(axis=2)
 
     # -- gymnasium API ---------------------------------------------------------------------
 
