@@ -808,6 +808,52 @@ def test_crowd_switch_refuses_a_scan_of_the_wrong_size():
         switch.update(np.zeros(0), (0.0, 0.0, 0.0), 0.0)
 
 
+def _patience_ticks(pat, clock, ticks, goal=(5.0, 0.0), speed=0.0, on=True, dt=0.1):
+    """Drive ``pat`` for ``ticks`` ticks from the origin toward ``goal`` at ``speed`` [m/s]
+    along x, ``clock[0]`` the time [s] (advanced); the crowd model's charge each tick."""
+    start, out = (0.0, 0.0), []
+    for k in range(ticks):
+        x = start[0] + speed * dt * k
+        obs = LowLevelObs(
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros((0, 2)),
+            0.0,
+            0.0,
+            (goal[0] - x, goal[1] - start[1]),
+            (x, start[1], 0.0),
+            clock[0],
+        )
+        out.append(pat.crowd(on, obs))
+        clock[0] += dt
+    return out
+
+
+def test_crowd_patience_hands_a_frozen_robot_to_the_shipped_model_for_a_while():
+    """patience_s: a robot that has not come patience_progress nearer its sub-goal in
+    patience_s of the crowd model's charge is driven by the shipped model for bold_s, then the
+    crowd model has charge again; progress, a new sub-goal, or the switch off restart the
+    count; 0 never hands over."""
+    from zenav.policy.lowlevel import Patience
+
+    cfg = CrowdConfig(models={"cpo": "x"}, patience_s=2.0, patience_progress=0.5, bold_s=1.0)
+    pat, t = Patience(cfg), [0.0]
+    got = _patience_ticks(pat, t, 45)  # frozen: 20 ticks in charge, 10 bold, 20 in charge ...
+    assert got[:20] == [True] * 20 and got[20:30] == [False] * 10 and got[30:45] == [True] * 15
+    pat.reset()
+    assert all(_patience_ticks(pat, t, 60, speed=0.3))  # 0.6 m in 2 s: progress, never bold
+    pat.reset()
+    held = _patience_ticks(pat, t, 15) + _patience_ticks(pat, t, 15, goal=(5.0, 3.0))
+    assert all(held)  # a new sub-goal after 1.5 s: the count starts again
+    pat.reset()
+    paused = _patience_ticks(pat, t, 15) + _patience_ticks(pat, t, 5, on=False)
+    assert paused + _patience_ticks(pat, t, 15) == [True] * 15 + [False] * 5 + [True] * 15
+    off = Patience(dataclasses.replace(cfg, patience_s=0.0))
+    assert all(_patience_ticks(off, t, 100))
+    with pytest.raises(ValueError, match="patience_s"):
+        CrowdConfig(patience_s=-1.0)
+
+
 # -- recovery -----------------------------------------------------------------------------------
 
 

@@ -41,7 +41,11 @@ class CrowdConfig:
     been for this long. detector: "track" (the above) or "freespace": something moved in where
     the scan ``lag`` ticks before saw through, i.e. at least ``min_run`` consecutive returns
     within ``distance`` lie ``free_margin`` [m] or more nearer than that scan's ray toward them
-    (and its neighbours') reached; static returns never do, whatever the robot's motion."""
+    (and its neighbours') reached; static returns never do, whatever the robot's motion.
+    patience_s [s]: when the crowd model has been in charge this long without bringing the
+    robot ``patience_progress`` [m] nearer its sub-goal (a robot frozen in a crowd), the
+    shipped model takes over for ``bold_s`` [s], then the crowd model again (0: off); a
+    sub-goal that moved more than ``new_subgoal`` [m] in the odometry frame is a new one."""
 
     models: dict[str, str] = field(default_factory=dict)
     tracking: str = "config/safety.yaml"
@@ -53,12 +57,20 @@ class CrowdConfig:
     lag: int = 3
     free_margin: float = 0.15
     min_run: int = 4
+    patience_s: float = 0.0
+    patience_progress: float = 0.5
+    bold_s: float = 3.0
+    new_subgoal: float = 0.25
 
     def __post_init__(self) -> None:
         if self.detector not in ("track", "freespace"):
             raise ValueError("crowd.detector must be 'track' or 'freespace'")
         if self.lag < 1 or self.min_run < 1 or self.free_margin < 0:
             raise ValueError("crowd: need lag >= 1, min_run >= 1 and free_margin >= 0")
+        if min(self.patience_s, self.patience_progress, self.bold_s, self.new_subgoal) < 0:
+            raise ValueError(
+                "crowd: patience_s, patience_progress, bold_s and new_subgoal must be >= 0"
+            )
 
     @property
     def test(self) -> MoverTest:
@@ -188,6 +200,44 @@ class CrowdSwitch:
         return self.active
 
 
+class Patience:
+    """The crowd model's patience (``CrowdConfig.patience_s``): ``crowd(...)`` says whether
+    the crowd model, which the switch has selected, keeps charge this tick, or the shipped
+    model drives for ``bold_s`` because the robot has not come ``patience_progress`` nearer
+    its sub-goal in the last ``patience_s`` of the crowd model's charge. A new sub-goal starts
+    the count afresh."""
+
+    def __init__(self, cfg: CrowdConfig) -> None:
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self) -> None:
+        self.goal: tuple[float, float] | None = None
+        self.best = math.inf
+        self.since = 0.0
+        self.bold_until = -math.inf
+
+    def crowd(self, switch_on: bool, obs: LowLevelObs) -> bool:
+        cfg = self.cfg
+        x, y, yaw = obs.pose
+        sx, sy = obs.subgoal
+        c, s = math.cos(yaw), math.sin(yaw)
+        goal = (x + c * sx - s * sy, y + s * sx + c * sy)
+        d, t = math.hypot(sx, sy), obs.stamp
+        moved = self.goal is None or math.dist(goal, self.goal) > cfg.new_subgoal
+        if moved or not switch_on or t < self.bold_until or d < self.best - cfg.patience_progress:
+            # the count runs only while the crowd model has charge, from the last progress
+            self.goal, self.best, self.since = goal, d, t
+        if not switch_on:
+            return False
+        if t < self.bold_until:
+            return False
+        if cfg.patience_s > 0 and t - self.since >= cfg.patience_s:
+            self.bold_until = t + cfg.bold_s
+            return False
+        return True
+
+
 class LearnedPolicy:
     """A trained actor (CPO or PPO) behind the paper's observation, with its own frame history
     (reset on every new goal). Deterministic: the Gaussian's mean. With a crowd model
@@ -223,6 +273,7 @@ class LearnedPolicy:
                     f"{self.crowd_path}: reads mover flags by another test than {self.path}"
                 )
             self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
+            self.patience = Patience(cfg.crowd)
             self.crowd_dim = crowd_spec.frame_dim
             if crowd_spec.movers:
                 self.frame_spec = crowd_spec
@@ -238,6 +289,7 @@ class LearnedPolicy:
         self.recovery.reset()
         if self.crowd is not None:
             self.crowd[1].reset()
+            self.patience.reset()
         if self.movers is not None:
             self.movers.restart(np.array([0]))
 
@@ -277,7 +329,9 @@ class LearnedPolicy:
         else:
             self.history.push(frame)
         mean, dim = self.mean, self.spec.frame_dim
-        if self.crowd is not None and self.crowd[1].update(obs.ranges, obs.pose, obs.stamp):
+        if self.crowd is not None and self.patience.crowd(
+            self.crowd[1].update(obs.ranges, obs.pose, obs.stamp), obs
+        ):
             mean, dim = self.crowd[0], self.crowd_dim
         a = mean(self.history.buf[:, :, :dim].reshape(1, -1))
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
