@@ -350,13 +350,16 @@ class SubgoalVecEnv(VectorEnv):
         near = self._nearest <= self.robot.radius + cfg.near_distance
         # the pedestrians' gaps only when a pedestrian term is on (this runs every tick)
         ped_terms = cfg.ped_near_distance > 0 or cfg.ped_cost_scale != 1.0
-        gaps = self._ped_gaps() if ped_terms else None
-        ped_gap = None if gaps is None else gaps.min(axis=1, initial=np.inf)
-        if gaps is not None and cfg.ped_near_distance > 0:
-            berth = gaps <= cfg.ped_near_distance
-            if cfg.berth_movers_only:
-                berth &= self._flagged_peds()
-            near |= berth.any(axis=1)
+        ped_gap = None
+        if ped_terms:
+            dx, dy, d = self._ped_offsets()
+            gaps = self._ped_gaps(d)
+            ped_gap = gaps.min(axis=1, initial=np.inf)
+            if cfg.ped_near_distance > 0:
+                berth = gaps <= cfg.ped_near_distance
+                if cfg.berth_movers_only:
+                    berth &= self._flagged_peds(dx, dy, d)
+                near |= berth.any(axis=1)
         contact = self.world.in_collision
         onset = contact & ~self._was_contact
         self._was_contact = contact.copy()
@@ -366,21 +369,26 @@ class SubgoalVecEnv(VectorEnv):
             cost *= np.where(ped_gap <= cfg.near_distance, cfg.ped_cost_scale, 1.0)
         return cost
 
-    def _ped_gaps(self) -> np.ndarray:
-        """float[N, P]: the gap between the robot's and each pedestrian's surface [m] (inf
-        for the unused slots)."""
+    def _ped_offsets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """float[N, P] each: every pedestrian's offset (dx, dy) from the robot and its centre
+        distance [m] (unused slots included)."""
         w = self.world
-        d = np.hypot(w.ped_pos[..., 0] - w.pose[:, None, 0], w.ped_pos[..., 1] - w.pose[:, None, 1])
+        dx = w.ped_pos[..., 0] - w.pose[:, None, 0]
+        dy = w.ped_pos[..., 1] - w.pose[:, None, 1]
+        return dx, dy, np.hypot(dx, dy)
+
+    def _ped_gaps(self, d: np.ndarray) -> np.ndarray:
+        """float[N, P]: the gap between the robot's and each pedestrian's surface [m], from
+        their centre distances ``d`` (inf for the unused slots)."""
+        w = self.world
         valid = np.arange(d.shape[1])[None, :] < w.npeds[:, None]
         return np.where(valid, d - self.robot.radius - w.ped_r[:, None], np.inf)
 
-    def _flagged_peds(self) -> np.ndarray:
-        """bool[N, P]: the pedestrians that cover (by their bearing and angular size from the
-        robot) a pooled sector whose mover flag is set in this tick's frame."""
+    def _flagged_peds(self, dx: np.ndarray, dy: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """bool[N, P]: the pedestrians (offsets and distances from :meth:`_ped_offsets`) that
+        cover, by their bearing and angular size from the robot, a pooled sector whose mover
+        flag is set in this tick's frame."""
         w, p = self.world, self.pcfg
-        dx = w.ped_pos[..., 0] - w.pose[:, None, 0]
-        dy = w.ped_pos[..., 1] - w.pose[:, None, 1]
-        d = np.hypot(dx, dy)
         bearing = np.arctan2(dy, dx) - w.pose[:, None, 2]
         half = np.arcsin(np.clip(w.ped_r[:, None] / np.maximum(d, 1e-9), 0.0, 1.0))
         width = p.increment * p.pool
