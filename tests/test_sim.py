@@ -13,7 +13,7 @@ from zenav.bus.zenoh_bus import ZenohBus
 from zenav.msg import EpisodeReply, EpisodeRequest, Odom, SafeTwist, Scan, SimTruth
 from zenav.sim.batch import BatchWorld
 from zenav.sim.pybullet_world import PyBulletWorld
-from zenav.sim.world import FastWorld, load_sim_config
+from zenav.sim.world import FastWorld, _crossing, _free_points, load_sim_config, sample_task
 from zenav.testing import Inbox, query_one
 from zenav.worlds.scenario import load_scenario
 
@@ -83,6 +83,53 @@ def test_same_seed_same_episode_other_seed_other_pedestrians() -> None:
     a, b, c = run(4), run(4), run(5)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
     assert not np.allclose(a[1], c[1])
+
+
+def test_blocked_pedestrian_draws_are_the_one_at_a_time_search_exactly() -> None:
+    # Pedestrians' waypoints and crossing routes are drawn and tested in blocks, then the
+    # generator is rewound; a seed must give what drawing and testing one at a time gives,
+    # and leave the generator where that search leaves it.
+    sc = load_scenario("home1")
+    geo = sc.geometry()
+    bounds = np.array(sc.bounds, dtype=np.float64)
+    avoid = np.array([[2.0, 2.0], [6.0, 3.0]])
+    need, keepout = 0.35, 1.0
+    found = 0
+    for seed in range(20):
+        ref, got = np.random.default_rng(seed), np.random.default_rng(seed)
+        want = []
+        while len(want) < 30:
+            p = ref.uniform(bounds[:2], bounds[2:])
+            if geo.clearance(p[None])[0] >= need and np.hypot(*(avoid - p).T).min() >= keepout:
+                want.append(p)
+        pts = _free_points(got, geo, bounds, need, avoid, keepout, 30)
+        assert np.array_equal(pts, np.array(want))
+        assert ref.uniform() == got.uniform()
+
+        start, goal = sample_task(sc, ref, 0.2, 0.1)
+        start2, goal2 = sample_task(sc, got, 0.2, 0.1)
+        assert np.array_equal(start, start2) and np.array_equal(goal, goal2)
+        d = goal[:2] - start[:2]
+        n = np.array([-d[1], d[0]]) / np.hypot(*d)
+        want_route = None
+        for _ in range(500):
+            c = start[:2] + ref.uniform(0.2, 0.8) * d
+            h = ref.uniform(1.0, 3.0)
+            a, b = c + n * h, c - n * h
+            if ref.uniform() < 0.5:
+                a, b = b, a
+            ends = np.array([a, b])
+            inside = np.all((ends >= bounds[:2] + need) & (ends <= bounds[2:] - need))
+            if inside and np.all(geo.clearance(ends) >= need):
+                want_route = (a, b)
+                break
+        route = _crossing(got, start[:2], d, n, (1.0, 3.0), bounds, need, geo)
+        found += route is not None
+        assert (route is None) == (want_route is None)
+        if route is not None and want_route is not None:
+            assert np.array_equal(route, want_route)
+        assert ref.uniform() == got.uniform()
+    assert found >= 10  # most tasks of the home fit a crossing: the test saw routes
 
 
 def test_batched_backend_equals_single_worlds() -> None:

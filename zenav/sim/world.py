@@ -156,28 +156,86 @@ class PedestrianState:
         )
 
 
-def _free_point(
+def _free_points(
     rng: np.random.Generator,
     geo: Geometry,
     region: np.ndarray,
     need: float,
     avoid: np.ndarray,
     keepout: float,
+    k: int,
 ) -> np.ndarray:
-    # Candidates are checked in chunks, then the generator is advanced by exactly the draws a
-    # one-at-a-time search would have made: the same seed gives the same point either way.
-    chunk = 32
-    for _ in range(-(-500 // chunk)):
-        state = rng.bit_generator.state
-        p = rng.uniform(region[:2], region[2:], size=(chunk, 2))
+    """float[k, 2]: the first ``k`` of ``rng``'s uniform draws over ``region`` that lie ``need``
+    from every obstacle and ``keepout`` from every point of ``avoid``; 512 rejections in a row
+    are an error.
+
+    Candidates are drawn and tested in blocks; then the generator is rewound and advanced by
+    exactly the draws a one-at-a-time search would have made, so the same seed gives the same
+    points, and leaves the generator in the same state, either way."""
+    give_up = 512
+    block = max(64, 2 * k)
+    state = rng.bit_generator.state
+    out: list[np.ndarray] = []
+    start = 0  # index of this block's first candidate in the stream
+    end = 0  # one past the last accepted candidate
+    while len(out) < k:
+        p = rng.uniform(region[:2], region[2:], size=(block, 2))
         ok = geo.clearance(p) >= need
         far = np.hypot(p[:, None, 0] - avoid[None, :, 0], p[:, None, 1] - avoid[None, :, 1])
         ok &= (far >= keepout).all(1)
+        for j in np.flatnonzero(ok)[: k - len(out)]:
+            if start + j - end >= give_up:
+                break
+            out.append(p[j])
+            end = start + int(j) + 1
+        start += block
+        if len(out) < k and start - end >= give_up:
+            raise RuntimeError("no free point for a pedestrian")
+    rng.bit_generator.state = state
+    rng.uniform(region[:2], region[2:], size=(end, 2))
+    return np.array(out)
+
+
+def _crossing(
+    rng: np.random.Generator,
+    start: np.ndarray,
+    d: np.ndarray,
+    n: np.ndarray,
+    half_length: tuple[float, float],
+    bounds: np.ndarray,
+    need: float,
+    geo: Geometry,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A crossing route (a, b) of the line ``start`` + t ``d`` along its normal ``n``: the
+    first of 500 drawn (centre at t in [0.2, 0.8], half length in ``half_length``, direction
+    by a coin) whose ends lie in ``bounds`` and ``need`` from every obstacle; None if none does.
+
+    Each attempt draws three uniforms, as ``rng.uniform(0.2, 0.8)``,
+    ``rng.uniform(*half_length)`` and ``rng.uniform()`` one after another would (low + range *
+    u); attempts are drawn and tested in blocks, then the generator is rewound and advanced by
+    exactly the attempts made, so the same seed gives the same route either way."""
+    attempts, block = 500, 64
+    lo, hi = half_length
+    state = rng.bit_generator.state
+    done = 0
+    while done < attempts:
+        u = rng.random((min(block, attempts - done), 3))
+        c = start[None] + (0.2 + (0.8 - 0.2) * u[:, :1]) * d[None]
+        h = lo + (hi - lo) * u[:, 1:2]
+        a, b = c + n[None] * h, c - n[None] * h
+        flip = u[:, 2] < 0.5
+        a[flip], b[flip] = b[flip], a[flip].copy()
+        ends = np.stack([a, b], axis=1)  # [k, 2, 2]
+        ok = np.all((ends >= bounds[:2] + need) & (ends <= bounds[2:] - need), axis=(1, 2))
+        if ok.any():
+            ok[ok] = (geo.clearance(ends[ok].reshape(-1, 2)).reshape(-1, 2) >= need).all(1)
         if ok.any():
             j = int(np.argmax(ok))
             rng.bit_generator.state = state
-            return rng.uniform(region[:2], region[2:], size=(j + 1, 2))[j]
-    raise RuntimeError("no free point for a pedestrian")
+            rng.random((done + j + 1, 3))
+            return a[j], b[j]
+        done += len(u)
+    return None
 
 
 def _shifted_crossing(
@@ -223,35 +281,26 @@ def init_pedestrians(
             d = goal[:2] - start[:2]
             L = float(np.hypot(*d))
             n = np.array([-d[1], d[0]]) / max(L, 1e-9)
-            for _ in range(500):
-                c = start[:2] + rng.uniform(0.2, 0.8) * d
-                h = rng.uniform(*params.cross_half_length)
-                a, b = c + n * h, c - n * h
-                if rng.uniform() < 0.5:
-                    a, b = b, a
-                pts = np.array([a, b])
-                inside = np.all((pts >= bounds[:2] + need) & (pts <= bounds[2:] - need))
-                if inside and np.all(geo.clearance(pts) >= need):
-                    break
-            else:
+            ab = _crossing(rng, start[:2], d, n, params.cross_half_length, bounds, need, geo)
+            if ab is None:
                 # The start-goal line runs along the boundary: no centred crossing fits.
                 # Slide a shortest crossing along its own direction until it fits; it still
                 # crosses the line while the shift is below its half length.
-                a, b = _shifted_crossing(
+                ab = _shifted_crossing(
                     start[:2] + 0.5 * d, n, params.cross_half_length[0], bounds, need, geo
                 )
+            a, b = ab
             u = rng.uniform()
             starts.append(a + u * (b - a))
             routes_l.append(np.array([b, a]))
         else:
-            pts = np.array(
-                [
-                    _free_point(rng, geo, bounds, need, avoid, params.robot_keepout)
-                    for _ in range(params.random_waypoints + 1)
-                ]
-            )
-            starts.append(pts[0])
-            routes_l.append(pts[1:])
+            if i == 0:  # random loops draw nothing else: every pedestrian's points at once
+                w = params.random_waypoints + 1
+                loops = _free_points(
+                    rng, geo, bounds, need, avoid, params.robot_keepout, count * w
+                ).reshape(count, w, 2)
+            starts.append(loops[i, 0])
+            routes_l.append(loops[i, 1:])
     W = max([len(x) for x in routes_l], default=1)
     routes = np.zeros((count, W, 2))
     lens = np.zeros(count, dtype=np.int64)

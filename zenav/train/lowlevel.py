@@ -37,7 +37,12 @@ from zenav.train.common import (
     save_checkpoint,
     stamp,
 )
-from zenav.train.lowlevel_env import LowLevelEnvConfig, SubgoalVecEnv, load_env_config
+from zenav.train.lowlevel_env import (
+    LowLevelEnvConfig,
+    MapPool,
+    SubgoalVecEnv,
+    load_env_config,
+)
 
 
 @dataclass(frozen=True)
@@ -214,6 +219,7 @@ class Trainer:
         self.best: dict[str, float] | None = None
         self.run_dir = project_path(cfg.run_dir)
         self.obs: np.ndarray | None = None
+        self._eval_maps: MapPool | None = None
 
     # -- bookkeeping --
 
@@ -277,6 +283,8 @@ class Trainer:
         ep_cost: list[float] = []
         ep_contact: list[float] = []
         ep_ok: list[bool] = []
+        # the critics' values of this tick's observation are last tick's of the next one
+        v_next: tuple[np.ndarray, np.ndarray] | None = None
         for t in range(T):
             o = torch.as_tensor(self.obs)
             dist = self.actor.dist(o)
@@ -284,14 +292,15 @@ class Trainer:
             obs[t] = self.obs
             act[t] = a.numpy()
             logp[t] = dist.log_prob(a).sum(-1).numpy()
-            val[t] = self.critic(o).numpy()
-            cval[t] = self.cost_critic(o).numpy()
+            if v_next is None:
+                v_next = self.critic(o).numpy(), self.cost_critic(o).numpy()
+            val[t], cval[t] = v_next
             self.obs, r, term, trunc, info = env.step(act[t])
             rew[t], cost[t] = r, info["cost"]
             done[t] = term | trunc
             no = torch.as_tensor(self.obs)
-            nval[t] = self.critic(no).numpy()
-            ncval[t] = self.cost_critic(no).numpy()
+            v_next = self.critic(no).numpy(), self.cost_critic(no).numpy()
+            nval[t], ncval[t] = v_next
             if "done_index" in info:
                 idx = info["done_index"]
                 fo = torch.as_tensor(info["final_obs"])
@@ -485,7 +494,8 @@ class Trainer:
         k = episodes or cfg.eval_episodes
         seed = cfg.eval_seed if seed is None else seed
         actor = actor or self.actor
-        env = SubgoalVecEnv(self.env_cfg, seed=seed, evaluation=True)
+        env = SubgoalVecEnv(self.env_cfg, seed=seed, evaluation=True, pool=self._eval_maps)
+        self._eval_maps = env.pool  # every evaluation runs on the same held-out maps
         obs, _ = env.reset(seed=seed)
         per = -(-k // env.num_envs)
         counts = np.zeros(env.num_envs, np.int64)

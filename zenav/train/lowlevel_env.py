@@ -184,7 +184,10 @@ class SubgoalVecEnv(VectorEnv):
         evaluation: bool = False,
         num_envs: int | None = None,
         autoreset: bool = True,
+        pool: MapPool | None = None,
     ) -> None:
+        """``pool``: the maps, shared with an earlier env of the same config and split (maps
+        are generated on first use, and a map's seed fixes it, so sharing saves only time)."""
         cfg.validate()
         self.cfg = cfg
         self.num_envs = num_envs or cfg.num_envs
@@ -199,9 +202,14 @@ class SubgoalVecEnv(VectorEnv):
             raise ValueError("the training robot's lidar must have the policy's geometry")
         self.feature_spec = feature_spec(cfg, self.pcfg, self.robot.v_max, self.robot.w_max)
         self.world = BatchWorld(self.num_envs, self.sim, self.robot)
-        self.pool = MapPool(
-            cfg, cfg.eval_map_seed if evaluation else cfg.map_seed, self.robot.radius
-        )
+        base = cfg.eval_map_seed if evaluation else cfg.map_seed
+        if pool is not None and (pool.cfg, pool.base, pool.radius) != (
+            cfg,
+            base,
+            self.robot.radius,
+        ):
+            raise ValueError("a shared map pool must be of the same env config and split")
+        self.pool = pool or MapPool(cfg, base, self.robot.radius)
         self.history = FeatureHistory(self.num_envs, self.feature_spec)
         test = self.feature_spec.mover_test
         self.movers = None if test is None else MoverHistory(self.num_envs, self.pcfg, test)
