@@ -28,7 +28,10 @@ from zenav.perception.core import (
 from zenav.policy.features import (
     FeatureSpec,
     MoverHistory,
+    MoverTest,
     in_runs,
+    moved_in,
+    moved_in_fast,
     obstacles_batch,
     pool_batch,
     to_command,
@@ -149,6 +152,77 @@ def test_in_runs_marks_exactly_the_long_runs():
                     brute[i:j] = True
                 i = max(j, i + 1)
             np.testing.assert_array_equal(want, brute)
+
+
+def test_compiled_free_space_test_is_the_numpy_one_beam_for_beam():
+    # the controller runs the compiled pass every tick; the numpy one is its reference
+    from zenav.sim.world import make_world
+    from zenav.worlds.scenario import load_scenario
+
+    pcfg = load_perception_config()
+    ang = pcfg.angles().astype(np.float64)
+    rng = np.random.default_rng(3)
+    for run in (1, 4):
+        test = MoverTest(run=run)
+        args = (ang, pcfg.angle_min, pcfg.increment, test)
+        world = make_world("fast", load_scenario("restaurant"))
+        world.reset(5)
+        seen: list[tuple[np.ndarray, np.ndarray]] = []
+        movers = 0
+        for _ in range(60):
+            world.step(float(rng.uniform(0.0, 0.5)), float(rng.uniform(-1.0, 1.0)))
+            scan = np.asarray(world.scan(), np.float64)
+            scan[rng.uniform(size=scan.size) < 0.02] = np.nan  # dropped beams
+            seen.append((scan, np.array(world.pose, np.float64)))
+            if len(seen) > test.lag:
+                old, old_pose = seen[-1 - test.lag]
+                old = np.where(np.isfinite(old), old, pcfg.range_max)
+                now = (scan[None], seen[-1][1][None], old[None], old_pose[None])
+                want = moved_in(*now, *args)
+                np.testing.assert_array_equal(moved_in_fast(*now, *args), want)
+                movers += int(want.any())
+        assert movers > 0, "the diners walked and the test saw none move in"
+
+
+def test_mover_history_flags_what_the_numpy_test_flags_against_the_scan_lag_ticks_before():
+    # MoverHistory (compiled: ring of scans, free-space test, sector pooling) against the
+    # same bookkeeping written out in numpy over moved_in, for envs updated out of step
+    pcfg = load_perception_config()
+    test = MoverTest()
+    ang = pcfg.angles().astype(np.float64)
+    rng = np.random.default_rng(11)
+    n = 3
+    hist = MoverHistory(n, pcfg, test)
+    ring: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(n)]
+    flagged = 0
+    for tick in range(40):
+        idx = np.flatnonzero(rng.uniform(size=n) < 0.7)
+        if tick == 20:
+            hist.restart(np.array([1]))
+            ring[1] = []
+        # a wall 2 m ahead, and a 0.4 m person walking in across it (beams 500-560)
+        scans = np.full((len(idx), pcfg.beams), 2.0)
+        scans[:, rng.integers(0, pcfg.beams, 20)] = np.nan
+        poses = np.zeros((len(idx), 3))
+        poses[:, 0] = 0.01 * tick
+        for k, e in enumerate(idx):
+            c = 480 + (tick * 7 + 13 * e) % 120
+            scans[k, c : c + 30] = 1.0
+        got = hist.update(idx, scans, poses)
+        for k, e in enumerate(idx):
+            ring[e].append((scans[k], poses[k]))
+            want = np.zeros(pcfg.beams // pcfg.pool, bool)
+            if len(ring[e]) > test.lag:
+                old, old_pose = ring[e][-1 - test.lag]
+                old = np.where(np.isfinite(old), old, pcfg.range_max)
+                beams = moved_in(
+                    scans[k][None], poses[k][None], old[None], old_pose[None], ang,
+                    pcfg.angle_min, pcfg.increment, test,
+                )[0]  # fmt: skip
+                want = beams.reshape(-1, pcfg.pool).any(1)
+            np.testing.assert_array_equal(got[k], want)
+            flagged += int(want.any())
+    assert flagged > 10
 
 
 # -- env --------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from zenav.perception.core import PerceptionConfig
 
@@ -213,6 +214,139 @@ def moved_in(
     return in_runs(hit, test.run)
 
 
+@njit(cache=True)
+def _moved_in_row(
+    r: np.ndarray,
+    pose: np.ndarray,
+    old: np.ndarray,
+    old_pose: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    distance: float,
+    margin: float,
+    run: int,
+    out: np.ndarray,
+) -> None:
+    """:func:`moved_in` for one scan r float[beams] into ``out`` bool[beams], beam by beam with
+    the same arithmetic."""
+    n = r.shape[0]
+    length = 0  # of the run of hits ending before beam b
+    for b in range(n + 1):
+        hit = False
+        if b < n and r[b] <= distance:  # false for inf and NaN
+            a = angles[b] + pose[2]
+            dx = pose[0] + r[b] * np.cos(a) - old_pose[0]
+            dy = pose[1] + r[b] * np.sin(a) - old_pose[1]
+            j = int(np.rint((np.arctan2(dy, dx) - old_pose[2] - angle_min) / increment)) % n
+            seen = min(old[j], old[(j + 1) % n], old[(j - 1) % n])
+            hit = seen > np.hypot(dx, dy) + margin
+        if hit:
+            length += 1
+            continue
+        for k in range(b - length, b):
+            out[k] = length >= run
+        if b < n:
+            out[b] = False
+        length = 0
+
+
+@njit(cache=True)
+def _moved_in_rows(
+    r: np.ndarray,
+    pose: np.ndarray,
+    old: np.ndarray,
+    old_pose: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    distance: float,
+    margin: float,
+    run: int,
+    out: np.ndarray,
+) -> None:
+    for i in range(r.shape[0]):
+        _moved_in_row(
+            r[i], pose[i], old[i], old_pose[i], angles, angle_min, increment, distance, margin,
+            run, out[i],
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def _mover_update(
+    idx: np.ndarray,
+    r: np.ndarray,
+    pose: np.ndarray,
+    scans: np.ndarray,
+    poses: np.ndarray,
+    head: np.ndarray,
+    count: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    range_max: float,
+    distance: float,
+    margin: float,
+    run: int,
+    pool: int,
+    out: np.ndarray,
+) -> None:
+    """:meth:`MoverHistory.update` in one compiled pass: store each env's scan (no return read
+    as range_max) and pose in its ring, then flag the sectors of the returns that moved in
+    since the ring's oldest scan."""
+    slots = scans.shape[1]
+    beams = np.zeros(r.shape[1], np.bool_)
+    for i in range(idx.shape[0]):
+        e = idx[i]
+        head[e] = (head[e] + 1) % slots
+        for b in range(r.shape[1]):
+            x = r[i, b]
+            scans[e, head[e], b] = x if np.isfinite(x) else range_max
+        poses[e, head[e]] = pose[i]
+        count[e] += 1
+        out[i] = False
+        if count[e] < slots:
+            continue
+        oldest = (head[e] + 1) % slots
+        _moved_in_row(
+            r[i], pose[i], scans[e, oldest], poses[e, oldest], angles, angle_min, increment,
+            distance, margin, run, beams,
+        )  # fmt: skip
+        for b in range(r.shape[1]):
+            if beams[b]:
+                out[i, b // pool] = True
+
+
+def moved_in_fast(
+    r: np.ndarray,
+    pose: np.ndarray,
+    old: np.ndarray,
+    old_pose: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    test: MoverTest,
+) -> np.ndarray:
+    """:func:`moved_in` in one compiled pass over the beams (the deployed controller runs it
+    every tick): the same arithmetic, beam by beam."""
+    r = np.ascontiguousarray(r, np.float64)
+    out = np.empty(r.shape, np.bool_)
+    _moved_in_rows(
+        r,
+        np.ascontiguousarray(pose, np.float64),
+        np.ascontiguousarray(old, np.float64),
+        np.ascontiguousarray(old_pose, np.float64),
+        np.ascontiguousarray(angles, np.float64),
+        float(angle_min),
+        float(increment),
+        float(test.distance),
+        float(test.margin),
+        int(test.run),
+        out,
+    )
+    return out
+
+
 def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
     """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
     consecutive true entries along the last axis (not wrapping round)."""
@@ -224,11 +358,6 @@ def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
     for k in range(run):  # a beam is in a run when one of the windows covering it is full
         out[:, k : k + full.shape[1]] |= full
     return out
-
-
-def sector_any(beams: np.ndarray, pool: int) -> np.ndarray:
-    """bool[N, beams // pool]: whether any beam of each pooled sector is set."""
-    return np.asarray(beams.reshape(beams.shape[0], -1, pool).any(axis=2), bool)
 
 
 class MoverHistory:
@@ -252,28 +381,28 @@ class MoverHistory:
 
     def update(self, idx: np.ndarray, scans: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """Store envs ``idx``'s scans float[k, beams] at poses float[k, 3]; bool[k, sectors]."""
-        idx = np.asarray(idx, np.int64)
-        self.head[idx] = (self.head[idx] + 1) % (self.test.lag + 1)
-        r = np.asarray(scans, np.float64)
-        self.scans[idx, self.head[idx]] = np.where(np.isfinite(r), r, self.range_max)
-        self.poses[idx, self.head[idx]] = poses
-        self.count[idx] += 1
-        out = np.zeros((len(idx), r.shape[1] // self.pool), bool)
-        ready = self.count[idx] > self.test.lag
-        if ready.any():
-            e = idx[ready]
-            oldest = (self.head[e] + 1) % (self.test.lag + 1)
-            beams = moved_in(
-                r[ready],
-                np.asarray(poses, np.float64)[ready],
-                self.scans[e, oldest],
-                self.poses[e, oldest],
-                self.angles,
-                self.angle_min,
-                self.increment,
-                self.test,
-            )
-            out[ready] = sector_any(beams, self.pool)
+        idx = np.ascontiguousarray(idx, np.int64)
+        r = np.ascontiguousarray(scans, np.float64)
+        out = np.empty((len(idx), r.shape[1] // self.pool), bool)
+        t = self.test
+        _mover_update(
+            idx,
+            r,
+            np.ascontiguousarray(poses, np.float64),
+            self.scans,
+            self.poses,
+            self.head,
+            self.count,
+            self.angles,
+            self.angle_min,
+            self.increment,
+            self.range_max,
+            float(t.distance),
+            float(t.margin),
+            int(t.run),
+            self.pool,
+            out,
+        )
         return out
 
 
