@@ -336,19 +336,24 @@ def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service)
     "build",
     [
         "from services.lowlevel import LowLevelService as S\n"
+        "import dataclasses\n"
         "from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy\n"
         "from zenav.perception.core import load_perception_config\n"
-        "make_motion_policy(load_lowlevel_config(), load_perception_config())",
+        "cfg = load_lowlevel_config()\n"
+        "cfg = dataclasses.replace(cfg, crowd=dataclasses.replace(cfg.crowd, models={}))\n"
+        "make_motion_policy(cfg, load_perception_config())",
         "from services.highlevel import HighLevelService as S\n"
         "from zenav.planning.highlevel import load_highlevel_config, make_subgoal_policy\n"
         "make_subgoal_policy(load_highlevel_config())",
     ],
-    ids=["lowlevel", "highlevel"],
+    ids=["lowlevel-without-crowd-model", "highlevel"],
 )
 def test_torch_services_do_not_load_numba(build: str) -> None:
-    """The learned planners' processes hold torch; numba (with LLVM and scipy, about 120 MB)
-    would take them past the 400 MB a service may use (docs/benchmarks.md). Their service
-    module and default policy load without it, in a fresh interpreter."""
+    """The learned planners' processes hold torch; numba (with LLVM and scipy, about 100 MB)
+    is loaded only by what needs it: the crowd switch's compiled free-space test (the shipped
+    low level, 384 MB in docs/benchmarks.md against the 400 a service may use), never by the
+    high level or a low level without a crowd model. Service module and policy, in a fresh
+    interpreter."""
     import subprocess
     import sys
 

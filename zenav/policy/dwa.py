@@ -58,7 +58,7 @@ class DWA:
 
     def __init__(self, cfg: DWAConfig, robot: RobotProfile) -> None:
         # the numba scorer is imported here, not with the module: a process running a learned
-        # policy reads DWAConfig from the low-level config and need not load numba
+        # policy reads DWAConfig from the low-level config and need not compile or load it
         from zenav.policy.dwa_score import score
 
         self.cfg = cfg
