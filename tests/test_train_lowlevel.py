@@ -31,7 +31,6 @@ from zenav.policy.features import (
     MoverTest,
     in_runs,
     moved_in,
-    moved_in_fast,
     obstacles_batch,
     pool_batch,
     to_command,
@@ -156,6 +155,7 @@ def test_in_runs_marks_exactly_the_long_runs():
 
 def test_compiled_free_space_test_is_the_numpy_one_beam_for_beam():
     # the controller runs the compiled pass every tick; the numpy one is its reference
+    from zenav.policy.mover_kernels import moved_in_row
     from zenav.sim.world import make_world
     from zenav.worlds.scenario import load_scenario
 
@@ -179,7 +179,12 @@ def test_compiled_free_space_test_is_the_numpy_one_beam_for_beam():
                 old = np.where(np.isfinite(old), old, pcfg.range_max)
                 now = (scan[None], seen[-1][1][None], old[None], old_pose[None])
                 want = moved_in(*now, *args)
-                np.testing.assert_array_equal(moved_in_fast(*now, *args), want)
+                got = np.empty(scan.size, bool)
+                moved_in_row(
+                    scan, now[1][0], old, old_pose, ang, pcfg.angle_min, pcfg.increment,
+                    test.distance, test.margin, test.run, got,
+                )  # fmt: skip
+                np.testing.assert_array_equal(got, want[0])
                 movers += int(want.any())
         assert movers > 0, "the diners walked and the test saw none move in"
 

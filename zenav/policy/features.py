@@ -213,38 +213,6 @@ def moved_in(
     return in_runs(hit, test.run)
 
 
-def moved_in_fast(
-    r: np.ndarray,
-    pose: np.ndarray,
-    old: np.ndarray,
-    old_pose: np.ndarray,
-    angles: np.ndarray,
-    angle_min: float,
-    increment: float,
-    test: MoverTest,
-) -> np.ndarray:
-    """:func:`moved_in` in one compiled pass over the beams (the deployed controller runs it
-    every tick): the same arithmetic, beam by beam."""
-    from zenav.policy.mover_kernels import moved_in_rows
-
-    r = np.ascontiguousarray(r, np.float64)
-    out = np.empty(r.shape, np.bool_)
-    moved_in_rows(
-        r,
-        np.ascontiguousarray(pose, np.float64),
-        np.ascontiguousarray(old, np.float64),
-        np.ascontiguousarray(old_pose, np.float64),
-        np.ascontiguousarray(angles, np.float64),
-        float(angle_min),
-        float(increment),
-        float(test.distance),
-        float(test.margin),
-        int(test.run),
-        out,
-    )
-    return out
-
-
 def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
     """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
     consecutive true entries along the last axis (not wrapping round)."""

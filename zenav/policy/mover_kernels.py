@@ -10,7 +10,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def _moved_in_row(
+def moved_in_row(
     r: np.ndarray,
     pose: np.ndarray,
     old: np.ndarray,
@@ -44,27 +44,6 @@ def _moved_in_row(
         if b < n:
             out[b] = False
         length = 0
-
-
-@njit(cache=True)
-def moved_in_rows(
-    r: np.ndarray,
-    pose: np.ndarray,
-    old: np.ndarray,
-    old_pose: np.ndarray,
-    angles: np.ndarray,
-    angle_min: float,
-    increment: float,
-    distance: float,
-    margin: float,
-    run: int,
-    out: np.ndarray,
-) -> None:
-    for i in range(r.shape[0]):
-        _moved_in_row(
-            r[i], pose[i], old[i], old_pose[i], angles, angle_min, increment, distance, margin,
-            run, out[i],
-        )  # fmt: skip
 
 
 @njit(cache=True)
@@ -103,7 +82,7 @@ def mover_update(
         if count[e] < slots:
             continue
         oldest = (head[e] + 1) % slots
-        _moved_in_row(
+        moved_in_row(
             r[i], pose[i], scans[e, oldest], poses[e, oldest], angles, angle_min, increment,
             distance, margin, run, beams,
         )  # fmt: skip
