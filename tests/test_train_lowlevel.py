@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env
 from scans import circle_ranges
 from scipy.optimize import minimize
 
-from zenav.config import project_path
+from zenav.config import ROOT, project_path
 from zenav.errors import ConfigError, ModelError
 from zenav.perception.core import (
     Perception,
@@ -606,6 +606,48 @@ def test_tiny_training_run_exports_logs_and_resumes(algo: str, tmp_path: Path):
     # a different learning setup must not resume this run
     with pytest.raises(ConfigError, match="another config"):
         train(dataclasses.replace(longer, seed=9), env_cfg, resume=True, progress=False)
+
+
+def test_several_configs_train_side_by_side_each_to_its_own_run(tmp_path: Path):
+    """``zenav train lowlevel --config A B``: one process per recipe, each exporting its model
+    with its metadata and logging to its run folder; one summary line per run."""
+    import subprocess
+    import sys
+
+    env_file = tmp_path / "env.yaml"
+    env_file.write_text(
+        f"base: {project_path('config/train/lowlevel_env.yaml')}\nnum_envs: 4\nmaps: 8\n"
+        "max_steps: 60\n"
+    )
+    files = []
+    for name, seed in (("a", 0), ("b", 1)):
+        f = tmp_path / f"{name}.yaml"
+        f.write_text(
+            f"base: {project_path('config/train/lowlevel_cpo.yaml')}\nenv: {env_file}\n"
+            f"seed: {seed}\ntotal_steps: 256\nrollout_steps: 32\neval_every: 2\n"
+            "eval_episodes: 4\ncheckpoint_every: 1\ncritic_epochs: 1\nselect_episodes: 0\n"
+            f"tensorboard: false\nrun_dir: {tmp_path / name}\nmodel: {tmp_path / name}.pt\n"
+        )
+        files.append(str(f))
+    cmd = [sys.executable, "-m", "zenav.cli", "train", "lowlevel", "--algo", "cpo", "--quiet"]
+    out = subprocess.run(
+        [*cmd, "--config", *files], cwd=ROOT, capture_output=True, text=True, timeout=600
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.strip().splitlines()
+    assert len(lines) == 2 and all("256 steps" in line for line in lines), out.stdout
+    for line, (name, seed) in zip(lines, (("a", 0), ("b", 1)), strict=True):
+        meta = json.loads((tmp_path / f"{name}.json").read_text())
+        assert meta["seed"] == seed and meta["steps"] == 256
+        assert (tmp_path / name / "train.out").read_text().strip().endswith(line)
+    bad = subprocess.run(
+        [*cmd, "--config", *files, "--out", str(tmp_path / "x.pt")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert bad.returncode == 2 and "one run" in bad.stderr
 
 
 def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):

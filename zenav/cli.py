@@ -153,9 +153,97 @@ def _cmd_eval(a: argparse.Namespace) -> int:
     return 0
 
 
+def _train_side_by_side(a: argparse.Namespace, configs: list[str]) -> int:
+    """Several low-level recipes at once, each in a process of its own on one core (numba and
+    torch one thread each), with one progress bar over their summed steps; each run's output
+    goes to ``train.out`` in its run folder. Interrupted, the runs stop at their last
+    checkpoint and resume with ``--resume``."""
+    import dataclasses
+    import os
+    import subprocess
+    import time
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from zenav.config import ROOT, project_path
+    from zenav.train.common import log_columns
+    from zenav.train.lowlevel import load_train_config
+
+    if a.out or a.run_dir:
+        print("zenav train: --out and --run-dir name one run, not several", file=sys.stderr)
+        return 2
+    runs = []
+    for f in configs:
+        cfg = load_train_config(f)
+        if cfg.algo != a.algo:
+            print(f"zenav train: {f} is a {cfg.algo} config, not {a.algo}", file=sys.stderr)
+            return 2
+        runs.append((f, dataclasses.replace(cfg, total_steps=a.steps or cfg.total_steps)))
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    procs = []
+    for f, cfg in runs:
+        run_dir = project_path(cfg.run_dir)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        cmd = [sys.executable, "-m", "zenav.cli", "train", "lowlevel", "--algo", a.algo]
+        cmd += ["--config", f, "--quiet", *(["--resume"] if a.resume else [])]
+        cmd += ["--steps", str(a.steps)] if a.steps else []
+        with (run_dir / "train.out").open("w") as out:
+            procs.append(
+                subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
+            )
+
+    def steps_done() -> int:
+        """The runs' steps so far, from their logs (a row being written reads as missing)."""
+        total = 0
+        for _, cfg in runs:
+            log = project_path(cfg.run_dir) / "log.csv"
+            cols = log_columns(log) if log.exists() else None
+            steps = cols.get("steps") if cols is not None else None
+            if steps is not None and np.isfinite(steps).any():
+                total += int(np.nanmax(steps))
+        return total
+
+    budget = sum(cfg.total_steps for _, cfg in runs)
+    try:
+        with tqdm(
+            total=budget, unit="step", desc=f"train {len(runs)} runs", disable=a.quiet
+        ) as bar:
+            while any(p.poll() is None for p in procs):
+                bar.n = min(budget, steps_done())
+                bar.refresh()
+                time.sleep(1.0)
+            bar.n = min(budget, steps_done())
+            bar.refresh()
+    finally:
+        for p in procs:  # interrupted: the runs keep their checkpoints
+            if p.poll() is None:
+                p.terminate()
+                p.wait()
+    rc = 0
+    for (f, cfg), p in zip(runs, procs, strict=True):
+        lines = (project_path(cfg.run_dir) / "train.out").read_text().strip().splitlines()
+        last = lines[-1] if lines else ""
+        if p.returncode:
+            print(f"zenav train: {f} failed ({p.returncode}): {last}", file=sys.stderr)
+            rc = rc or p.returncode
+        else:
+            print(last)
+    return rc
+
+
 def _cmd_train(a: argparse.Namespace) -> int:
     import dataclasses
 
+    configs = a.config or []
+    if len(configs) > 1:
+        if a.level != "lowlevel":
+            print(
+                "zenav train: several configs train side by side for lowlevel only", file=sys.stderr
+            )
+            return 2
+        return _train_side_by_side(a, configs)
+    a.config = configs[0] if configs else None
     over: dict[str, object] = {
         k: v for k, v in (("total_steps", a.steps), ("model", a.out), ("run_dir", a.run_dir)) if v
     }
@@ -585,7 +673,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument(
         "--config",
-        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel_trail.yaml, the shipped recipes)",
+        nargs="+",
+        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel_trail.yaml, the shipped recipes); low level: several configs train side by side, one process and one core each (e.g. config/train/lowlevel_cpo.yaml config/train/lowlevel_cpo_berth.yaml, the shipped CPO pair), each logging to its run folder",
     )
     s.add_argument("--resume", action="store_true", help="continue from the run's checkpoint")
     s.add_argument("--steps", type=int, help="override total_steps")
