@@ -803,10 +803,13 @@ def bench_train(cfg: TrainBenchConfig | None = None) -> tuple[dict[str, Any], st
         "| trainer | env steps/s | updates/s | what one update is |",
         "|---|---|---|---|",
     ]
-    for algo in ("cpo", "ppo"):
+    runs = [(algo, full) for algo in ("cpo", "ppo") for full in (False, True)]
+    for algo, full in runs:
         tcfg = load_train_config(f"config/train/lowlevel_{algo}.yaml")
         tr = Trainer(tcfg, load_env_config(tcfg.env))
-        tr.collect()
+        if full:  # where the curriculum ends: the most pedestrians, the slowest iterations
+            tr.steps = math.ceil(tcfg.curriculum_frac * tcfg.total_steps)
+        tr.collect()  # untimed warm-up; the envs start at the curriculum's range then
         t_env = t_upd = 0.0
         n = 0
         for _ in range(cfg.lowlevel_iterations):
@@ -825,9 +828,12 @@ def bench_train(cfg: TrainBenchConfig | None = None) -> tuple[dict[str, Any], st
             "batch": len(batch.obs),
             "threads": torch.get_num_threads(),
         }
-        res["train"][f"lowlevel_{algo}"] = r
+        r["max_pedestrians"] = tr.env.max_peds
+        res["train"][f"lowlevel_{algo}" + ("_full_curriculum" if full else "")] = r
+        phase = "at the curriculum's end" if full else "first iterations"
         md.append(
-            f"| low level {algo} | {r['env_steps_per_s']:.0f} (with updates: "
+            f"| low level {algo}, {phase} (up to {r['max_pedestrians']} pedestrians) | "
+            f"{r['env_steps_per_s']:.0f} (with updates: "
             f"{r['steps_per_s_overall']:.0f}) | {r['updates_per_s']:.2f} | one "
             f"{'CPO step + critics' if algo == 'cpo' else 'PPO epochs + critics'} on "
             f"{r['batch']} steps |"
