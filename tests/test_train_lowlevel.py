@@ -29,8 +29,6 @@ from zenav.policy.features import (
     FeatureSpec,
     MoverHistory,
     MoverTest,
-    in_runs,
-    moved_in,
     obstacles_batch,
     pool_batch,
     to_command,
@@ -133,6 +131,55 @@ def test_env_mover_flags_equal_what_the_controller_builds():
             np.testing.assert_allclose(obs[e, : spec.frame_dim], frame[0], atol=1e-5)
             fired += int(frame[0, spec.sectors * 3 + 5 :].sum())
     assert fired > 0, "twelve pedestrians walked and no sector was flagged"
+
+
+# The free-space test written out in numpy, array at a time: the reference that the
+# compiled kernel (zenav/policy/mover_kernels.py) is held to.
+
+
+def moved_in(
+    r: np.ndarray,
+    pose: np.ndarray,
+    old: np.ndarray,
+    old_pose: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    test: MoverTest,
+) -> np.ndarray:
+    """bool[N, beams]: the returns of scans ``r`` float[N, beams] (inf or NaN: none) at poses
+    float[N, 3] that moved in since scans ``old`` (no return read as range_max) at
+    ``old_pose``, in runs of at least ``test.run`` consecutive beams (see :class:`MoverTest`).
+    A static return never does: the earlier ray toward it ended at it or before it."""
+    r = np.asarray(r, np.float64)
+    near = np.isfinite(r) & (r <= test.distance)
+    rn = np.where(near, r, 0.0)
+    a = angles[None, :] + pose[:, 2:3]
+    dx = pose[:, 0:1] + rn * np.cos(a) - old_pose[:, 0:1]
+    dy = pose[:, 1:2] + rn * np.sin(a) - old_pose[:, 1:2]
+    rr = np.hypot(dx, dy)  # each return's range and beam as the old scan saw its place
+    n = r.shape[1]
+    j = np.rint((np.arctan2(dy, dx) - old_pose[:, 2:3] - angle_min) / increment)
+    j = j.astype(np.int64) % n
+    seen = np.minimum(
+        np.minimum(np.take_along_axis(old, j, 1), np.take_along_axis(old, (j + 1) % n, 1)),
+        np.take_along_axis(old, (j - 1) % n, 1),
+    )
+    hit = near & (seen > rr + test.margin)
+    return in_runs(hit, test.run)
+
+
+def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
+    """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
+    consecutive true entries along the last axis (not wrapping round)."""
+    if run <= 1:
+        return np.asarray(hit, bool)
+    c = np.concatenate([np.zeros((hit.shape[0], 1), np.int64), np.cumsum(hit, 1)], 1)
+    full = (c[:, run:] - c[:, :-run]) == run  # full[i]: hit[i : i + run] all true
+    out = np.zeros_like(hit)
+    for k in range(run):  # a beam is in a run when one of the windows covering it is full
+        out[:, k : k + full.shape[1]] |= full
+    return out
 
 
 def test_in_runs_marks_exactly_the_long_runs():

@@ -1,7 +1,6 @@
-"""Compiled (numba) kernels of the crowd switch's free-space test
-(:func:`zenav.policy.features.moved_in` and :class:`zenav.policy.features.MoverHistory`), which
-the deployed controller runs every tick: a module of their own, so that importing the features
-does not load numba."""
+"""Compiled (numba) kernels of the crowd switch's free-space test and of
+:class:`zenav.policy.features.MoverHistory`, which the deployed controller runs every tick: a
+module of their own, so that importing the features does not load numba."""
 
 from __future__ import annotations
 
@@ -23,8 +22,13 @@ def moved_in_row(
     run: int,
     out: np.ndarray,
 ) -> None:
-    """:func:`zenav.policy.features.moved_in` for one scan r float[beams] into ``out``
-    bool[beams], beam by beam with the same arithmetic."""
+    """``out`` bool[beams]: the returns of scan ``r`` float[beams] (inf or NaN: none) at
+    ``pose`` (x, y, yaw) that moved in since scan ``old`` (no return read as range_max) at
+    ``old_pose``, in runs of at least ``run`` consecutive beams (see
+    :class:`zenav.policy.features.MoverTest`): a return within ``distance`` whose place, seen
+    from ``old_pose``, lies ``margin`` or more nearer than the old ray toward it and both its
+    neighbours reached. A static return never does: the earlier ray toward it ended at it or
+    before it."""
     n = r.shape[0]
     length = 0  # of the run of hits ending before beam b
     for b in range(n + 1):
