@@ -268,6 +268,10 @@ def init_pedestrians(
     bounds = np.array(sc.bounds, dtype=np.float64)
     routes_l: list[np.ndarray] = []
     starts: list[np.ndarray] = []
+    if pc.mode == "random":  # random loops draw nothing else: every pedestrian's points at once
+        w = params.random_waypoints + 1
+        loops = _free_points(rng, geo, bounds, need, avoid, params.robot_keepout, count * w)
+        loops = loops.reshape(count, w, 2)
     for i in range(count):
         if pc.mode == "routes":
             base = np.array(pc.routes[i % len(pc.routes)], dtype=np.float64)
@@ -294,11 +298,6 @@ def init_pedestrians(
             starts.append(a + u * (b - a))
             routes_l.append(np.array([b, a]))
         else:
-            if i == 0:  # random loops draw nothing else: every pedestrian's points at once
-                w = params.random_waypoints + 1
-                loops = _free_points(
-                    rng, geo, bounds, need, avoid, params.robot_keepout, count * w
-                ).reshape(count, w, 2)
             starts.append(loops[i, 0])
             routes_l.append(loops[i, 1:])
     W = max([len(x) for x in routes_l], default=1)
