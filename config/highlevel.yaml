@@ -13,11 +13,11 @@ direct_range: 100.0     # [m] the direct policy clips the goal to this distance.
                         # (a clipped goal can land inside an obstacle; the learned policies see
                         # sub-goal distances saturated at the lidar range anyway)
 oracle_step: 0.1        # [m] path sampling of the map-based reference policy (evaluation only)
-model: models/highlevel_ddqn_nstep_long.pt  # the ddqn policy's weights (zenav train highlevel writes them)
+model: models/highlevel_ddqn_nstep_long.safetensors  # the ddqn policy's weights (zenav train highlevel writes them)
 hidden: 256             # what it was trained with; checked against the model's metadata
 channels: [16, 32, 32]
 goal_scale: 20.0        # [m]
 goal_sigma: 0.5         # [m] the goal drawn as a map plane (0: the paper's input)
 trail: 16               # the last decisions' positions drawn as a plane (0: none; an addition)
 trail_sigma: 0.5        # [m] their width on that plane
-threads: 1              # torch threads for inference
+threads: 1              # torch threads: the raw-lidar ablation's network only (the LOMap one runs in numpy)

@@ -2,12 +2,11 @@
 policy: cpo             # cpo (the paper's, default) | ppo (its baseline) | dwa (classical)
 robot: sim              # limits from config/robots/sim.yaml
 models:                 # the learned policies' weights (zenav train lowlevel writes them)
-  cpo: models/lowlevel_cpo.pt
-  ppo: models/lowlevel_ppo.pt
+  cpo: models/lowlevel_cpo.safetensors
+  ppo: models/lowlevel_ppo.safetensors
 hidden: [256, 256]      # what they were trained with; checked against each model's metadata
 history: 4              # frames: now + previous 3 (paper)
 v_min: 0.0              # [m/s] learned policies drive forward only
-threads: 1              # torch threads (the model is loaded by torch, run in numpy)
 dwa:                    # zenav/policy/dwa.py: DWAConfig
   v_samples: 9
   w_samples: 21
@@ -38,7 +37,7 @@ recovery:               # learned policies pinned against an obstacle (zenav/pol
   max_ticks: 40         # give control back after this many ticks in any case
 crowd:                  # a second model of the learned policy among moving objects (docs/learning.md)
   models:
-    cpo: models/lowlevel_cpo_berth.pt   # the CPO recipe with a 0.3 m berth for people in its cost
+    cpo: models/lowlevel_cpo_berth.safetensors   # the CPO recipe with a 0.3 m berth for people in its cost
   detector: freespace   # what tells a mover: freespace (default) | track
   distance: 3.0         # [m] a mover this near (d_s) selects the crowd model ...
   hold_s: 2.0           # [s] ... until none has been for this long

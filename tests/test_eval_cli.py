@@ -42,8 +42,8 @@ def test_records_of_retrained_weights_are_not_reused(tmp_path: Path, monkeypatch
     from zenav.config import ROOT
     from zenav.eval import runner
 
-    model = tmp_path / "cpo.pt"
-    shutil.copy(ROOT / "models/lowlevel_cpo.pt", model)
+    model = tmp_path / "cpo.safetensors"
+    shutil.copy(ROOT / "models/lowlevel_cpo.safetensors", model)
     base = runner.load_lowlevel_config()
     monkeypatch.setattr(
         runner,
@@ -59,8 +59,8 @@ def test_records_of_retrained_weights_are_not_reused(tmp_path: Path, monkeypatch
     assert learned.key() != k1
     assert classical.key() == c1
     # the crowd model (config/lowlevel.yaml's crowd:) counts as well, and only when named
-    crowd = tmp_path / "crowd.pt"
-    shutil.copy(ROOT / "models/lowlevel_cpo_berth.pt", crowd)
+    crowd = tmp_path / "crowd.safetensors"
+    shutil.copy(ROOT / "models/lowlevel_cpo_berth.safetensors", crowd)
     with_crowd = dataclasses.replace(
         base,
         models={**base.models, "cpo": str(model)},
@@ -171,13 +171,13 @@ def test_a_model_file_runs_instead_of_the_configured_one(tmp_path: Path) -> None
     from zenav.errors import ConfigError
     from zenav.eval.runner import make_stack
 
-    kept = "models/lowlevel_cpo_indoor.pt"
+    kept = "models/lowlevel_cpo_indoor.safetensors"
     stack = make_stack("direct", "cpo", lowlevel_model=kept)
     assert stack.lowlevel.path == project_path(kept)  # type: ignore[attr-defined]
     with pytest.raises(ConfigError, match="learned motion policy"):
         make_stack("direct", "dwa", lowlevel_model=kept)
     with pytest.raises(ConfigError, match="ddqn"):
-        make_stack("direct", "cpo", highlevel_model="models/highlevel_ddqn.pt")
+        make_stack("direct", "cpo", highlevel_model="models/highlevel_ddqn.safetensors")
     plain = EvalSpec("home1", "direct", "cpo", 1, seed=5, task=1)
     other = EvalSpec("home1", "direct", "cpo", 1, seed=5, task=1, lowlevel_model=kept)
     assert plain.key() != other.key()
@@ -203,7 +203,7 @@ def test_the_crowd_model_can_be_named_or_dropped(tmp_path: Path) -> None:
     from zenav.eval.runner import make_stack
     from zenav.policy.lowlevel import LearnedPolicy
 
-    kept = "models/lowlevel_cpo_movers.pt"
+    kept = "models/lowlevel_cpo_movers.safetensors"
     shipped = make_stack("direct", "cpo").lowlevel
     named = make_stack("direct", "cpo", crowd_model=kept).lowlevel
     alone = make_stack("direct", "cpo", crowd_model="none").lowlevel

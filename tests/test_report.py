@@ -175,7 +175,7 @@ def test_models_table_names_each_shipped_models_role() -> None:
         r.split("|")[1].strip(): r.split("|")[2].strip()
         for r in models_table(ROOT / "models").splitlines()[2:]
     }
-    assert rows["`lowlevel_cpo.pt`"] == "**default**"
-    assert rows["`lowlevel_ppo.pt`"] == "**default**"
-    assert rows["`lowlevel_cpo_berth.pt`"] == "**default** among moving objects"
-    assert rows["`lowlevel_cpo_v1.pt`"] == "kept"
+    assert rows["`lowlevel_cpo.safetensors`"] == "**default**"
+    assert rows["`lowlevel_ppo.safetensors`"] == "**default**"
+    assert rows["`lowlevel_cpo_berth.safetensors`"] == "**default** among moving objects"
+    assert rows["`lowlevel_cpo_v1.safetensors`"] == "kept"

@@ -332,34 +332,50 @@ def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service)
     assert (d.v, d.w) == (0.0, 0.0)
 
 
-@pytest.mark.parametrize(
-    "build",
-    [
-        "from services.lowlevel import LowLevelService as S\n"
-        "import dataclasses\n"
-        "from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy\n"
-        "from zenav.perception.core import load_perception_config\n"
-        "cfg = load_lowlevel_config()\n"
-        "cfg = dataclasses.replace(cfg, crowd=dataclasses.replace(cfg.crowd, models={}))\n"
-        "make_motion_policy(cfg, load_perception_config())",
-        "from services.highlevel import HighLevelService as S\n"
-        "from zenav.planning.highlevel import load_highlevel_config, make_subgoal_policy\n"
-        "make_subgoal_policy(load_highlevel_config())",
-    ],
-    ids=["lowlevel-without-crowd-model", "highlevel"],
+LOWLEVEL = (
+    "from services.lowlevel import LowLevelService as S\n"
+    "import dataclasses\n"
+    "from zenav.policy.lowlevel import load_lowlevel_config, make_motion_policy\n"
+    "from zenav.perception.core import load_perception_config\n"
+    "cfg = load_lowlevel_config()\n"
 )
-def test_torch_services_do_not_load_numba(build: str) -> None:
-    """The learned planners' processes hold torch; numba (with LLVM and scipy, about 100 MB)
-    is loaded only by what needs it: the crowd switch's compiled free-space test (the shipped
-    low level, 384 MB in docs/benchmarks.md against the 400 a service may use), never by the
-    high level or a low level without a crowd model. Service module and policy, in a fresh
-    interpreter."""
+
+
+@pytest.mark.parametrize(
+    ("build", "loaded"),
+    [
+        (LOWLEVEL + "make_motion_policy(cfg, load_perception_config())", ["numba", "scipy"]),
+        (
+            LOWLEVEL + "cfg = dataclasses.replace(cfg, crowd=dataclasses.replace(cfg.crowd, "
+            "models={}))\nmake_motion_policy(cfg, load_perception_config())",
+            [],
+        ),
+        (
+            "from services.highlevel import HighLevelService as S\n"
+            "from zenav.planning.highlevel import load_highlevel_config, make_subgoal_policy\n"
+            "make_subgoal_policy(load_highlevel_config())",
+            [],
+        ),
+    ],
+    ids=["lowlevel", "lowlevel-without-crowd-model", "highlevel"],
+)
+def test_learned_planners_load_no_torch_and_numba_only_where_used(
+    build: str, loaded: list[str]
+) -> None:
+    """The learned planners' processes run their networks in numpy from safetensors files and
+    never import torch (about 220 MB); numba (with LLVM and scipy, about 100 MB) is loaded only
+    by what needs it: the crowd switch's compiled free-space test (the shipped low level),
+    never by the high level or a low level without a crowd model. Service module and the
+    shipped policy, in a fresh interpreter."""
     import subprocess
     import sys
 
-    code = f"import sys\n{build}\nprint(sorted(m for m in ('numba', 'scipy') if m in sys.modules))"
+    code = (
+        f"import sys\n{build}\n"
+        "print(sorted(m for m in ('torch', 'numba', 'scipy') if m in sys.modules))"
+    )
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[]", out.stdout
+    assert out.stdout.strip() == str(loaded), out.stdout

@@ -18,7 +18,7 @@ from zenav.config import project_path
 from zenav.errors import ModelError
 from zenav.eval.runner import load_eval_config, make_stack, run_episode
 from zenav.perception.core import load_perception_config
-from zenav.planning.ddqn import MASKED_Q, DDQNPolicy, HighLevelSpec, QNet, load_qnet, masked
+from zenav.planning.ddqn import MASKED_Q, DDQNPolicy, HighLevelSpec, NumpyQNet
 from zenav.planning.highlevel import (
     TRAIL_PAD,
     HighLevel,
@@ -28,7 +28,8 @@ from zenav.planning.highlevel import (
     trail_points,
 )
 from zenav.planning.oracle import Oracle, load_oracle_config
-from zenav.policy.nets import save_model
+from zenav.planning.qnet import QNet, load_qnet, masked
+from zenav.policy.nets import save_model, state_arrays
 from zenav.sim.world import make_world
 from zenav.train.highlevel import (
     Learner,
@@ -69,7 +70,7 @@ def tiny_dqn_cfg(tmp: Path, base: str = "config/train/highlevel.yaml", **over: o
         "checkpoint_every": 20,
         "threads": 1,
         "run_dir": str(tmp / "run"),
-        "model": str(tmp / "m.pt"),
+        "model": str(tmp / "m.safetensors"),
     }
     return dataclasses.replace(load_dqn_config(base), **{**tiny, **over})  # type: ignore[arg-type]
 
@@ -253,7 +254,7 @@ def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
         total_steps=20,
         pretrain_updates=0,
         n_step=3,
-        init="models/highlevel_ddqn_trail.pt",
+        init="models/highlevel_ddqn_trail.safetensors",
     )
     env_cfg = dataclasses.replace(load_hl_env_config(cfg.env), maps=16)
     tr = Trainer(cfg, env_cfg)
@@ -267,7 +268,7 @@ def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
     assert meta["init"]["model"] == cfg.init and meta["init"]["steps"] == first["steps"]
     assert meta["steps_from_scratch"] == 20 + first["steps"]
     with pytest.raises(ModelError):  # a model of another layout is refused, not loaded
-        Trainer(dataclasses.replace(cfg, init="models/highlevel_ddqn.pt"), env_cfg)
+        Trainer(dataclasses.replace(cfg, init="models/highlevel_ddqn.safetensors"), env_cfg)
 
 
 def test_margin_pretraining_ranks_the_experts_sector_first():
@@ -325,7 +326,7 @@ def test_model_that_does_not_match_is_refused(tmp_path: Path):
     s = spec()
     other = dataclasses.replace(s, history=2)
     net = QNet(other, 256)
-    p = tmp_path / "m.pt"
+    p = tmp_path / "m.safetensors"
     save_model(p, net, {"algo": "ddqn", "spec": dataclasses.asdict(other), "net": {"hidden": 256}})
     with pytest.raises(ModelError, match="history: model 2, config 4"):
         load_qnet(p, s, 256)
@@ -346,7 +347,7 @@ def test_goal_plane_peaks_at_the_goal_or_where_it_leaves_the_map(tmp_path: Path)
         assert abs((i + 0.5 - n / 2) * res - r * math.cos(th)) <= res
         assert abs((j + 0.5 - n / 2) * res - r * math.sin(th)) <= res
     assert net(torch.zeros(2, 2 * s.history, n, n), torch.zeros(2, 3)).shape == (2, s.sectors)
-    p = tmp_path / "m.pt"
+    p = tmp_path / "m.safetensors"
     save_model(p, net, {"algo": "ddqn", "spec": dataclasses.asdict(s), "net": {"hidden": 64}})
     with pytest.raises(ModelError, match=r"goal_sigma: model 0\.5, config 0\.0"):
         load_qnet(p, dataclasses.replace(s, goal_sigma=0.0), 64)
@@ -376,7 +377,7 @@ def test_trail_plane_peaks_at_the_trail_and_padding_adds_nothing(tmp_path: Path)
     assert float(net.trail_plane(empty).max()) == 0.0
     with pytest.raises(ValueError, match="trail"):
         net(torch.zeros(1, 2 * s.history, n, n), torch.zeros(1, 3))
-    p = tmp_path / "m.pt"
+    p = tmp_path / "m.safetensors"
     save_model(p, net, {"algo": "ddqn", "spec": dataclasses.asdict(s), "net": {"hidden": 64}})
     with pytest.raises(ModelError, match="trail: model 4, config 0"):
         load_qnet(p, dataclasses.replace(s, trail=0), 64)
@@ -435,18 +436,20 @@ def test_numpy_forward_equals_the_torch_network(sigma: float, trail: int):
     """The deployed numpy forward pass gives the torch network's Q-values on random LOMap
     stacks and goals, with the goal plane and without, with a trail plane; the shipped
     model's too."""
-    from zenav.planning.ddqn import NumpyQNet, encode_lomaps
+    from zenav.planning.ddqn import encode_lomaps
 
     torch.manual_seed(0)
     s = dataclasses.replace(spec(), goal_sigma=sigma, trail=trail, trail_sigma=0.5)
-    nets = [QNet(s, 64).eval()]
+    # (torch network, its deployed twin: None builds one from the network's weights)
+    nets: list[tuple[QNet, NumpyQNet | None]] = [(QNet(s, 64).eval(), None)]
     if sigma and not trail:
         pol = make_subgoal_policy(dataclasses.replace(load_highlevel_config(), policy="ddqn"), PCFG)
-        assert isinstance(pol, DDQNPolicy) and pol.spec.goal_plane
-        nets.append(pol.net)
+        assert isinstance(pol, DDQNPolicy) and pol.spec.goal_plane and pol.fast is not None
+        hidden = load_highlevel_config().hidden
+        nets.append((load_qnet(pol.path, pol.spec, hidden), pol.fast))
     rng = np.random.default_rng(0)
-    for net in nets:
-        fast = NumpyQNet(net)
+    for net, deployed in nets:
+        fast = deployed or NumpyQNet(net.spec, 64, state_arrays(net), Path("x"))
         for _ in range(5):
             maps = rng.integers(0, 3, (net.spec.history, net.spec.lomap_size, net.spec.lomap_size))
             maps = maps.astype(np.uint8)
@@ -489,8 +492,8 @@ def test_validate_runs_models_beside_the_oracle_on_the_same_episodes():
     sectors on the same fresh held-out episodes; the oracle is never worse than random."""
     from zenav.train.highlevel import validate
 
-    res = validate(["models/highlevel_ddqn.pt"], 4, 50000, ENV_CFG)
-    assert set(res) == {"models/highlevel_ddqn.pt", "oracle", "random"}
+    res = validate(["models/highlevel_ddqn.safetensors"], 4, 50000, ENV_CFG)
+    assert set(res) == {"models/highlevel_ddqn.safetensors", "oracle", "random"}
     assert all(0 <= r["SR"] <= 100 and r["subgoals"] >= 1 for r in res.values())
     assert res["oracle"]["SR"] >= res["random"]["SR"]
 
@@ -521,11 +524,11 @@ def test_policy_mover_drives_toward_the_subgoal_with_the_named_weights():
     before = float(np.hypot(*(target - start[:2])))
     after = float(np.hypot(*(target - env.world.pose[:2])))
     assert before > 2.0 and after < before - 1.0, (before, after)
-    assert env._low_policy().path == project_path("models/lowlevel_cpo.pt")
+    assert env._low_policy().path == project_path("models/lowlevel_cpo.safetensors")
     other = HighLevelEnv(
-        dataclasses.replace(cfg, lowlevel_model="models/lowlevel_cpo_costhorizon.pt")
+        dataclasses.replace(cfg, lowlevel_model="models/lowlevel_cpo_costhorizon.safetensors")
     )
-    assert other._low_policy().path == project_path("models/lowlevel_cpo_costhorizon.pt")
+    assert other._low_policy().path == project_path("models/lowlevel_cpo_costhorizon.safetensors")
 
 
 @pytest.mark.parametrize(

@@ -7,6 +7,8 @@ import csv
 import dataclasses
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +45,9 @@ from zenav.policy.lowlevel import (
     reads_scan,
     subgoal_in_robot_frame,
 )
-from zenav.policy.nets import Actor, load_actor, read_model, save_model
+from zenav.policy.modelfile import read_actor_mean, read_model
+from zenav.policy.modelfile import write_model as write_model_file
+from zenav.policy.nets import Actor, load_actor, save_model
 from zenav.sim.robot import load_robot
 from zenav.sim.world import make_world
 from zenav.train import cpo
@@ -573,7 +577,7 @@ def tiny_cfg(algo: str, tmp: Path, **cpo_fields):
         threads=1,
         select_episodes=0,  # the shipped recipe selects its export on 1536 fresh sub-goals
         run_dir=str(tmp / "run"),
-        model=str(tmp / "model.pt"),
+        model=str(tmp / "model.safetensors"),
     )
 
 
@@ -658,8 +662,6 @@ def test_tiny_training_run_exports_logs_and_resumes(algo: str, tmp_path: Path):
 def test_several_configs_train_side_by_side_each_to_its_own_run(tmp_path: Path):
     """``zenav train lowlevel --config A B``: one process per recipe, each exporting its model
     with its metadata and logging to its run folder; one summary line per run."""
-    import subprocess
-    import sys
 
     env_file = tmp_path / "env.yaml"
     env_file.write_text(
@@ -673,7 +675,7 @@ def test_several_configs_train_side_by_side_each_to_its_own_run(tmp_path: Path):
             f"base: {project_path('config/train/lowlevel_cpo.yaml')}\nenv: {env_file}\n"
             f"seed: {seed}\ntotal_steps: 256\nrollout_steps: 32\neval_every: 2\n"
             "eval_episodes: 4\ncheckpoint_every: 1\ncritic_epochs: 1\nselect_episodes: 0\n"
-            f"tensorboard: false\nrun_dir: {tmp_path / name}\nmodel: {tmp_path / name}.pt\n"
+            f"tensorboard: false\nrun_dir: {tmp_path / name}\nmodel: {tmp_path / name}.safetensors\n"
         )
         files.append(str(f))
     cmd = [sys.executable, "-m", "zenav.cli", "train", "lowlevel", "--algo", "cpo", "--quiet"]
@@ -688,7 +690,7 @@ def test_several_configs_train_side_by_side_each_to_its_own_run(tmp_path: Path):
         assert meta["seed"] == seed and meta["steps"] == 256
         assert (tmp_path / name / "train.out").read_text().strip().endswith(line)
     bad = subprocess.run(
-        [*cmd, "--config", *files, "--out", str(tmp_path / "x.pt")],
+        [*cmd, "--config", *files, "--out", str(tmp_path / "x.safetensors")],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -705,7 +707,7 @@ def test_fine_tuning_starts_from_the_init_model_and_records_it(tmp_path: Path):
     tr = Trainer(cfg, env_cfg)
     state, first_meta = read_model(first)
     for k, v in tr.actor.state_dict().items():
-        assert torch.equal(v, state[k]), k
+        assert np.array_equal(v.numpy(), state[k]), k
     meta = json.loads(train(cfg, env_cfg, progress=False).with_suffix(".json").read_text())
     assert meta["init"]["model"] == str(first)
     assert meta["init"]["config_hash"] == first_meta["config_hash"]
@@ -718,7 +720,9 @@ def test_evaluation_counts_each_envs_first_episodes_not_the_first_to_finish(tmp_
     of being crowded out by the quick successes of the others."""
     env_cfg = small_env_cfg(4)
     tr = Trainer(tiny_cfg("cpo", tmp_path), env_cfg)
-    mover = load_actor(project_path("models/lowlevel_cpo.pt"), tr.spec, [256, 256], algo="cpo")
+    mover = load_actor(
+        project_path("models/lowlevel_cpo.safetensors"), tr.spec, [256, 256], algo="cpo"
+    )
 
     def half_still(obs: torch.Tensor) -> torch.Tensor:
         a = mover(obs)
@@ -746,7 +750,7 @@ def test_selection_exports_the_best_kept_actor_on_fresh_episodes(tmp_path: Path)
     kept = torch.load(
         tmp_path / "run" / "snapshots" / f"{best['steps']:09d}.pt", weights_only=True
     )["state"]
-    assert all(torch.equal(state[k], v) for k, v in kept.items())
+    assert all(np.array_equal(state[k], v.numpy()) for k, v in kept.items())
 
 
 # -- model files ------------------------------------------------------------------------------
@@ -765,7 +769,7 @@ def write_model(path: Path, spec: FeatureSpec, hidden: list[int]) -> None:
 
 
 def test_model_that_does_not_match_the_config_is_refused(tmp_path: Path):
-    p = tmp_path / "m.pt"
+    p = tmp_path / "m.safetensors"
     write_model(p, spec_for(history=3), [256, 256])
     with pytest.raises(ModelError, match="history: model 3, config 4"):
         load_actor(p, spec_for(), [256, 256])
@@ -779,11 +783,11 @@ def test_model_that_does_not_match_the_config_is_refused(tmp_path: Path):
     with pytest.raises(ModelError, match="not a readable model"):
         load_actor(p, spec_for(), [256, 256])
     with pytest.raises(ModelError, match="no such model"):
-        load_actor(tmp_path / "missing.pt", spec_for(), [256, 256])
+        load_actor(tmp_path / "missing.safetensors", spec_for(), [256, 256])
 
 
 def test_model_with_nan_weights_is_refused(tmp_path: Path):
-    p = tmp_path / "m.pt"
+    p = tmp_path / "m.safetensors"
     spec = spec_for()
     actor = Actor(spec.obs_dim, [256, 256], 0.0)
     with torch.no_grad():
@@ -793,6 +797,51 @@ def test_model_with_nan_weights_is_refused(tmp_path: Path):
     )
     with pytest.raises(ModelError, match="NaN"):
         load_actor(p, spec, [256, 256])
+    with pytest.raises(ModelError, match=r"net\.0\.weight holds NaN"):
+        read_actor_mean(p, spec, [256, 256])  # the deployed (numpy) loader too
+
+
+def test_deployed_loader_refuses_weights_of_the_wrong_shape(tmp_path: Path):
+    """Metadata that matches the config but weights that do not: the deployed loader names
+    the parameter instead of failing in the first matrix product."""
+    p = tmp_path / "m.safetensors"
+    spec = spec_for()
+    actor = Actor(spec.obs_dim - 1, [256, 256], 0.0)
+    meta = {"algo": "cpo", "spec": dataclasses.asdict(spec), "net": {"hidden": [256, 256]}}
+    save_model(p, actor, meta)
+    with pytest.raises(ModelError, match=r"net\.0\.weight is \(256, \d+\), the network needs"):
+        read_actor_mean(p, spec, [256, 256])
+    state, _ = read_model(p)
+    del state["log_std"]
+    write_model_file(p, state, meta)
+    with pytest.raises(ModelError, match="no parameter log_std"):
+        read_actor_mean(p, spec, [256, 256])
+
+
+def test_a_model_of_the_torch_format_converts_to_the_same_weights(tmp_path: Path):
+    """Model files of the earlier format (a pickled state dict with its metadata) still load,
+    and ``zenav models convert`` rewrites one with the same tensors and metadata, noting it."""
+    spec = spec_for()
+    actor = Actor(spec.obs_dim, [256, 256], -0.5)
+    meta = {"algo": "cpo", "spec": dataclasses.asdict(spec), "net": {"hidden": [256, 256]}}
+    old = tmp_path / "m.pt"
+    torch.save({"state_dict": actor.state_dict(), "meta": meta}, old)
+    r = subprocess.run(
+        [sys.executable, "-m", "zenav.cli", "models", "convert", str(old)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    state, got = read_model(tmp_path / "m.safetensors")
+    assert {k: v for k, v in got.items() if k != "converted"} == meta
+    assert got["converted"]["from"] == "m.pt" and len(got["converted"]["sha256"]) == 64
+    assert json.loads((tmp_path / "m.json").read_text()) == got
+    for k, v in actor.state_dict().items():
+        assert np.array_equal(state[k], v.numpy()), k
+    x = np.random.default_rng(1).normal(size=(8, spec.obs_dim)).astype(np.float32)
+    mean, _ = read_actor_mean(tmp_path / "m.safetensors", spec, [256, 256], "cpo")
+    np.testing.assert_array_equal(mean(x), read_actor_mean(old, spec, [256, 256], "cpo")[0](x))
 
 
 def test_action_mapping_covers_the_command_range():
@@ -836,8 +885,9 @@ def test_deployed_numpy_forward_equals_the_torch_actor(algo: str):
     policy = make_motion_policy(dataclasses.replace(load_lowlevel_config(), policy=algo), PCFG)
     assert isinstance(policy, LearnedPolicy)
     x = np.random.default_rng(0).normal(size=(64, policy.spec.obs_dim)).astype(np.float32)
+    actor = load_actor(policy.path, policy.spec, load_lowlevel_config().hidden, algo)
     with torch.no_grad():
-        want = policy.actor(torch.from_numpy(x)).numpy()
+        want = actor(torch.from_numpy(x)).numpy()
     got = policy.mean(x)
     assert got.dtype == np.float32 and got.shape == want.shape
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
@@ -918,7 +968,7 @@ def test_a_model_with_mover_flags_runs_beside_one_without(movers_is: str):
     model beside the shipped one: the history carries the flags (they fire for a person
     crossing ahead), and each model reads its own layout of it."""
     base = load_lowlevel_config()
-    movers, other = "models/lowlevel_cpo_movers.pt", base.models["cpo"]
+    movers, other = "models/lowlevel_cpo_movers.safetensors", base.models["cpo"]
     if movers_is == "model":
         other = base.crowd.models["cpo"]
     main, crowd = (movers, other) if movers_is == "model" else (other, movers)

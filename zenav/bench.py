@@ -697,6 +697,7 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     from zenav.perception.core import LoMapHistory, Perception, load_perception_config
     from zenav.planning.ddqn import DDQNPolicy
     from zenav.planning.highlevel import HighLevelObs, load_highlevel_config, make_subgoal_policy
+    from zenav.planning.qnet import load_qnet
     from zenav.policy.lowlevel import (
         LearnedPolicy,
         LowLevelObs,
@@ -704,6 +705,7 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
         make_motion_policy,
         reads_scan,
     )
+    from zenav.policy.nets import load_actor
     from zenav.sim.world import make_world
     from zenav.worlds.scenario import load_scenario
 
@@ -731,7 +733,9 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
         row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
         if name == "cpo" and isinstance(pol, LearnedPolicy):
             # the baseline: the same step with the actor's forward pass in torch
-            def torch_mean(x: np.ndarray, actor: Any = pol.actor) -> np.ndarray:
+            actor = load_actor(pol.path, pol.spec, lcfg.hidden, name)
+
+            def torch_mean(x: np.ndarray, actor: Any = actor) -> np.ndarray:
                 with torch.no_grad():
                     return actor(torch.from_numpy(x)).numpy()
 
@@ -749,8 +753,8 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     for key, fast in (("highlevel_ddqn", True), ("highlevel_ddqn_torch", False)):
         hl = make_subgoal_policy(hcfg, pcfg)
         assert isinstance(hl, DDQNPolicy)
-        if not fast:
-            hl.fast = None  # the baseline: the Q-network in torch
+        if not fast:  # the baseline: the Q-network in torch
+            hl.net, hl.fast = load_qnet(hl.path, hl.spec, hcfg.hidden), None
         hist = LoMapHistory(4)
 
         def decide(hl: DDQNPolicy = hl, hist: LoMapHistory = hist) -> None:

@@ -153,6 +153,19 @@ def _cmd_eval(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_models(a: argparse.Namespace) -> int:
+    import datetime
+    from pathlib import Path
+
+    from zenav.policy.modelfile import convert_model
+
+    date = datetime.date.today().isoformat()
+    for f in a.files:
+        out = convert_model(Path(f), date)
+        print(f"wrote {out} (and {out.with_suffix('.json').name})")
+    return 0
+
+
 def _train_side_by_side(a: argparse.Namespace, configs: list[str]) -> int:
     """Several low-level recipes at once, each in a process of its own on one core (numba and
     torch one thread each), with one progress bar over their summed steps; each run's output
@@ -244,6 +257,16 @@ def _cmd_train(a: argparse.Namespace) -> int:
             return 2
         return _train_side_by_side(a, configs)
     a.config = configs[0] if configs else None
+    if a.out:
+        from pathlib import Path
+
+        from zenav.policy.modelfile import check_model_path
+
+        try:
+            check_model_path(Path(a.out))
+        except ValueError as e:
+            print(f"zenav train: --out {e}", file=sys.stderr)
+            return 2
     over: dict[str, object] = {
         k: v for k, v in (("total_steps", a.steps), ("model", a.out), ("run_dir", a.run_dir)) if v
     }
@@ -545,7 +568,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--lowlevel-model",
         metavar="FILE",
         help="motion model to run instead of the one config/lowlevel.yaml names for the "
-        "learned policy (e.g. a kept candidate: models/lowlevel_cpo_indoor.pt)",
+        "learned policy (e.g. a kept candidate: models/lowlevel_cpo_indoor.safetensors)",
     )
     s.add_argument(
         "--crowd-model",
@@ -685,10 +708,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--models",
         nargs="+",
         default=[
-            "models/highlevel_ddqn_nstep_long.pt",
-            "models/highlevel_ddqn_nstep.pt",
-            "models/highlevel_ddqn_trail.pt",
-            "models/highlevel_ddqn.pt",
+            "models/highlevel_ddqn_nstep_long.safetensors",
+            "models/highlevel_ddqn_nstep.safetensors",
+            "models/highlevel_ddqn_trail.safetensors",
+            "models/highlevel_ddqn.safetensors",
         ],
         help="validate: sub-goal model files (default: the shipped one and those before it)",
     )
@@ -700,6 +723,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="validate: first episode seed, apart from the trainer's (default 50000)",
     )
     s.set_defaults(fn=_cmd_train)
+
+    s = sub.add_parser(
+        "models",
+        help="model files: convert the earlier torch format",
+        description="convert FILE.pt ...: rewrite model files of the earlier torch format as "
+        ".safetensors beside them (same weights and metadata, noting the conversion), which "
+        "the services load without torch.",
+    )
+    s.add_argument("action", choices=["convert"])
+    s.add_argument("files", nargs="+", metavar="FILE.pt")
+    s.set_defaults(fn=_cmd_models)
 
     s = sub.add_parser(
         "report",

@@ -1,5 +1,5 @@
 # High-level DDQN training (zenav/train/highlevel.py: DQNConfig), the recipe of
-# models/highlevel_ddqn.pt, the sub-goal model before the shipped one
+# models/highlevel_ddqn.safetensors, the sub-goal model before the shipped one
 # (`zenav train highlevel --config config/train/highlevel.yaml`): the paper's
 # (config/train/highlevel_paper.yaml) with the goal drawn into the map as one more plane
 # (goal_sigma, an addition; docs/learning.md). One torch thread, as it was trained beside a
@@ -35,4 +35,4 @@ checkpoint_every: 2000
 threads: 1
 tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/highlevel_ddqn
-model: models/highlevel_ddqn.pt
+model: models/highlevel_ddqn.safetensors

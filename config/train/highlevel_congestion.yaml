@@ -6,4 +6,4 @@
 base: config/train/highlevel_policy_shipped.yaml   # this file names what it changes
 env: config/train/highlevel_env_congestion.yaml
 run_dir: runs/highlevel_congestion
-model: runs/highlevel_congestion/model.pt
+model: runs/highlevel_congestion/model.safetensors

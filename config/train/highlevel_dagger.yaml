@@ -11,4 +11,4 @@ expert_labels: true         # the oracle labels the agent's own states (margin l
 seed: 4
 total_steps: 10000          # agent decisions
 run_dir: runs/highlevel_dagger
-model: runs/highlevel_dagger/model.pt
+model: runs/highlevel_dagger/model.safetensors

@@ -8,4 +8,4 @@ env: config/train/highlevel_env_deployed.yaml
 seed: 3
 total_steps: 10000          # agent decisions
 run_dir: runs/highlevel_deployed
-model: runs/highlevel_deployed/model.pt
+model: runs/highlevel_deployed/model.safetensors

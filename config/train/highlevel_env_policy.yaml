@@ -6,4 +6,4 @@
 # leads into time-outs on home2 (docs/learning.md).
 base: config/train/highlevel_env_trail.yaml   # this file names what it changes
 mover: policy                 # straight (idealized, fast) | policy (the trained low level drives)
-lowlevel_model: models/lowlevel_cpo_costhorizon.pt  # the careful CPO policy (docs/learning.md)
+lowlevel_model: models/lowlevel_cpo_costhorizon.safetensors  # the careful CPO policy (docs/learning.md)

@@ -4,5 +4,5 @@
 base: config/train/highlevel.yaml   # this file names what it changes
 threads: 2
 run_dir: runs/highlevel_paper
-model: runs/highlevel_paper/model.pt   # the first shipped model came from this recipe
+model: runs/highlevel_paper/model.safetensors   # the first shipped model came from this recipe
 goal_sigma: 0.0

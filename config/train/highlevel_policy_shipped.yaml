@@ -7,4 +7,4 @@ base: config/train/highlevel_policy.yaml   # this file names what it changes
 env: config/train/highlevel_env_policy_shipped.yaml
 total_steps: 8000           # agent decisions
 run_dir: runs/highlevel_policy_shipped
-model: runs/highlevel_policy_shipped/model.pt
+model: runs/highlevel_policy_shipped/model.safetensors

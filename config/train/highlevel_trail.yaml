@@ -6,4 +6,4 @@ base: config/train/highlevel.yaml   # this file names what it changes
 env: config/train/highlevel_env_trail.yaml
 trail_sigma: 0.5            # [m] the trail's points as Gaussians of this width on one more plane
 run_dir: runs/highlevel_trail
-model: models/highlevel_ddqn_trail.pt
+model: models/highlevel_ddqn_trail.safetensors

@@ -3,4 +3,4 @@
 base: config/train/lowlevel_cpo_indoor_hurry10.yaml   # this file names what it changes
 env: config/train/lowlevel_env_berth.yaml
 run_dir: runs/lowlevel_cpo_berth
-model: runs/lowlevel_cpo_berth/model.pt
+model: runs/lowlevel_cpo_berth/model.safetensors

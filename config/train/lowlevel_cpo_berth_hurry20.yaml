@@ -3,4 +3,4 @@
 base: config/train/lowlevel_cpo_berth.yaml   # this file names what it changes
 env: config/train/lowlevel_env_berth_hurry20.yaml
 run_dir: runs/lowlevel_cpo_berth_hurry20
-model: runs/lowlevel_cpo_berth_hurry20/model.pt
+model: runs/lowlevel_cpo_berth_hurry20/model.safetensors

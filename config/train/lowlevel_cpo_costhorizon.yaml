@@ -6,5 +6,5 @@ cost_gamma: 0.95           # the cost's horizon: about the second or two in whic
 cost_lam: 0.9
 eval_episodes: 192          # sub-goals on held-out maps, full pedestrian range
 run_dir: runs/lowlevel_cpo_costhorizon
-model: runs/lowlevel_cpo_costhorizon/model.pt
+model: runs/lowlevel_cpo_costhorizon/model.safetensors
 select_top: 10

@@ -4,4 +4,4 @@
 base: config/train/lowlevel_cpo_costhorizon_select.yaml   # this file names what it changes
 env: config/train/lowlevel_env_indoor.yaml
 run_dir: runs/lowlevel_cpo_costhorizon_indoor
-model: runs/lowlevel_cpo_costhorizon_indoor/model.pt
+model: runs/lowlevel_cpo_costhorizon_indoor/model.safetensors

@@ -3,4 +3,4 @@
 base: config/train/lowlevel_cpo_costhorizon.yaml   # this file names what it changes
 total_steps: 2400000        # env steps (control ticks x envs), as the shipped run
 run_dir: runs/lowlevel_cpo_costhorizon_long
-model: runs/lowlevel_cpo_costhorizon_long/model.pt
+model: runs/lowlevel_cpo_costhorizon_long/model.safetensors

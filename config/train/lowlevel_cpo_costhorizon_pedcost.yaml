@@ -3,6 +3,6 @@
 base: config/train/lowlevel_cpo_costhorizon.yaml   # this file names what it changes
 env: config/train/lowlevel_env_pedcost.yaml
 run_dir: runs/lowlevel_cpo_costhorizon_pedcost
-model: runs/lowlevel_cpo_costhorizon_pedcost/model.pt
+model: runs/lowlevel_cpo_costhorizon_pedcost/model.safetensors
 cpo:
   cost_limit: 0.01           # looser than the shipped 0.005

@@ -5,6 +5,6 @@ base: config/train/lowlevel_cpo_costhorizon_select.yaml   # this file names what
 total_steps: 1200000        # fine-tuning steps on top of the shipped first stage
 curriculum_start: 20        # the full pedestrian range from the start
 run_dir: runs/lowlevel_cpo_costhorizon_stage2
-model: runs/lowlevel_cpo_costhorizon_stage2/model.pt
-init: models/lowlevel_cpo_v1.pt       # the first shipped model (v1)
+model: runs/lowlevel_cpo_costhorizon_stage2/model.safetensors
+init: models/lowlevel_cpo_v1.safetensors       # the first shipped model (v1)
 critic_warmup: 10           # fresh critics fitted before the actor moves

@@ -2,6 +2,6 @@
 # `zenav train lowlevel --algo cpo --config config/train/lowlevel_cpo_crossfit_limit05.yaml`
 base: config/train/lowlevel_cpo_crossfit.yaml   # this file names what it changes
 run_dir: runs/lowlevel_cpo_crossfit_limit05
-model: runs/lowlevel_cpo_crossfit_limit05/model.pt
+model: runs/lowlevel_cpo_crossfit_limit05/model.safetensors
 cpo:
   cost_limit: 0.05           # near the cost the shipped policy runs at (0.10-0.16)

@@ -2,6 +2,6 @@
 # `zenav train lowlevel --algo cpo --config config/train/lowlevel_cpo_crossfit_limit10.yaml`
 base: config/train/lowlevel_cpo_crossfit.yaml   # this file names what it changes
 run_dir: runs/lowlevel_cpo_crossfit_limit10
-model: runs/lowlevel_cpo_crossfit_limit10/model.pt
+model: runs/lowlevel_cpo_crossfit_limit10/model.safetensors
 cpo:
   cost_limit: 0.10           # near the cost the shipped policy runs at (0.10-0.16)

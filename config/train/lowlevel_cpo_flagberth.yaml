@@ -3,4 +3,4 @@
 base: config/train/lowlevel_cpo_movers.yaml   # this file names what it changes
 env: config/train/lowlevel_env_flagberth.yaml
 run_dir: runs/lowlevel_cpo_flagberth
-model: runs/lowlevel_cpo_flagberth/model.pt
+model: runs/lowlevel_cpo_flagberth/model.safetensors

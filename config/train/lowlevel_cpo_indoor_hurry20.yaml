@@ -4,4 +4,4 @@
 base: config/train/lowlevel_cpo_costhorizon_indoor.yaml   # this file names what it changes
 env: config/train/lowlevel_env_indoor_hurry20.yaml
 run_dir: runs/lowlevel_cpo_indoor_hurry20
-model: runs/lowlevel_cpo_indoor_hurry20/model.pt
+model: runs/lowlevel_cpo_indoor_hurry20/model.safetensors

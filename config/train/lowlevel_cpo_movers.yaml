@@ -4,4 +4,4 @@
 base: config/train/lowlevel_cpo_berth.yaml   # this file names what it changes
 env: config/train/lowlevel_env_movers.yaml
 run_dir: runs/lowlevel_cpo_movers
-model: runs/lowlevel_cpo_movers/model.pt
+model: runs/lowlevel_cpo_movers/model.safetensors

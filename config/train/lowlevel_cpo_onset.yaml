@@ -3,4 +3,4 @@
 base: config/train/lowlevel_cpo_peds.yaml   # this file names what it changes
 env: config/train/lowlevel_env_onset.yaml
 run_dir: runs/lowlevel_cpo_onset
-model: runs/lowlevel_cpo_onset/model.pt
+model: runs/lowlevel_cpo_onset/model.safetensors

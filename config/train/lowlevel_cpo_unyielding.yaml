@@ -5,5 +5,5 @@ env: config/train/lowlevel_env_unyielding.yaml
 total_steps: 1600000        # env steps (control ticks x envs)
 eval_episodes: 192          # sub-goals on held-out maps, full pedestrian range
 run_dir: runs/lowlevel_cpo_unyielding
-model: runs/lowlevel_cpo_unyielding/model.pt
+model: runs/lowlevel_cpo_unyielding/model.safetensors
 select_top: 10

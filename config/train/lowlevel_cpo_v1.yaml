@@ -1,5 +1,5 @@
 # CPO training of the low-level policy (zenav/train/lowlevel.py: TrainConfig): the recipe of
-# models/lowlevel_cpo_v1.pt, the first shipped CPO model, and the base every other low-level
+# models/lowlevel_cpo_v1.safetensors, the first shipped CPO model, and the base every other low-level
 # recipe names. `zenav train lowlevel --algo cpo --config config/train/lowlevel_cpo_v1.yaml`.
 algo: cpo
 env: config/train/lowlevel_env.yaml
@@ -24,7 +24,7 @@ checkpoint_every: 5
 threads: 1                  # torch threads (the two trainings shipped ran side by side on two cores)
 tensorboard: true          # also TensorBoard event files in run_dir/tb (tensorboard --logdir runs)
 run_dir: runs/lowlevel_cpo_v1
-model: models/lowlevel_cpo_v1.pt
+model: models/lowlevel_cpo_v1.safetensors
 select_episodes: 0          # 0: export the best periodic evaluation (as v1); N: the best of
 select_top: 8               # the select_top best kept actors on N fresh held-out sub-goals
 select_seed: 54321

@@ -4,4 +4,4 @@ base: config/train/lowlevel_cpo_v1.yaml   # this file names what it changes
 algo: ppo
 rollout_steps: 128          # ticks per env per iteration: 4096 steps a batch
 run_dir: runs/lowlevel_ppo
-model: models/lowlevel_ppo.pt
+model: models/lowlevel_ppo.safetensors

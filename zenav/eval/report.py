@@ -24,6 +24,7 @@ import numpy as np
 from zenav.config import ROOT, load, project_path
 from zenav.errors import ZenavError
 from zenav.eval.runner import PRESETS, EvalSpec, Trace, evaluate
+from zenav.policy.modelfile import SUFFIX
 
 PAPER_STATIC = {  # the paper's Table of static scenes (SR / SRN / CT / SPL / SNT)
     ("office1", "ppo"): "100 / 93 / 1.27 / 87.49 / 80.91",
@@ -331,7 +332,7 @@ def models_table(models: Path) -> str:
             )
             steps = f"{m['steps']:,}"
             rate = f"{m.get('steps_per_s', float('nan')):.0f}"
-        pt = meta_path.with_suffix(".pt")
+        pt = meta_path.with_suffix(SUFFIX)
         role = "kept"
         if pt.resolve() in defaults:
             role = "**default**"

@@ -37,7 +37,7 @@ class HighLevelConfig:
     goal to this distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
     map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
     trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
-    threads: torch threads for inference."""
+    threads: torch threads of the raw-lidar ablation's network (the LOMap one runs in numpy)."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -48,7 +48,7 @@ class HighLevelConfig:
     final_leg_watch: bool = False
     direct_range: float = 6.0
     oracle_step: float = 0.1
-    model: str = "models/highlevel_ddqn.pt"
+    model: str = "models/highlevel_ddqn.safetensors"
     hidden: int = 256
     channels: list[int] = field(default_factory=lambda: [16, 32, 32])
     goal_sigma: float = 0.0

@@ -26,7 +26,7 @@ from zenav.policy.recovery import Recovery, RecoveryConfig
 from zenav.sim.robot import RobotProfile, load_robot
 
 if TYPE_CHECKING:
-    from zenav.policy.nets import NumpyMLP
+    from zenav.policy.modelfile import NumpyMLP
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ class LowLevelConfig:
     """policy: motion policy ("dwa", "cpo" or "ppo"). robot: profile whose limits bound the
     commands. dwa: DWA parameters. models: model file of each learned policy. hidden,
     history, v_min: what the learned policies were trained with (checked against the model's
-    metadata on load). threads: torch threads for inference. recovery: what the learned
+    metadata on load). recovery: what the learned
     policies do when pinned against an obstacle (zenav/policy/recovery.py). crowd: the learned
     policies' second model among moving objects (``CrowdConfig``)."""
 
@@ -91,12 +91,14 @@ class LowLevelConfig:
     robot: str = "sim"
     dwa: DWAConfig = field(default_factory=DWAConfig)
     models: dict[str, str] = field(
-        default_factory=lambda: {"cpo": "models/lowlevel_cpo.pt", "ppo": "models/lowlevel_ppo.pt"}
+        default_factory=lambda: {
+            "cpo": "models/lowlevel_cpo.safetensors",
+            "ppo": "models/lowlevel_ppo.safetensors",
+        }
     )
     hidden: list[int] = field(default_factory=lambda: [256, 256])
     history: int = 4
     v_min: float = 0.0
-    threads: int = 1
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     crowd: CrowdConfig = field(default_factory=CrowdConfig)
 
@@ -245,17 +247,14 @@ class LearnedPolicy:
     the same history."""
 
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
-        import torch
+        from zenav.policy.modelfile import read_actor_mean
 
-        from zenav.policy.nets import NumpyMLP, read_deployed_actor
-
-        torch.set_num_threads(cfg.threads)
         self.pcfg = pcfg
         self.path = project_path(cfg.models[cfg.policy])
         spec = FeatureSpec.make(pcfg, cfg.v_min, robot.v_max, robot.w_max, cfg.history)
         #: the layout the config fixes, with the mover flags the model reads if it does
-        self.actor, self.spec = read_deployed_actor(self.path, spec, cfg.hidden, cfg.policy)
-        self.mean = NumpyMLP(self.actor.net)  # the Gaussian's mean, computed in numpy
+        #: the Gaussian's mean, computed in numpy (torch is never imported here)
+        self.mean, self.spec = read_actor_mean(self.path, spec, cfg.hidden, cfg.policy)
         #: the crowd model's mean and its switch, when ``cfg.crowd`` names one for this policy
         self.crowd: tuple[NumpyMLP, CrowdSwitch] | None = None
         #: the frame layout of the history: with mover flags if either model reads them (they
@@ -265,14 +264,12 @@ class LearnedPolicy:
         crowd_model = cfg.crowd.models.get(cfg.policy, "")
         if crowd_model:
             self.crowd_path = project_path(crowd_model)
-            crowd_actor, crowd_spec = read_deployed_actor(
-                self.crowd_path, spec, cfg.hidden, cfg.policy
-            )
+            crowd_mean, crowd_spec = read_actor_mean(self.crowd_path, spec, cfg.hidden, cfg.policy)
             if crowd_spec.movers and self.spec.movers and crowd_spec != self.spec:
                 raise ModelError(
                     f"{self.crowd_path}: reads mover flags by another test than {self.path}"
                 )
-            self.crowd = (NumpyMLP(crowd_actor.net), CrowdSwitch(cfg.crowd, pcfg))
+            self.crowd = (crowd_mean, CrowdSwitch(cfg.crowd, pcfg))
             self.patience = Patience(cfg.crowd)
             self.crowd_dim = crowd_spec.frame_dim
             if crowd_spec.movers:
@@ -349,7 +346,7 @@ def reads_scan(cfg: LowLevelConfig) -> bool:
         return True
     if cfg.policy not in cfg.models:
         return False
-    from zenav.policy.nets import read_model
+    from zenav.policy.modelfile import read_model
 
     spec = read_model(project_path(cfg.models[cfg.policy]))[1].get("spec")
     return isinstance(spec, dict) and bool(spec.get("movers"))

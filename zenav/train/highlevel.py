@@ -29,10 +29,10 @@
 
 Periodic greedy evaluation on held-out maps; checkpoints; ``--resume``; the best evaluated
 network goes to the config's ``model`` with metadata, log and curve. The shipped model takes
-two runs: ``config/train/highlevel_trail.yaml`` from scratch (``models/highlevel_ddqn_trail.pt``),
+two runs: ``config/train/highlevel_trail.yaml`` from scratch (``models/highlevel_ddqn_trail.safetensors``),
 then ``config/train/highlevel_trail_nstep.yaml`` on from it with 3-step targets
-(``init``, ``n_step``; ``models/highlevel_ddqn_nstep.pt``), resumed to 26 000 decisions
-(``--resume --steps 26000``; ``models/highlevel_ddqn_nstep_long.pt``).
+(``init``, ``n_step``; ``models/highlevel_ddqn_nstep.safetensors``), resumed to 26 000 decisions
+(``--resume --steps 26000``; ``models/highlevel_ddqn_nstep_long.safetensors``).
 """
 
 from __future__ import annotations
@@ -49,8 +49,10 @@ import numpy as np
 import torch
 
 from zenav.config import load, project_path, to_dict
-from zenav.planning.ddqn import HighLevelSpec, QNet, encode_lomaps, masked
+from zenav.planning.ddqn import HighLevelSpec, encode_lomaps
 from zenav.planning.highlevel import goal_features, trail_points
+from zenav.planning.qnet import QNet, masked
+from zenav.policy.modelfile import check_model_path
 from zenav.policy.nets import save_model
 from zenav.train.common import (
     TrainLog,
@@ -113,7 +115,7 @@ class DQNConfig:
     threads: int = 2
     tensorboard: bool = True
     run_dir: str = "runs/highlevel_ddqn"
-    model: str = "models/highlevel_ddqn.pt"
+    model: str = "models/highlevel_ddqn.safetensors"
     n_step: int = 1
     init: str = ""
     expert_labels: bool = False
@@ -125,6 +127,7 @@ class DQNConfig:
             raise ValueError("n_step >= 1")
         if not 0 <= self.her_p <= 1 or not 0 <= self.demo_fraction < 1:
             raise ValueError("her_p in [0, 1], demo_fraction in [0, 1)")
+        check_model_path(Path(self.model))
 
 
 def load_dqn_config(path: str | Path = "config/train/highlevel.yaml") -> DQNConfig:
@@ -493,7 +496,7 @@ def model_chooser(path: str | Path, threads: int = 1) -> Any:
     observation layout and width its own metadata records."""
     from zenav.planning.ddqn import DDQNPolicy
     from zenav.planning.highlevel import HighLevelObs
-    from zenav.policy.nets import read_model
+    from zenav.policy.modelfile import read_model
 
     path = project_path(path)
     _, meta = read_model(path)
@@ -579,8 +582,8 @@ class Trainer:
         self.learner = Learner(cfg, env_cfg, self.spec)
         self.init_meta: dict[str, Any] = {}
         if cfg.init:
-            from zenav.planning.ddqn import load_qnet
-            from zenav.policy.nets import read_model
+            from zenav.planning.qnet import load_qnet
+            from zenav.policy.modelfile import read_model
 
             path = project_path(cfg.init)
             start = load_qnet(path, self.spec, cfg.hidden)  # refuses a model of another layout

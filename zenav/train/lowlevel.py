@@ -7,7 +7,7 @@ the actor (a CPO step or PPO epochs) and both critics, logs one CSV row, and eve
 ``eval_every`` iterations evaluates the deterministic policy on held-out maps. A checkpoint
 (actor, critics, optimizers, counters) is written every ``checkpoint_every`` iterations and at
 the end; ``--resume`` continues from it. The best evaluated actor is exported to
-``models/lowlevel_<algo>.pt`` with its metadata, curve and log.
+``models/lowlevel_<algo>.safetensors`` with its metadata, curve and log.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from zenav.config import load, project_path, to_dict
+from zenav.policy.modelfile import check_model_path
 from zenav.policy.nets import Actor, Critic, read_actor, save_model
 from zenav.train import cpo
 from zenav.train.common import (
@@ -124,7 +125,7 @@ class TrainConfig:
     threads: int = 2
     tensorboard: bool = True
     run_dir: str = "runs/lowlevel_cpo"
-    model: str = "models/lowlevel_cpo.pt"
+    model: str = "models/lowlevel_cpo.safetensors"
     init: str = ""
     critic_warmup: int = 0
     select_episodes: int = 0
@@ -140,6 +141,7 @@ class TrainConfig:
             raise ValueError("need total_steps, rollout_steps >= 1 and two hidden widths")
         if self.select_episodes < 0 or self.select_top < 1:
             raise ValueError("select_episodes >= 0 and select_top >= 1")
+        check_model_path(Path(self.model))
 
 
 def validate_with_env(cfg: TrainConfig, env_cfg: LowLevelEnvConfig) -> None:

@@ -30,4 +30,4 @@ eval_seed: 777
 checkpoint_every: 1000
 threads: 1
 run_dir: runs/ablation_astar
-model: runs/ablation_astar/model.pt
+model: runs/ablation_astar/model.safetensors

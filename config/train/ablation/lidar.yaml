@@ -30,4 +30,4 @@ eval_seed: 777
 checkpoint_every: 1000
 threads: 1
 run_dir: runs/ablation_lidar
-model: runs/ablation_lidar/model.pt
+model: runs/ablation_lidar/model.safetensors
