@@ -17,7 +17,6 @@ moving_speed: 0.2           # [m/s] slower tracks are treated as static returns
 track_timeout_s: 0.5        # [s] drop a track not seen for this long
 max_age_s: 0.35             # [s] a scan or odometry older than this (vs the command) stops the robot
 trap_epsilon: 0.005         # [m] a rollout never closer than now minus this always passes
-tree_pairs: 20000           # nearest-return queries testing more (sample, return) pairs use the k-d tree of the static returns, smaller ones brute force (speed only, exact)
 zones:                      # the most restrictive wins (stop > slowdown > approach)
   - {kind: stop, time_s: 0.4}                  # contact within 0.4 s at the full command: stop
   - {kind: slowdown, time_s: 1.0, factor: 0.5} # within 1 s: at most half speed

@@ -21,7 +21,7 @@ from zenav import keys
 from zenav.msg import Odom, SafeTwist, SafetyEvent, Scan, Twist
 from zenav.node import In, Out, SeqJoin, Service, main
 from zenav.perception.core import adapt_scan_msg, load_perception_config
-from zenav.safety.core import SafetyFilter, StaticReturns, Verdict, load_safety_config
+from zenav.safety.core import SafetyFilter, Verdict, load_safety_config
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class Observed:
     """One scan taken by the filter (:meth:`SafetyFilter.prepare`) at its odometry's pose."""
 
     seq: int
-    static: StaticReturns  # its search structures built by the first command that needs them
+    static: np.ndarray  # its static returns, float[n, 2] (odom frame)
     moving: np.ndarray
     pose: tuple[float, float, float]
     scan_stamp: float

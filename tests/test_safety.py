@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 from scans import circle_ranges
 
-from zenav.safety.core import SafetyConfig, SafetyFilter, StaticReturns, Zone
+from zenav.safety.core import SafetyConfig, SafetyFilter, Zone, arc_points, contact_intervals
 
 N = 1080
 ANG = -math.pi + np.arange(N) * 2 * math.pi / N
@@ -153,7 +152,7 @@ def _rollout_by_definition(
     movers: np.ndarray,
     clear0: float,
 ) -> tuple[float, bool]:
-    """Step the unicycle and test every point and mover at every step (no pruning)."""
+    """Step the exact unicycle and test every point and mover at every step (no pruning)."""
     x, y, th = pose
     closer = False
     r_s, r_m = (
@@ -161,8 +160,12 @@ def _rollout_by_definition(
         CFG.radius + CFG.pedestrian_radius + CFG.moving_margin,
     )
     for k in range(1, round(CFG.horizon_s / CFG.dt_s) + 1):
-        x += v * math.cos(th) * CFG.dt_s
-        y += v * math.sin(th) * CFG.dt_s
+        if abs(w) > 1e-12:
+            x += v / w * (math.sin(th + w * CFG.dt_s) - math.sin(th))
+            y -= v / w * (math.cos(th + w * CFG.dt_s) - math.cos(th))
+        else:
+            x += v * math.cos(th) * CFG.dt_s
+            y += v * math.sin(th) * CFG.dt_s
         th += w * CFG.dt_s
         t = k * CFG.dt_s
         d = [math.hypot(px - x, py - y) - r_s for px, py in pts]
@@ -173,13 +176,12 @@ def _rollout_by_definition(
     return math.inf, closer
 
 
-@pytest.mark.parametrize("tree_pairs", [0, 10**9])
-def test_rollout_equals_its_definition(tree_pairs: int) -> None:
-    """The rollout's bounded nearest-return queries, by the k-d tree always or by brute force
-    always, give the same time to contact and the same closer-than-now flag as testing every
-    return at every step."""
+def test_rollout_equals_its_definition() -> None:
+    """The rollout's contacts, read from the static returns' solved intervals, give the same
+    time to contact and the same closer-than-now flag as stepping the unicycle and testing
+    every return at every step."""
     rng = np.random.default_rng(0)
-    f = SafetyFilter(dataclasses.replace(CFG, tree_pairs=tree_pairs))
+    f = SafetyFilter(CFG)
     hits = 0
     for _ in range(300):
         pts = rng.uniform(-4, 4, (int(rng.integers(0, 200)), 2))
@@ -198,7 +200,7 @@ def test_rollout_equals_its_definition(tree_pairs: int) -> None:
 def test_batched_rollouts_near_walls_equal_their_definition() -> None:
     """The batched rollouts over a grid of speed scales, away from the origin and among dense
     wall-like returns, give each scale's time to contact as testing every return at every step
-    does, whether the returns come as an array or with the tree the scan's half builds."""
+    does."""
     rng = np.random.default_rng(1)
     f = SafetyFilter(CFG)
     scales = np.linspace(1.0, 0.0, 9)
@@ -212,8 +214,7 @@ def test_batched_rollouts_near_walls_equal_their_definition() -> None:
         movers = np.hstack([rng.uniform(-3, 3, (2, 2)) + off, rng.uniform(-1, 1, (2, 2))])
         pose = (float(x0), float(y0), float(rng.uniform(-math.pi, math.pi)))
         v, w = float(rng.uniform(0.2, 1.2)), float(rng.uniform(-1.5, 1.5))
-        got = f.ttcs(pose, v, w, scales, pts, movers)[0]
-        assert np.array_equal(got, f.ttcs(pose, v, w, scales, StaticReturns(pts), movers)[0])
+        got = f.ttcs(pose, v, w, scales, pts, movers)
         for s, g in zip(scales, got, strict=True):
             want = _rollout_by_definition(pose, s * v, s * w, pts, movers, math.inf)[0]
             assert math.isclose(g, want) or g == want == math.inf, (s, g, want)
@@ -275,21 +276,42 @@ def test_prepare_then_decide_is_step() -> None:
     assert stale.kind == "stale" and stale.v == 0.0 and "scan" in stale.reason
 
 
-def test_unmarked_cells_have_no_return_within_a_cell() -> None:
-    """The cells the static returns mark (each return's cell and its 8 neighbours) hold every
-    sample that has a return within one cell of it, including samples beyond the returns'
-    bounding box; bounded queries skip the rest and still equal the plain tree's answers."""
-    rng = np.random.default_rng(3)
-    cell = 0.25
-    for _ in range(20):
-        pts = rng.uniform(-3, 3, (int(rng.integers(1, 60)), 2))
-        q = rng.uniform(-4, 4, (500, 2))
-        static = StaticReturns(pts, 0, cell)
-        d = np.sqrt(((q[:, None, :] - pts[None, :, :]) ** 2).sum(-1)).min(axis=1)
-        marked = static._index.candidates(q)  # type: ignore[union-attr]
-        assert marked[d < cell].all()
-        assert not marked.all()  # the cells do rule samples out
-        got = static.nearest(q[:, 0], q[:, 1], cell)
-        want = np.where(d < cell, d, np.inf)
-        assert np.allclose(got[d < cell], want[d < cell])
-        assert (got[d >= cell] >= cell).all()
+@pytest.mark.parametrize("w", [0.0, 1e-7, 1e-3, 0.7, -1.5, 6.0])
+@pytest.mark.parametrize("v", [0.8, -0.5])
+def test_contact_intervals_hold_exactly_the_touching_times(v: float, w: float) -> None:
+    """Densely sampled along the arc (straight, nearly straight, turning either way, lapping
+    its circle more than once), a time lies in one of the solved intervals exactly when some
+    point is within the radius of the robot's centre then."""
+    rng = np.random.default_rng(int(1000 * abs(w)) + (v > 0))
+    pose = (3.0, -2.0, 0.4)
+    horizon = 2.0
+    u = np.linspace(0.0, horizon, 4001)[1:]
+    xs, ys = arc_points(*pose, v, w, u)
+    touched = 0
+    for _ in range(40):
+        pts = np.array(pose[:2]) + rng.uniform(-2.0, 2.0, (int(rng.integers(1, 30)), 2))
+        radius = float(rng.uniform(0.1, 0.6))
+        lo, hi = contact_intervals(pose, v, w, pts, radius, horizon)
+        d2 = ((xs[:, None] - pts[:, 0]) ** 2 + (ys[:, None] - pts[:, 1]) ** 2).min(axis=1)
+        want = d2 < radius * radius
+        got = ((u[:, None] > lo) & (u[:, None] < hi)).any(axis=1)
+        near_edge = np.abs(np.sqrt(d2) - radius) < 1e-9
+        assert np.array_equal(got[~near_edge], want[~near_edge])
+        touched += int(want.any())
+    assert 5 < touched < 40  # arcs that touch and arcs that do not
+
+
+def test_arc_points_are_the_exact_unicycle() -> None:
+    """The arc at time t is where stepping the exact unicycle lands, also as w goes to 0."""
+    for v, w in ((0.7, 1.1), (0.7, 1e-12), (-0.4, -2.0)):
+        x, y = arc_points(1.0, 2.0, 0.3, v, w, np.array([0.5, 1.0]))
+        t, th = 1.0, 0.3
+        if abs(w) > 1e-9:
+            want = (
+                1.0 + v / w * (math.sin(th + w * t) - math.sin(th)),
+                2.0 - v / w * (math.cos(th + w * t) - math.cos(th)),
+            )
+        else:
+            want = (1.0 + v * t * math.cos(th), 2.0 + v * t * math.sin(th))
+        assert math.isclose(x[1], want[0], abs_tol=1e-12)
+        assert math.isclose(y[1], want[1], abs_tol=1e-12)

@@ -8,10 +8,12 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    (``lap.lapjv``: as many pairs within the gate as possible, the nearest of them), their velocity
    smoothed (alpha-beta filter). Nothing from the simulator's truth is used.
 2. ``forward simulation``: the command is scaled by s in [0, 1] and rolled out over
-   ``horizon_s``; contact is predicted against every static return (searched in a k-d tree and
-   marked cells, built once per scan when first needed: :class:`StaticReturns`) and against the
-   tracks moving faster than ``moving_speed`` at their predicted positions. ttc(s) is the time of
-   the first predicted contact (inf if none within the horizon).
+   ``horizon_s`` on the exact unicycle's arc, sampled every ``dt_s``; contact is predicted
+   against every static return and against the tracks moving faster than ``moving_speed`` at
+   their predicted positions. ttc(s) is the time of the first sample in contact (inf if none
+   within the horizon). A scaled command drives the same arc more slowly, so the times at
+   which the arc passes the static returns are solved for once per command, in closed form
+   (:func:`contact_intervals`), and every scale reads its contacts from them.
 3. ``zones`` (one config block each, Nav2 collision monitor style): stop (ttc(1) < stop time ->
    factor 0), slowdown (ttc(1) < slowdown time -> factor <= slowdown factor), approach (the
    largest s with ttc(s) >= approach time). The most restrictive wins, by the explicit order
@@ -27,18 +29,13 @@ Pipeline for each command (all geometry in the odom frame, SI units):
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import lap
 import numpy as np
 
 from zenav.config import ROOT, load
-
-if TYPE_CHECKING:
-    from scipy.spatial import cKDTree
 
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
@@ -74,9 +71,7 @@ class SafetyConfig:
     distance per second of prediction (plus gate_min [m]). alpha, beta: tracker gains.
     moving_speed [m/s]: slower tracks count as static. track_timeout_s: a track not seen for
     this long is dropped. max_age_s: stale inputs [s]. trap_epsilon [m]: a rollout that never
-    gets closer than the current clearance minus this passes. tree_pairs: nearest-return
-    queries with more (sample, return) pairs use the static returns' k-d tree, smaller ones
-    brute force (speed only, exact either way: :class:`StaticReturns`). zones: see ``Zone``."""
+    gets closer than the current clearance minus this passes. zones: see ``Zone``."""
 
     radius: float = 0.2
     static_margin: float = 0.05
@@ -96,7 +91,6 @@ class SafetyConfig:
     track_timeout_s: float = 0.5
     max_age_s: float = 0.35
     trap_epsilon: float = 0.005
-    tree_pairs: int = 20000
     zones: list[Zone] = field(
         default_factory=lambda: [
             Zone("stop", 0.4),
@@ -127,158 +121,101 @@ class Verdict:
         return self.kind != ""
 
 
-class _Index:
-    """The search structures of one scan's static returns, each built on the first query that
-    needs it (most commands need neither; a command among walls and furniture needs both, then
-    reuses them for every rollout until the next scan): the k-d tree of the returns, and the
-    square cells of side ``cell`` around them, a cell marked when it or one of its 8 neighbours
-    holds a return. A sample in an unmarked cell has no return within ``cell`` of it (a nearer
-    one would lie in a neighbouring cell), so searches bounded by ``cell`` skip it."""
-
-    def __init__(self, points: np.ndarray, cell: float) -> None:
-        self.points = points
-        self.cell = cell
-        self.origin = points.min(axis=0) - cell  # every return's cell index >= 1
-
-    @functools.cached_property
-    def tree(self) -> cKDTree:
-        from scipy.spatial import cKDTree  # here: the tracker alone (the low level's) needs none
-
-        return cKDTree(self.points)
-
-    @functools.cached_property
-    def marked(self) -> np.ndarray:
-        ij = np.floor((self.points - self.origin) / self.cell).astype(np.int64)
-        occ = np.zeros(tuple(ij.max(axis=0) + 2), dtype=np.bool_)
-        occ[ij[:, 0], ij[:, 1]] = True
-        near = occ.copy()  # grown by one cell in each axis: the 3 x 3 neighbourhood
-        near[1:] |= occ[:-1]
-        near[:-1] |= occ[1:]
-        grown = near.copy()
-        grown[:, 1:] |= near[:, :-1]
-        grown[:, :-1] |= near[:, 1:]
-        return grown
-
-    def candidates(self, q: np.ndarray) -> np.ndarray:
-        """bool[k]: the samples ``q`` float[k, 2] that may have a return within ``cell``."""
-        marked = self.marked
-        ij = np.floor((q - self.origin) / self.cell).astype(np.int64)
-        inside = ((ij >= 0) & (ij < marked.shape)).all(axis=1)
-        out = np.zeros(len(q), dtype=np.bool_)
-        out[inside] = marked[ij[inside, 0], ij[inside, 1]]
-        return out
+#: Below this turn rate [rad/s] a rollout is a straight line (the arc's radius would be beyond
+#: any return; over the horizon the two differ by less than a nanometre).
+STRAIGHT_W = 1e-9
 
 
-class StaticReturns:
-    """Static returns float[n, 2] (odom frame) and their distance to rollout samples.
-
-    Made with the scan (:meth:`SafetyFilter.observe`), with a k-d tree (``scipy.spatial.cKDTree``)
-    and the cells of side ``cell`` near a return (:class:`_Index`, built when first needed, once per
-    scan): among walls and furniture the approach zone's grids roll out some 320 samples against
-    several hundred returns; the cells rule out most samples at once, and the tree answers each of
-    the rest with one bounded nearest-neighbour search instead of a test against every return near
-    it. Batches of at most ``tree_pairs`` (sample, return) pairs (a command's first rollout) are
-    cheaper by brute force. Exact either way."""
-
-    __slots__ = ("_index", "points", "tree_pairs")
-
-    def __init__(
-        self,
-        points: np.ndarray,
-        tree_pairs: int = 0,
-        cell: float = 0.0,
-        index: _Index | None = None,
-    ) -> None:
-        self.points = np.asarray(points, np.float64).reshape(-1, 2)
-        self.tree_pairs = tree_pairs
-        if index is None and len(self.points):
-            index = _Index(self.points, cell)
-        self._index = index
-
-    def __len__(self) -> int:
-        return len(self.points)
-
-    def squared_distances(self, x: float, y: float) -> np.ndarray:
-        """Squared distance [m^2] of each return to (x, y), float[n]."""
-        return (self.points[:, 0] - x) ** 2 + (self.points[:, 1] - y) ** 2
-
-    def subset(self, keep: np.ndarray) -> StaticReturns:
-        """The returns where ``keep`` bool[n] is set, for brute force, sharing this index: the
-        two answer :meth:`nearest` alike wherever the returns left out lie beyond ``bound``."""
-        return StaticReturns(self.points[keep], self.tree_pairs, index=self._index)
-
-    def nearest(self, xs: np.ndarray, ys: np.ndarray, bound: float = math.inf) -> np.ndarray:
-        """Distance [m] from each point (``xs``, ``ys``), float arrays of one shape, to its
-        nearest return, exact where it is below ``bound``; elsewhere some value >= bound (inf
-        when no return lies within it, or there are none)."""
-        index = self._index
-        if index is None or not len(self.points):
-            return np.full(np.shape(xs), math.inf)
-        if np.size(xs) * len(self.points) <= self.tree_pairs:
-            dx = self.points[:, 0] - xs[..., None]
-            dy = self.points[:, 1] - ys[..., None]
-            return np.sqrt((dx * dx + dy * dy).min(axis=-1))
-        q = np.stack([np.ravel(xs), np.ravel(ys)], axis=1)
-        if not 0 < bound <= index.cell:
-            d, _ = index.tree.query(q, distance_upper_bound=bound)
-            return np.asarray(d, np.float64).reshape(np.shape(xs))
-        out = np.full(len(q), math.inf)
-        ask = index.candidates(q)
-        if ask.any():
-            out[ask] = index.tree.query(q[ask], distance_upper_bound=bound)[0]
-        return out.reshape(np.shape(xs))
+def arc_points(
+    x0: float, y0: float, th0: float, v: float, w: float, u: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions after driving (v, w) from (x0, y0, th0) for times ``u`` [s] (any shape): the
+    exact unicycle's arc, as the simulator moves the robot: the chord of angle w u, of length
+    (2 v / w) sin(w u / 2), which keeps its precision as w goes to 0."""
+    half = 0.5 * w * np.asarray(u, np.float64)
+    chord = v * np.asarray(u, np.float64) if w == 0.0 else (2.0 * v / w) * np.sin(half)
+    return x0 + chord * np.cos(th0 + half), y0 + chord * np.sin(th0 + half)
 
 
-def as_static(
-    static: np.ndarray | StaticReturns, tree_pairs: int = 0, cell: float = 0.0
-) -> StaticReturns:
-    """``static`` as :class:`StaticReturns` (an array of returns float[n, 2] gets its index)."""
-    if isinstance(static, StaticReturns):
-        return static
-    return StaticReturns(static, tree_pairs, cell)
-
-
-def _rollout_ttc(
-    x0: float,
-    y0: float,
-    th0: float,
+def contact_intervals(
+    pose: tuple[float, float, float],
     v: float,
     w: float,
-    scales: np.ndarray,
-    steps: int,
-    dt: float,
-    static: StaticReturns,
-    r_static: float,
-    movers: np.ndarray,
-    r_moving: float,
-    clear0: float,
-    eps: float,
+    pts: np.ndarray,
+    radius: float,
+    horizon: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """For each scale s, the rollout of (s v, s w): (time of first contact or inf, whether it
-    ever gets closer than clear0 - eps), float[m] and bool[m].
+    """The times u in [0, ``horizon``] at which the robot, driving (v, w) from ``pose`` on its
+    exact arc, has its centre nearer than ``radius`` to one of ``pts`` float[n, 2]: open
+    intervals (lo, hi), float[k] each, at most a few per point (the arc may come round again);
+    a point near the whole rollout gives (-inf, inf).
 
-    A return farther than the contact radius plus clear0 - eps from a sample can neither be
-    touched there nor come closer than clear0 - eps, so the static query is bounded by that."""
-    sc = np.asarray(scales, np.float64).reshape(-1, 1)
-    k = np.arange(steps)
-    th = th0 + (sc * w) * dt * k  # heading before each step [m, steps]
-    step = sc * v * dt
-    xs = x0 + np.cumsum(step * np.cos(th), axis=1)
-    ys = y0 + np.cumsum(step * np.sin(th), axis=1)
-    tol = r_static + (max(0.0, clear0 - eps) if math.isfinite(clear0) else 0.0)
-    best = static.nearest(xs, ys, tol) - r_static  # inf beyond tol
-    if len(movers):
-        t = dt * (k + 1)[:, None]
-        dx = movers[:, 0] + movers[:, 2] * t - xs[..., None]
-        dy = movers[:, 1] + movers[:, 3] * t - ys[..., None]
-        best = np.minimum(best, np.sqrt((dx * dx + dy * dy).min(axis=-1)) - r_moving)
-    contact = best < 0.0
-    first = contact.argmax(axis=1)
-    hit = contact[np.arange(len(first)), first]
-    ttc = np.where(hit, dt * (first + 1), math.inf)
-    # a rollout that touches counts as closer; one that does not, if any step comes closer
-    closer = hit | (best < clear0 - eps).any(axis=1)
-    return ttc, closer
+    Scaling (v, w) by s drives the same arc s times slower, so these intervals answer every
+    scale: scale s is at u = s t at time t, and it touches a point at its rollout step k iff
+    s k dt lies in one of them. Each point's interval comes in closed form: on a line, a
+    quadratic's roots; on a circle of radius |R| = |v / w|, the arc of the circle within
+    ``radius`` of the point, of half angle alpha with 1 - cos(alpha) = (radius^2 - (d - |R|)^2)
+    / (2 |R| d), d the point's distance from the circle's centre, written so that nothing
+    cancels as R grows (it tends to the line's answer)."""
+    if radius <= 0.0 or not len(pts):
+        return np.zeros(0), np.zeros(0)
+    ex, ey = pts[:, 0] - pose[0], pts[:, 1] - pose[1]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    eh = ex * c + ey * s  # ahead of the robot [m]
+    en = ey * c - ex * s  # to its left [m]
+    r2 = radius * radius
+    if v == 0.0:  # at rest for the whole rollout
+        k = int((ex * ex + ey * ey < r2).sum())
+        return np.full(k, -math.inf), np.full(k, math.inf)
+    if abs(w) < STRAIGHT_W:
+        g = r2 - en * en
+        ok = g > 0.0
+        half = np.sqrt(g[ok])
+        a, b = (eh[ok] - half) / v, (eh[ok] + half) / v
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+    else:
+        R = v / w  # signed: the circle's centre lies R to the robot's left
+        big = ex * ex + ey * ey - 2.0 * R * en  # d^2 - R^2
+        sq = np.sqrt(np.maximum(1.0 + big / (R * R), 0.0))  # d / |R|
+        q = big / (abs(R) * (1.0 + sq))  # d - |R|
+        g = r2 - q * q
+        ok = g > 0.0
+        g, sq, eh, en = g[ok], sq[ok], eh[ok], en[ok]
+        # 1 - cos(alpha); a point at the very centre sees the whole circle or none of it
+        omk = np.full(len(g), np.inf)
+        np.divide(g, 2.0 * R * R * sq, out=omk, where=sq > 0.0)
+        alpha = 2.0 * np.arcsin(np.sqrt(np.minimum(omk * 0.5, 1.0)))
+        sg = math.copysign(1.0, R)
+        # the point's angle round the centre ahead of the robot's, in the direction of travel
+        delta = np.arctan2(sg * eh, abs(R) - sg * en) * math.copysign(1.0, w)
+        aw = abs(w)
+        laps = np.arange(int(aw * horizon / (2.0 * math.pi)) + 2)[:, None] * (2.0 * math.pi)
+        whole = alpha >= math.pi
+        lo = np.where(whole, -math.inf, (delta - alpha + laps) / aw).ravel()
+        hi = np.where(whole, math.inf, (delta + alpha + laps) / aw).ravel()
+    keep = (hi > 0.0) & (lo < horizon)
+    return lo[keep], hi[keep]
+
+
+def first_steps(
+    intervals: tuple[np.ndarray, np.ndarray], scales: np.ndarray, steps: int, dt: float
+) -> np.ndarray:
+    """For each of ``scales``, the first rollout step k (1-based: at time k dt) whose progress
+    s k dt falls in one of ``intervals``; steps + 1 where none does. int[m]."""
+    lo, hi = intervals
+    sc = np.asarray(scales, np.float64).reshape(-1)
+    out = np.full(len(sc), steps + 1, np.int64)
+    if not len(lo):
+        return out
+    rest = sc <= 0.0
+    if rest.any():  # at rest every sample is the start
+        out[rest] = 1 if ((lo < 0.0) & (hi > 0.0)).any() else steps + 1
+    if not rest.all():
+        step = (sc[~rest] * dt)[:, None]  # progress per rollout step
+        k = np.maximum(np.floor(lo / step) + 1.0, 1.0)  # the first sample past lo
+        hit = (k * step < hi) & (k <= steps)
+        out[~rest] = np.where(hit, k, steps + 1).min(axis=1)
+    return out
 
 
 def _clusters(
@@ -396,17 +333,12 @@ class SafetyFilter:
         self.tracker.reset()
         self.interventions = 0
 
-    def _static(self, static: np.ndarray | StaticReturns) -> StaticReturns:
-        """Static returns with their index, its cells as wide as the contact radius (the bound
-        of every rollout that only asks whether it touches)."""
-        return as_static(static, self.cfg.tree_pairs, self.cfg.radius + self.cfg.static_margin)
-
     def observe(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
-    ) -> tuple[StaticReturns, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Take one scan (robot-frame ranges/bearings) at the odom ``pose``: update the tracks;
-        return (the static returns, with their search structures, and the moving tracks
-        float[m, 4]) in the odom frame."""
+        return (the static returns float[n, 2], the moving tracks float[m, 4]) in the odom
+        frame."""
         r = np.asarray(ranges, np.float64)
         pts, ok = odom_points(r, angles, pose)
         tracks = self.tracker.update(pts, r, stamp)
@@ -418,20 +350,21 @@ class SafetyFilter:
             dy = static[:, None, 1] - moving[None, :, 1]
             keep = self.cfg.pedestrian_radius + self.cfg.cluster_gap
             static = static[(dx * dx + dy * dy).min(axis=1) > keep * keep]
-        return self._static(static), moving
+        return static, moving
 
     def ttc(
         self,
         pose: tuple[float, float, float],
         v: float,
         w: float,
-        static: np.ndarray | StaticReturns,
+        static: np.ndarray,
         moving: np.ndarray,
         clear0: float = np.inf,
     ) -> tuple[float, bool]:
         """(time to contact [s] or inf, whether it comes closer than ``clear0``) of (v, w)."""
-        ttc, closer = self.ttcs(pose, v, w, np.ones(1), static, moving, clear0)
-        return float(ttc[0]), bool(closer[0])
+        r = _Rollouts(self, pose, v, w, static, moving)
+        t = float(r.ttcs([1.0])[0])
+        return t, math.isfinite(t) or r.closer(clear0 - self.cfg.trap_epsilon)
 
     def ttcs(
         self,
@@ -439,39 +372,20 @@ class SafetyFilter:
         v: float,
         w: float,
         scales: np.ndarray,
-        static: np.ndarray | StaticReturns,
+        static: np.ndarray,
         moving: np.ndarray,
-        clear0: float = np.inf,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`ttc` of (s v, s w) for each of ``scales``, in one batch."""
-        cfg = self.cfg
-        return _rollout_ttc(
-            pose[0],
-            pose[1],
-            pose[2],
-            v,
-            w,
-            scales,
-            self._steps,
-            cfg.dt_s,
-            self._static(static),
-            cfg.radius + cfg.static_margin,
-            moving.reshape(-1, 4),
-            cfg.radius + cfg.pedestrian_radius + cfg.moving_margin,
-            clear0,
-            cfg.trap_epsilon,
-        )
+    ) -> np.ndarray:
+        """Time to contact [s] (inf if none) of (s v, s w) for each of ``scales``."""
+        return _Rollouts(self, pose, v, w, static, moving).ttcs(scales)
 
     def clearance(
-        self,
-        pose: tuple[float, float, float],
-        static: np.ndarray | StaticReturns,
-        moving: np.ndarray,
+        self, pose: tuple[float, float, float], static: np.ndarray, moving: np.ndarray
     ) -> float:
         """Current distance to contact [m] (the smallest of static and moving margins)."""
         cfg = self.cfg
-        near = self._static(static).nearest(np.array(pose[0]), np.array(pose[1]))
-        c = float(near) - cfg.radius - cfg.static_margin
+        pts = np.asarray(static, np.float64).reshape(-1, 2)
+        d2 = (pts[:, 0] - pose[0]) ** 2 + (pts[:, 1] - pose[1]) ** 2
+        c = (math.sqrt(float(d2.min())) if len(d2) else math.inf) - cfg.radius - cfg.static_margin
         return min(c, self._moving_clearance(pose, moving))
 
     def _moving_clearance(self, pose: tuple[float, float, float], moving: np.ndarray) -> float:
@@ -486,7 +400,7 @@ class SafetyFilter:
         v: float,
         w: float,
         pose: tuple[float, float, float],
-        static: np.ndarray | StaticReturns,
+        static: np.ndarray,
         moving: np.ndarray,
     ) -> Verdict:
         """Scale the command (v, w) so no contact is predicted (see the module docstring)."""
@@ -496,16 +410,15 @@ class SafetyFilter:
         # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
         # the current clearance, for the first) cannot matter to any; the nearest serves the
         # clearance and whether resting here is free
-        full = self._static(static)
-        d2 = full.squared_distances(pose[0], pose[1])
+        full = np.asarray(static, np.float64).reshape(-1, 2)
+        d2 = (full[:, 0] - pose[0]) ** 2 + (full[:, 1] - pose[1]) ** 2
         static_clear = (math.sqrt(float(d2.min())) if len(d2) else math.inf) - r_static
         clear0 = min(static_clear, moving_clear)
         reach = abs(v) * self._steps * cfg.dt_s + r_static + max(0.0, clear0)
-        static = full.subset(d2 < reach * reach)
-        ttc1, closer = self.ttc(pose, v, w, static, moving, clear0)
-        if not closer:  # never trap the robot: moving away from everything is always allowed
-            return Verdict(v, w, 1.0, "", ttc1, "")
-        rollouts = _Rollouts(self, pose, v, w, static, moving, ttc1)
+        rollouts = _Rollouts(self, pose, v, w, full[d2 < reach * reach], moving)
+        ttc1 = float(rollouts.ttcs([1.0])[0])
+        if not math.isfinite(ttc1) and not rollouts.closer(clear0 - cfg.trap_epsilon):
+            return Verdict(v, w, 1.0, "", ttc1, "")  # never trap the robot: moving away passes
         best = (1.0, "", "")
         for z in self._zones:
             if z.kind == "stop" and ttc1 < z.time_s:
@@ -583,13 +496,9 @@ class SafetyFilter:
 
     def prepare(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
-    ) -> tuple[StaticReturns, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The scan's half of :meth:`step`, done as soon as scan and odometry are in (before
-        the command): :meth:`observe`, starting afresh when time runs backwards. The static
-        returns' search structures are left to the first command that needs them: built here,
-        on every scan, they measured alike through this 2-core machine's graph
-        (docs/benchmarks.md), and built on need they cost nothing for the many commands that
-        need no search."""
+        the command): :meth:`observe`, starting afresh when time runs backwards."""
         self._restart_before(stamp)
         return self.observe(ranges, angles, pose, stamp)
 
@@ -599,7 +508,7 @@ class SafetyFilter:
         w: float,
         cmd_stamp: float,
         pose: tuple[float, float, float] | None,
-        observed: tuple[np.ndarray | StaticReturns, np.ndarray] | None,
+        observed: tuple[np.ndarray, np.ndarray] | None,
         scan_stamp: float | None,
         odom_stamp: float | None,
     ) -> Verdict:
@@ -614,9 +523,13 @@ class SafetyFilter:
 
 
 class _Rollouts:
-    """One command's rollouts by speed scale, each rolled out once: the zones, the approach
-    search's two grids and the no-sitting-duck check ask for overlapping scales (0, 1/2, k/8
-    are all on the coarse grid)."""
+    """One command's rollouts by speed scale s in [0, 1]. (s v, s w) drives the same arc s
+    times slower, so the times at which the arc passes within contact distance of a static
+    return are found once per command (:func:`contact_intervals`), and a scale only asks which
+    of its samples fall among them; tracked objects move with time and are tested at each
+    scale's samples. Each scale is rolled out once: the zones, the approach search's two grids
+    and the no-sitting-duck check ask for overlapping scales (0, 1/2, k/8 are all on the
+    coarse grid)."""
 
     def __init__(
         self,
@@ -624,22 +537,57 @@ class _Rollouts:
         pose: tuple[float, float, float],
         v: float,
         w: float,
-        static: StaticReturns,
+        static: np.ndarray,
         moving: np.ndarray,
-        ttc1: float,
     ) -> None:
-        self._args = (flt, pose, v, w, static, moving)
-        self._known: dict[float, float] = {1.0: ttc1}
+        cfg = flt.cfg
+        self.pose, self.v, self.w = pose, v, w
+        self.steps, self.dt = flt._steps, cfg.dt_s
+        self.static = np.asarray(static, np.float64).reshape(-1, 2)
+        self.moving = np.asarray(moving, np.float64).reshape(-1, 4)
+        self.r_static = cfg.radius + cfg.static_margin
+        self.r_moving = cfg.radius + cfg.pedestrian_radius + cfg.moving_margin
+        self.intervals = self._intervals(self.r_static)
+        self._known: dict[float, float] = {}
+
+    def _intervals(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        return contact_intervals(
+            self.pose, self.v, self.w, self.static, radius, self.steps * self.dt
+        )
+
+    def _first(
+        self, scales: np.ndarray, intervals: tuple[np.ndarray, np.ndarray], r_moving: float
+    ) -> np.ndarray:
+        """The first step (1-based; steps + 1 if none) of each scale's rollout within the
+        static ``intervals`` or within ``r_moving`` of a tracked object's predicted centre."""
+        k = first_steps(intervals, scales, self.steps, self.dt)
+        if len(self.moving) and r_moving > 0.0:
+            t = self.dt * np.arange(1, self.steps + 1)
+            xs, ys = arc_points(*self.pose, self.v, self.w, scales[:, None] * t)  # [m, steps]
+            m = self.moving
+            dx = m[:, 0] + m[:, 2] * t[:, None] - xs[..., None]  # [m, steps, objects]
+            dy = m[:, 1] + m[:, 3] * t[:, None] - ys[..., None]
+            touch = (dx * dx + dy * dy).min(axis=-1) < r_moving * r_moving
+            k = np.minimum(k, np.where(touch.any(axis=1), touch.argmax(axis=1) + 1, k))
+        return k
 
     def ttcs(self, scales: np.ndarray | list[float]) -> np.ndarray:
         """Time to contact [s] (inf if none) of each of ``scales``."""
         want = [float(s) for s in scales]
         new = list(dict.fromkeys(s for s in want if s not in self._known))
         if new:
-            flt, pose, v, w, static, moving = self._args
-            got = flt.ttcs(pose, v, w, np.array(new), static, moving)[0]
+            k = self._first(np.array(new), self.intervals, self.r_moving)
+            got = np.where(k <= self.steps, self.dt * k, math.inf)
             self._known.update(zip(new, got.tolist(), strict=True))
         return np.array([self._known[s] for s in want])
+
+    def closer(self, margin: float) -> bool:
+        """Whether the full command's rollout ever comes nearer than ``margin`` [m] (the
+        current clearance, less the trap epsilon) to contact with anything."""
+        if not math.isfinite(margin):
+            return False  # nothing in sight at all
+        iv = self._intervals(self.r_static + margin)
+        return bool(self._first(np.ones(1), iv, self.r_moving + margin)[0] <= self.steps)
 
     def largest_ok(self, t_min: float, grid: np.ndarray, default: float) -> float:
         """The largest of ``grid``'s scales with ttc >= t_min (``default`` if none)."""
