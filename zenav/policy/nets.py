@@ -22,9 +22,9 @@ from torch import nn
 
 from zenav.errors import ModelError
 from zenav.policy.features import FeatureSpec, to_command
-from zenav.policy.modelfile import NumpyMLP, check_actor_meta, read_model, write_model
+from zenav.policy.modelfile import check_actor_meta, read_model, write_model
 
-__all__ = ["Actor", "Critic", "load_actor", "numpy_mlp", "save_model", "to_command"]
+__all__ = ["Actor", "Critic", "load_actor", "save_model", "to_command"]
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -71,14 +71,6 @@ def save_model(path: Path, module: nn.Module, meta: dict[str, Any]) -> None:
     """Write ``module``'s weights with ``meta`` as a model file (.safetensors, with its JSON
     twin), atomically: :func:`zenav.policy.modelfile.write_model`."""
     write_model(path, state_arrays(module), meta)
-
-
-def numpy_mlp(net: nn.Sequential) -> NumpyMLP:
-    """The numpy forward pass of a torch :func:`mlp`."""
-    layers = [m for m in net if isinstance(m, nn.Linear)]
-    if 2 * len(layers) - 1 != len(net):
-        raise TypeError("numpy_mlp: expects Linear layers with Tanh between them")
-    return NumpyMLP([(m.weight.detach().numpy(), m.bias.detach().numpy()) for m in layers])
 
 
 def read_actor(

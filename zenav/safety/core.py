@@ -382,11 +382,17 @@ class SafetyFilter:
         self, pose: tuple[float, float, float], static: np.ndarray, moving: np.ndarray
     ) -> float:
         """Current distance to contact [m] (the smallest of static and moving margins)."""
-        cfg = self.cfg
+        return min(self._static_clearance(pose, static)[2], self._moving_clearance(pose, moving))
+
+    def _static_clearance(
+        self, pose: tuple[float, float, float], static: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """(the static returns float[n, 2], their squared distances to ``pose`` [m^2], the
+        distance to contact with the nearest [m], inf if none)."""
         pts = np.asarray(static, np.float64).reshape(-1, 2)
         d2 = (pts[:, 0] - pose[0]) ** 2 + (pts[:, 1] - pose[1]) ** 2
-        c = (math.sqrt(float(d2.min())) if len(d2) else math.inf) - cfg.radius - cfg.static_margin
-        return min(c, self._moving_clearance(pose, moving))
+        near = math.sqrt(float(d2.min())) if len(d2) else math.inf
+        return pts, d2, near - (self.cfg.radius + self.cfg.static_margin)
 
     def _moving_clearance(self, pose: tuple[float, float, float], moving: np.ndarray) -> float:
         """Distance to contact with the nearest tracked moving object [m] (inf if none)."""
@@ -410,9 +416,7 @@ class SafetyFilter:
         # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
         # the current clearance, for the first) cannot matter to any; the nearest serves the
         # clearance and whether resting here is free
-        full = np.asarray(static, np.float64).reshape(-1, 2)
-        d2 = (full[:, 0] - pose[0]) ** 2 + (full[:, 1] - pose[1]) ** 2
-        static_clear = (math.sqrt(float(d2.min())) if len(d2) else math.inf) - r_static
+        full, d2, static_clear = self._static_clearance(pose, static)
         clear0 = min(static_clear, moving_clear)
         reach = abs(v) * self._steps * cfg.dt_s + r_static + max(0.0, clear0)
         rollouts = _Rollouts(self, pose, v, w, full[d2 < reach * reach], moving)
