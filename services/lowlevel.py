@@ -8,6 +8,7 @@ goal, or ticks starting over (a new episode), resets the policy's frame history.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from dataclasses import dataclass
 from typing import Any
@@ -73,15 +74,34 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         self.sensors = self._sensors(lcfg)
         self.join = SeqJoin([*self.sensors, keys.ODOM, keys.SUBGOAL])
         self._episode: tuple[int, int] = (-1, -1)  # (goal id, last seq)
+        # a policy that reads the scan may take its share of a tick as soon as scan and
+        # odometry are in, while the obstacle encoding is still on its way (the crowd switch)
+        self.early = SeqJoin([keys.SCAN, keys.ODOM]) if keys.SCAN in self.sensors else None
+        self._ranges: tuple[int, np.ndarray, float] | None = None  # (seq, ranges, invalid)
 
     def on_scan(self, m: Scan) -> None:
+        self._early(keys.SCAN, m)
         self._tick(self.join.add(keys.SCAN, m))
 
     def on_obstacles(self, m: Obstacles) -> None:
         self._tick(self.join.add(keys.OBSTACLES, m))
 
     def on_odom(self, m: Odom) -> None:
+        self._early(keys.ODOM, m)
         self._tick(self.join.add(keys.ODOM, m))
+
+    def _early(self, topic: str, m: Scan | Odom) -> None:
+        """Scan and odometry of a tick both in (before the tick's join, which needs them
+        too): the policy's early share of the tick."""
+        if self.early is None or (got := self.early.add(topic, m)) is None:
+            return
+        scan: Scan = got[keys.SCAN]
+        odom: Odom = got[keys.ODOM]
+        ranges, invalid = adapt_scan_msg(scan, self.pcfg)
+        self._ranges = (scan.seq, ranges, invalid)
+        # bad input: the tick itself reports it (act updates the switch then)
+        with contextlib.suppress(ValueError):
+            self.policy.prepare(ranges, (odom.x, odom.y, odom.yaw), odom.stamp)
 
     def on_subgoal(self, m: Subgoal) -> None:
         self._tick(self.join.add(keys.SUBGOAL, m))
@@ -100,7 +120,10 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         degraded = ""  # the input whose scan is degraded
         if keys.SCAN in got:
             scan: Scan = got[keys.SCAN]
-            ranges, invalid = adapt_scan_msg(scan, self.pcfg)
+            if self._ranges is not None and self._ranges[0] == scan.seq:
+                _, ranges, invalid = self._ranges  # adapted already, for the early share
+            else:
+                ranges, invalid = adapt_scan_msg(scan, self.pcfg)
             degraded = keys.SCAN if invalid > self.pcfg.max_invalid_fraction else ""
         if keys.OBSTACLES in got:
             obs: Obstacles = got[keys.OBSTACLES]

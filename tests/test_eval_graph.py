@@ -107,3 +107,24 @@ def test_lidar_noise_reaches_the_world_in_process_and_through_the_graph() -> Non
         inproc.time,
     )
     assert abs(graph.path_length - inproc.path_length) < 1e-6
+
+
+def test_crowd_switch_through_the_graph_matches_in_process(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The CPO controller among the restaurant's diners, every service its own process: the
+    lowlevel service runs the crowd switch's free-space test as soon as scan and odometry are
+    in (before the obstacle encoding), and the episode is the in-process one, where the switch
+    is updated inside the tick."""
+    from zenav.policy.lowlevel import CrowdSwitch
+
+    on: list[bool] = []
+    update = CrowdSwitch.update
+
+    def counted(self, ranges, pose, stamp):  # type: ignore[no-untyped-def]
+        on.append(update(self, ranges, pose, stamp))
+        return on[-1]
+
+    monkeypatch.setattr(CrowdSwitch, "update", counted)
+    ref, mine, ep, traj = _both("restaurant", "direct", "cpo", 11)
+    assert any(on) and not all(on)  # the crowd model took charge, and handed it back
+    assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
+    assert (ep.success, ep.collisions, ep.time) == (ref.success, ref.collisions, ref.time)

@@ -344,7 +344,7 @@ LOWLEVEL = (
 @pytest.mark.parametrize(
     ("build", "loaded"),
     [
-        (LOWLEVEL + "make_motion_policy(cfg, load_perception_config())", ["numba", "scipy"]),
+        (LOWLEVEL + "make_motion_policy(cfg, load_perception_config())", []),
         (
             LOWLEVEL + "cfg = dataclasses.replace(cfg, crowd=dataclasses.replace(cfg.crowd, "
             "models={}))\nmake_motion_policy(cfg, load_perception_config())",
@@ -359,14 +359,11 @@ LOWLEVEL = (
     ],
     ids=["lowlevel", "lowlevel-without-crowd-model", "highlevel"],
 )
-def test_learned_planners_load_no_torch_and_numba_only_where_used(
-    build: str, loaded: list[str]
-) -> None:
+def test_learned_planners_load_neither_torch_nor_numba(build: str, loaded: list[str]) -> None:
     """The learned planners' processes run their networks in numpy from safetensors files and
-    never import torch (about 220 MB); numba (with LLVM and scipy, about 100 MB) is loaded only
-    by what needs it: the crowd switch's compiled free-space test (the shipped low level),
-    never by the high level or a low level without a crowd model. Service module and the
-    shipped policy, in a fresh interpreter."""
+    never import torch (about 220 MB), nor numba (with LLVM and scipy, about 130 MB): the
+    shipped low level's crowd switch runs the free-space test in numpy. Service module and the
+    shipped policy, with and without its crowd model, in a fresh interpreter."""
     import subprocess
     import sys
 

@@ -31,6 +31,8 @@ from zenav.policy.features import (
     FeatureSpec,
     MoverHistory,
     MoverTest,
+    in_runs,
+    moved_in,
     obstacles_batch,
     pool_batch,
     to_command,
@@ -137,55 +139,6 @@ def test_env_mover_flags_equal_what_the_controller_builds():
     assert fired > 0, "twelve pedestrians walked and no sector was flagged"
 
 
-# The free-space test written out in numpy, array at a time: the reference that the
-# compiled kernel (zenav/policy/mover_kernels.py) is held to.
-
-
-def moved_in(
-    r: np.ndarray,
-    pose: np.ndarray,
-    old: np.ndarray,
-    old_pose: np.ndarray,
-    angles: np.ndarray,
-    angle_min: float,
-    increment: float,
-    test: MoverTest,
-) -> np.ndarray:
-    """bool[N, beams]: the returns of scans ``r`` float[N, beams] (inf or NaN: none) at poses
-    float[N, 3] that moved in since scans ``old`` (no return read as range_max) at
-    ``old_pose``, in runs of at least ``test.run`` consecutive beams (see :class:`MoverTest`).
-    A static return never does: the earlier ray toward it ended at it or before it."""
-    r = np.asarray(r, np.float64)
-    near = np.isfinite(r) & (r <= test.distance)
-    rn = np.where(near, r, 0.0)
-    a = angles[None, :] + pose[:, 2:3]
-    dx = pose[:, 0:1] + rn * np.cos(a) - old_pose[:, 0:1]
-    dy = pose[:, 1:2] + rn * np.sin(a) - old_pose[:, 1:2]
-    rr = np.hypot(dx, dy)  # each return's range and beam as the old scan saw its place
-    n = r.shape[1]
-    j = np.rint((np.arctan2(dy, dx) - old_pose[:, 2:3] - angle_min) / increment)
-    j = j.astype(np.int64) % n
-    seen = np.minimum(
-        np.minimum(np.take_along_axis(old, j, 1), np.take_along_axis(old, (j + 1) % n, 1)),
-        np.take_along_axis(old, (j - 1) % n, 1),
-    )
-    hit = near & (seen > rr + test.margin)
-    return in_runs(hit, test.run)
-
-
-def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
-    """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
-    consecutive true entries along the last axis (not wrapping round)."""
-    if run <= 1:
-        return np.asarray(hit, bool)
-    c = np.concatenate([np.zeros((hit.shape[0], 1), np.int64), np.cumsum(hit, 1)], 1)
-    full = (c[:, run:] - c[:, :-run]) == run  # full[i]: hit[i : i + run] all true
-    out = np.zeros_like(hit)
-    for k in range(run):  # a beam is in a run when one of the windows covering it is full
-        out[:, k : k + full.shape[1]] |= full
-    return out
-
-
 def test_in_runs_marks_exactly_the_long_runs():
     rng = np.random.default_rng(0)
     hit = rng.uniform(size=(6, 40)) < 0.6
@@ -205,7 +158,8 @@ def test_in_runs_marks_exactly_the_long_runs():
 
 
 def test_compiled_free_space_test_is_the_numpy_one_beam_for_beam():
-    # the controller runs the compiled pass every tick; the numpy one is its reference
+    # the trainers run the compiled pass, the deployed controller the numpy one: they must
+    # flag the same beams
     from zenav.policy.mover_kernels import moved_in_row
     from zenav.sim.world import make_world
     from zenav.worlds.scenario import load_scenario
@@ -240,15 +194,19 @@ def test_compiled_free_space_test_is_the_numpy_one_beam_for_beam():
         assert movers > 0, "the diners walked and the test saw none move in"
 
 
-def test_mover_history_flags_what_the_numpy_test_flags_against_the_scan_lag_ticks_before():
-    # MoverHistory (compiled: ring of scans, free-space test, sector pooling) against the
-    # same bookkeeping written out in numpy over moved_in, for envs updated out of step
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
+def test_mover_history_flags_what_the_numpy_test_flags_against_the_scan_lag_ticks_before(
+    compiled: bool,
+) -> None:
+    # MoverHistory (compiled for the trainers, numpy for the deployed controller: ring of
+    # scans, free-space test, sector pooling) against the same bookkeeping written out here
+    # over moved_in, for envs updated out of step
     pcfg = load_perception_config()
     test = MoverTest()
     ang = pcfg.angles().astype(np.float64)
     rng = np.random.default_rng(11)
     n = 3
-    hist = MoverHistory(n, pcfg, test)
+    hist = MoverHistory(n, pcfg, test, compiled=compiled)
     ring: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(n)]
     flagged = 0
     for tick in range(40):
@@ -960,6 +918,30 @@ def test_learned_policy_takes_the_crowd_models_action_while_the_switch_is_on(mon
         want = to_command(mean(hist), lcfg.v_min, policy.spec.v_max, policy.spec.w_max)[0]
         np.testing.assert_allclose(got[on], want, atol=1e-6)
     assert not np.allclose(got[False], got[True]), "two different models, two actions"
+
+
+def test_crowd_switch_prepared_early_gives_the_ticks_act_alone_gives():
+    """``prepare`` (the service runs it once scan and odometry are in) then ``act`` gives the
+    commands ``act`` alone gives, tick for tick, with a walker switching the crowd model on; a
+    reset between the two discards what was prepared."""
+    lcfg = dataclasses.replace(load_lowlevel_config(), policy="cpo")
+    alone, early = make_motion_policy(lcfg, PCFG), make_motion_policy(lcfg, PCFG)
+    assert isinstance(early, LearnedPolicy) and early.crowd is not None
+    pose = (0.0, 0.0, 0.0)
+    on = 0
+    for tick in range(16):
+        r = circles_scan([(2.0, -1.5 + 0.12 * tick, 0.25)], pose)
+        out = Perception(PCFG).process_lidar(r, load_robot("sim"))
+        obs = LowLevelObs(
+            out.ranges, out.pooled, out.points, 0.1, 0.0, (3.0, 0.0), pose, 0.1 * tick
+        )
+        early.prepare(obs.ranges, pose, obs.stamp)
+        if tick == 8:  # a new goal between the scan and the tick: the history starts over
+            early.reset()
+            alone.reset()
+        assert early.act(obs) == alone.act(obs)
+        on += int(early.crowd[1].active)
+    assert 0 < on, "a person crossing 2 m ahead and the crowd switch never on"
 
 
 @pytest.mark.parametrize("movers_is", ["model", "crowd model"])

@@ -75,15 +75,26 @@ def stats(samples_ms: list[float] | np.ndarray) -> dict[str, float]:
     }
 
 
-def timed(fn: Callable[[], Any], n: int, warmup: int, period: float = 0.0) -> list[float]:
+def timed(
+    fn: Callable[[], Any],
+    n: int,
+    warmup: int,
+    period: float = 0.0,
+    before: Callable[[], Any] | None = None,
+) -> list[float]:
     """Milliseconds per call of ``fn``; back to back, or one call every ``period`` seconds
-    (as a service called at the sensor rate runs it: waking, with cold caches)."""
+    (as a service called at the sensor rate runs it: waking, with cold caches); ``before``,
+    untimed, ahead of every call."""
     for _ in range(warmup):
+        if before is not None:
+            before()
         fn()
     out = []
     for _ in range(n):
         if period:
             time.sleep(period)
+        if before is not None:
+            before()
         t = time.perf_counter()
         fn()
         out.append((time.perf_counter() - t) * 1e3)
@@ -718,9 +729,11 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     res: dict[str, Any] = {"policy_ms": {}, "paced_ms": {}}
     rows: list[tuple[str, dict[str, float], dict[str, float]]] = []
 
-    def row(key: str, label: str, fn: Callable[[], Any]) -> None:
-        st = stats(timed(fn, cfg.steps, cfg.warmup))
-        paced = stats(timed(fn, cfg.paced_steps, 0, 1.0 / cfg.rate_hz))
+    def row(
+        key: str, label: str, fn: Callable[[], Any], before: Callable[[], Any] | None = None
+    ) -> None:
+        st = stats(timed(fn, cfg.steps, cfg.warmup, before=before))
+        paced = stats(timed(fn, cfg.paced_steps, 0, 1.0 / cfg.rate_hz, before))
         res["policy_ms"][key], res["paced_ms"][key] = st, paced
         rows.append((label, st, paced))
 
@@ -731,6 +744,18 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
         tracks = " + scan (crowd switch)" if reads_scan(lcfg) else ""
         label = f"low level ({name}): obstacles{tracks} + odom + sub-goal -> (v, w)"
         row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
+        if isinstance(pol, LearnedPolicy) and pol.crowd is not None:
+            # as the service splits the tick: the crowd switch once scan and odometry are in
+            # (while the perception encodes the obstacles), the rest when the tick is
+            early = functools.partial(pol.prepare, obs.ranges, obs.pose, obs.stamp)
+            split = f"low level ({name}) as the service splits it:"
+            row(f"lowlevel_{name}_prepare", f"{split} scan + odom -> crowd switch (early)", early)
+            row(
+                f"lowlevel_{name}_tick",
+                f"{split} obstacles + odom + sub-goal -> (v, w), switch prepared (the tick's path)",
+                functools.partial(pol.act, obs),
+                early,
+            )
         if name == "cpo" and isinstance(pol, LearnedPolicy):
             # the baseline: the same step with the actor's forward pass in torch
             actor = load_actor(pol.path, pol.spec, lcfg.hidden, name)
@@ -764,7 +789,9 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
         row(key, label + ("" if fast else ", network in torch (baseline)"), decide)
     md = [
         f"Scenario {cfg.scenario}, one thread (as the services run); target p99 <= 1 ms "
-        "for the low level including history assembly. Each step timed back to back, and "
+        "for the low level's share of the tick's path, history assembly included (the "
+        "service runs the crowd switch before the tick, when scan and odometry are in). "
+        "Each step timed back to back, and "
         f"once every {1.0 / cfg.rate_hz:.1f} s as the services call it ({cfg.paced_steps} "
         "calls; a call after 100 ms of sleep finds its caches cold). The deployed networks run "
         "in numpy; the torch forward passes of the same weights are the baseline.",

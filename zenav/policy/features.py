@@ -181,18 +181,70 @@ class MoverTest:
         }
 
 
+def moved_in(
+    r: np.ndarray,
+    pose: np.ndarray,
+    old: np.ndarray,
+    old_pose: np.ndarray,
+    angles: np.ndarray,
+    angle_min: float,
+    increment: float,
+    test: MoverTest,
+) -> np.ndarray:
+    """bool[N, beams]: the returns of scans ``r`` float[N, beams] (inf or NaN: none) at poses
+    float[N, 3] that moved in since scans ``old`` (no return read as range_max) at
+    ``old_pose``, in runs of at least ``test.run`` consecutive beams (see :class:`MoverTest`).
+    A static return never does: the earlier ray toward it ended at it or before it. The
+    numpy twin of the compiled :func:`zenav.policy.mover_kernels.moved_in_row`, flag for
+    flag; only the returns within ``test.distance`` are transformed."""
+    r = np.asarray(r, np.float64)
+    n = r.shape[1]
+    hit = np.zeros(r.shape, bool)
+    i, b = np.nonzero(r <= test.distance)  # false for inf and NaN
+    if len(b):
+        rb = r[i, b]
+        a = angles[b] + pose[i, 2]
+        dx = pose[i, 0] + rb * np.cos(a) - old_pose[i, 0]
+        dy = pose[i, 1] + rb * np.sin(a) - old_pose[i, 1]
+        # each return's beam as the old scan saw its place, and that ray's reach
+        j = np.rint((np.arctan2(dy, dx) - old_pose[i, 2] - angle_min) / increment)
+        j = j.astype(np.int64) % n
+        seen = np.minimum(np.minimum(old[i, j], old[i, (j + 1) % n]), old[i, (j - 1) % n])
+        hit[i, b] = seen > np.hypot(dx, dy) + test.margin
+    return in_runs(hit, test.run)
+
+
+def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
+    """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
+    consecutive true entries along the last axis (not wrapping round)."""
+    if run <= 1:
+        return np.asarray(hit, bool)
+    c = np.concatenate([np.zeros((hit.shape[0], 1), np.int64), np.cumsum(hit, 1)], 1)
+    full = (c[:, run:] - c[:, :-run]) == run  # full[i]: hit[i : i + run] all true
+    out = np.zeros_like(hit)
+    for k in range(run):  # a beam is in a run when one of the windows covering it is full
+        out[:, k : k + full.shape[1]] |= full
+    return out
+
+
 class MoverHistory:
     """This tick's and the last ``test.lag`` ticks' scans and poses of N envs, for the
-    free-space test (:func:`zenav.policy.mover_kernels.moved_in_row`): ``update`` stores this
-    tick's scan and returns the sector flags (none set until there are ``lag`` earlier
-    scans)."""
+    free-space test: ``update`` stores this tick's scan and returns the sector flags (none set
+    until there are ``lag`` earlier scans). ``compiled``: in one numba pass
+    (:func:`zenav.policy.mover_kernels.mover_update`: the trainers' many envs); else in numpy
+    (:func:`moved_in`: the deployed controller's one scan a tick, which so need not load numba,
+    LLVM and scipy, some 130 MB). The two flag the same sectors."""
 
-    def __init__(self, n: int, pcfg: PerceptionConfig, test: MoverTest) -> None:
-        # compiled (numba), imported with the first history: a process that keeps none (the
-        # high level, the perception) need not load numba
-        from zenav.policy.mover_kernels import mover_update
+    def __init__(
+        self, n: int, pcfg: PerceptionConfig, test: MoverTest, compiled: bool = True
+    ) -> None:
+        self._update: Any = None
+        if compiled:
+            # imported with the first compiled history: a process that keeps none need not
+            # load numba
+            from zenav.policy.mover_kernels import mover_update
 
-        self._update = mover_update
+            self._update = mover_update
         self.test = test
         self.angles = pcfg.angles().astype(np.float64)
         self.angle_min, self.increment = float(pcfg.angle_min), float(pcfg.increment)
@@ -210,12 +262,17 @@ class MoverHistory:
         """Store envs ``idx``'s scans float[k, beams] at poses float[k, 3]; bool[k, sectors]."""
         idx = np.ascontiguousarray(idx, np.int64)
         r = np.ascontiguousarray(scans, np.float64)
-        out = np.empty((len(idx), r.shape[1] // self.pool), bool)
+        p = np.ascontiguousarray(poses, np.float64)
+        sectors = r.shape[1] // self.pool
+        out = np.zeros((len(idx), sectors), bool)
         t = self.test
+        if self._update is None:
+            self._update_numpy(idx, r, p, out)
+            return out
         self._update(
             idx,
             r,
-            np.ascontiguousarray(poses, np.float64),
+            p,
             self.scans,
             self.poses,
             self.head,
@@ -231,6 +288,31 @@ class MoverHistory:
             out,
         )
         return out
+
+    def _update_numpy(self, idx: np.ndarray, r: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`update` in numpy: each env's ring, then the test against its oldest scan."""
+        slots = self.scans.shape[1]
+        self.head[idx] = (self.head[idx] + 1) % slots
+        self.scans[idx, self.head[idx]] = np.where(np.isfinite(r), r, self.range_max)
+        self.poses[idx, self.head[idx]] = p
+        self.count[idx] += 1
+        ready = np.flatnonzero(self.count[idx] >= slots)
+        if not len(ready):
+            return
+        e = idx[ready]
+        oldest = (self.head[e] + 1) % slots
+        beams = moved_in(
+            r[ready],
+            p[ready],
+            self.scans[e, oldest],
+            self.poses[e, oldest],
+            self.angles,
+            self.angle_min,
+            self.increment,
+            self.test,
+        )
+        k = out.shape[1] * self.pool
+        out[ready] = beams[:, :k].reshape(len(ready), out.shape[1], self.pool).any(axis=2)
 
 
 class FeatureHistory:

@@ -127,6 +127,9 @@ class LowLevelObs:
 class MotionPolicy(Protocol):
     def act(self, obs: LowLevelObs) -> tuple[float, float]: ...
     def reset(self) -> None: ...
+    def prepare(
+        self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float
+    ) -> None: ...
 
 
 class DWAPolicy:
@@ -136,6 +139,9 @@ class DWAPolicy:
 
     def reset(self) -> None:
         pass
+
+    def prepare(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> None:
+        pass  # DWA has nothing to do before the tick's observation
 
     def act(self, obs: LowLevelObs) -> tuple[float, float]:
         return self.dwa.calc_control(obs.ranges, self.angles, obs.v, obs.w, obs.subgoal)
@@ -155,7 +161,9 @@ class CrowdSwitch:
             Tracker(load_safety_config(cfg.tracking)) if cfg.detector == "track" else None
         )
         #: the scans the free-space test compares, for ``detector: freespace`` only
-        self.freespace = MoverHistory(1, pcfg, cfg.test) if cfg.detector == "freespace" else None
+        self.freespace = (
+            MoverHistory(1, pcfg, cfg.test, compiled=False) if cfg.detector == "freespace" else None
+        )
         self.angles = pcfg.angles().astype(np.float64)
         self.reset()
 
@@ -276,13 +284,17 @@ class LearnedPolicy:
                 self.frame_spec = crowd_spec
         self.history = FeatureHistory(1, self.frame_spec)
         test = self.frame_spec.mover_test
-        self.movers = None if test is None else MoverHistory(1, pcfg, test)
+        # one scan a tick: the numpy test (the compiled one would load numba, LLVM and scipy)
+        self.movers = None if test is None else MoverHistory(1, pcfg, test, compiled=False)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
         self._fresh = True
+        #: (stamp, crowd switch on) of the tick :meth:`prepare` ran for, until ``act`` reads it
+        self._prepared: tuple[float, bool] | None = None
 
     def reset(self) -> None:
         self._fresh = True
+        self._prepared = None
         self.recovery.reset()
         if self.crowd is not None:
             self.crowd[1].reset()
@@ -316,6 +328,23 @@ class LearnedPolicy:
             movers,
         )
 
+    def prepare(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> None:
+        """The crowd switch's update for the tick at ``stamp``, from its scan and odometry alone,
+        ahead of :meth:`act` (a service runs it as soon as those are in, while the obstacle
+        encoding is still on its way, so the free-space test is off the tick's critical path).
+        ``act`` with an observation of the same stamp then reads it instead of updating the
+        switch itself; a reset in between discards it. Without a crowd model: nothing."""
+        if self.crowd is not None:
+            self._prepared = (stamp, self.crowd[1].update(ranges, pose, stamp))
+
+    def _crowd_seen(self, obs: LowLevelObs) -> bool:
+        """Whether the crowd switch is on this tick: as prepared for its stamp, else updated now."""
+        assert self.crowd is not None
+        prepared, self._prepared = self._prepared, None
+        if prepared is not None and prepared[0] == obs.stamp:
+            return prepared[1]
+        return self.crowd[1].update(obs.ranges, obs.pose, obs.stamp)
+
     def act(self, obs: LowLevelObs) -> tuple[float, float]:
         frame = self.features(obs)
         if not np.isfinite(frame).all():
@@ -326,9 +355,7 @@ class LearnedPolicy:
         else:
             self.history.push(frame)
         mean, dim = self.mean, self.spec.frame_dim
-        if self.crowd is not None and self.patience.crowd(
-            self.crowd[1].update(obs.ranges, obs.pose, obs.stamp), obs
-        ):
+        if self.crowd is not None and self.patience.crowd(self._crowd_seen(obs), obs):
             mean, dim = self.crowd[0], self.crowd_dim
         a = mean(self.history.buf[:, :, :dim].reshape(1, -1))
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
