@@ -941,7 +941,7 @@ def test_crowd_switch_prepared_early_gives_the_ticks_act_alone_gives():
             alone.reset()
         assert early.act(obs) == alone.act(obs)
         on += int(early.crowd[1].active)
-    assert 0 < on, "a person crossing 2 m ahead and the crowd switch never on"
+    assert on > 0, "a person crossing 2 m ahead and the crowd switch never on"
 
 
 @pytest.mark.parametrize("movers_is", ["model", "crowd model"])
