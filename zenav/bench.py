@@ -326,22 +326,47 @@ s.close()
 """
 
 
-def zenoh_hop_floor(zenoh_cfg: str, n: int, period: float, size: int) -> list[float]:
+def zenoh_hop_floor(
+    zenoh_cfg: str, n: int, period: float, size: int, service: bool = False
+) -> list[float]:
     """Half the round trip of ``size`` bytes to an echo process and back over Zenoh on loopback,
-    at the given period [ms per hop]: what one hop costs before any service code runs."""
+    at the given period [ms per hop]: what one hop costs before any service code runs; with
+    ``service``, a scan of ``size`` bytes of ranges through the echo service
+    (:mod:`zenav.bench_echo`): what one hop costs through the service runtime."""
     import sys
     import threading
 
+    from zenav import keys
     from zenav.bus.zenoh_bus import ZenohBus, zenoh_config
     from zenav.launch.runner import free_port
+    from zenav.msg import Scan, encode
 
     ep = f"tcp/127.0.0.1:{free_port()}"
     back = threading.Event()
     out: list[float] = []
+    if service:
+        ping, pong = (keys.key(keys.DEFAULT_NS, t) for t in ("bench/ping", "bench/pong"))
+        cmd = ["-m", "zenav.bench_echo", "--config", "config/bench/echo.yaml"]
+        cmd += ["--zenoh", zenoh_cfg, "--connect", ep, "--log-level", "WARNING"]
+        beams = size // 4
+        scan = Scan(
+            ranges=np.full(beams, 3.0, np.float32),
+            angle_min=-math.pi,
+            angle_increment=2 * math.pi / beams,
+            range_min=0.3,
+            range_max=6.0,
+            stamp=0.0,
+            seq=0,
+        )
+        payload = encode(scan)
+    else:
+        ping, pong = "zenav/bench/ping", "zenav/bench/pong"
+        cmd = ["-c", _ECHO, zenoh_cfg, ep]
+        payload = bytes(size)
     with ZenohBus(zenoh_config(zenoh_cfg, listen=[ep])) as bus:
-        bus.subscribe("zenav/bench/pong", lambda _k, _p: back.set())
+        bus.subscribe(pong, lambda _k, _p: back.set())
         echo = subprocess.Popen(
-            [sys.executable, "-c", _ECHO, zenoh_cfg, ep],
+            [sys.executable, *cmd],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             text=True,
@@ -349,17 +374,24 @@ def zenoh_hop_floor(zenoh_cfg: str, n: int, period: float, size: int) -> list[fl
         )
         try:
             assert echo.stdout is not None
-            echo.stdout.readline()
+            if service:  # up once it answers
+                t_up = time.monotonic() + 30.0
+                while not back.is_set() and time.monotonic() < t_up:
+                    bus.put(ping, payload)
+                    back.wait(0.2)
+            else:
+                echo.stdout.readline()
             time.sleep(0.5)
-            payload = bytes(size)
             for _ in range(n):
                 back.clear()
                 t0 = time.perf_counter()
-                bus.put("zenav/bench/ping", payload)
+                bus.put(ping, payload)
                 if back.wait(2.0):
                     out.append((time.perf_counter() - t0) * 1e3 / 2)
                 time.sleep(period)
         finally:
+            if service:  # a service stops on a signal; the bare echo when its stdin closes
+                echo.terminate()
             try:
                 echo.communicate("", timeout=10)
             except subprocess.TimeoutExpired:  # never leave the echo behind
@@ -599,9 +631,13 @@ def bench_latency(
     comp = timed_graph(cfg.composed, False) if cfg.composed and not split else None
     graph_ms, hops, cpu, peak, lost = (main[k] for k in ("graph_ms", "hops", "cpu", "peak", "lost"))
 
+    scan_bytes = len(frames[0][0]) * 4
     floor = stats(
+        zenoh_hop_floor("config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, scan_bytes)
+    )
+    runtime = stats(
         zenoh_hop_floor(
-            "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, len(frames[0][0]) * 4
+            "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, scan_bytes, service=True
         )
     )
     sg, si, sp = stats(graph_ms), stats(inproc), stats(main["probed_ms"])
@@ -613,6 +649,7 @@ def bench_latency(
         },
         "hops_ms": {h: stats(v) for h, v in hops.items() if v},
         "zenoh_hop_ms": floor,
+        "service_hop_ms": runtime,
         "overhead_p50_ms": sg["median"] - si["median"],
         "ratio_p50": sg["median"] / si["median"],
         "rss_mb": peak,
@@ -664,6 +701,7 @@ def bench_latency(
             for h, st in res["hops_ms"].items()
         ],
         f"| one bare Zenoh hop (echo process, same rate and scan size) | {floor['min']:.2f} | {floor['median']:.2f} | {floor['p99']:.2f} |",
+        f"| one hop through the service runtime (echo service: decode, queue, loop, encode) | {runtime['min']:.2f} | {runtime['median']:.2f} | {runtime['p99']:.2f} |",
         "",
         "| service | CPU % | peak RSS [MB] |",
         "|---|---|---|",

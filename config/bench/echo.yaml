@@ -1,0 +1,3 @@
+# The echo service of zenav bench latency (zenav/bench_echo.py: EchoConfig).
+ping: bench/ping   # scans in ...
+pong: bench/pong   # ... and back out, through the service runtime
