@@ -376,3 +376,12 @@ def test_learned_planners_load_neither_torch_nor_numba(build: str, loaded: list[
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(loaded), out.stdout
+
+
+def test_bench_echo_service_returns_every_scan_through_the_runtime() -> None:
+    """``zenav bench latency``'s runtime hop: every scan sent to the echo service (decoded,
+    queued, handled and encoded by the service runtime) comes back; no timing is asserted."""
+    from zenav.bench import zenoh_hop_floor
+
+    hops = zenoh_hop_floor("config/zenoh/local.json5", 5, 0.0, 1080 * 4, service=True)
+    assert len(hops) == 5 and all(h > 0 for h in hops)
