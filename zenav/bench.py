@@ -345,8 +345,12 @@ def zenoh_hop_floor(
     back = threading.Event()
     out: list[float] = []
     if service:
-        ping, pong = (keys.key(keys.DEFAULT_NS, t) for t in ("bench/ping", "bench/pong"))
-        cmd = ["-m", "zenav.bench_echo", "--config", "config/bench/echo.yaml"]
+        from zenav.bench_echo import EchoConfig
+
+        echo_cfg = "config/bench/echo.yaml"  # the echo service's topics, read by both ends
+        topics = load(EchoConfig, ROOT / echo_cfg)
+        ping, pong = (keys.key(keys.DEFAULT_NS, t) for t in (topics.ping, topics.pong))
+        cmd = ["-m", "zenav.bench_echo", "--config", echo_cfg]
         cmd += ["--zenoh", zenoh_cfg, "--connect", ep, "--log-level", "WARNING"]
         beams = size // 4
         scan = Scan(

@@ -265,10 +265,10 @@ class MoverHistory:
         p = np.ascontiguousarray(poses, np.float64)
         sectors = r.shape[1] // self.pool
         out = np.zeros((len(idx), sectors), bool)
-        t = self.test
         if self._update is None:
             self._update_numpy(idx, r, p, out)
             return out
+        t = self.test
         self._update(
             idx,
             r,
