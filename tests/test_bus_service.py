@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from zenav import keys
+from zenav.bench import timeline_table
 from zenav.bus import MemoryBus, key_matches
 from zenav.msg import Odom, ServiceStatus, Twist, decode, encode
 from zenav.node import In, Out, Service
+from zenav.trace import TRACE_ENV, TRACE_EVENTS_ENV, Trace, read_traces, timeline
 
 
 @dataclass(frozen=True)
@@ -136,3 +141,71 @@ def test_idle_work_waits_for_waiting_events() -> None:
         )
     assert svc.spin_pending() == 4
     assert order == ["odom 0", "odom 1", "odom 2", "idle"]
+
+
+def test_traced_service_stamps_each_message_and_writes_its_trace_on_close(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With $ZENAV_TRACE set, a service records when each message reached it, when its handler
+    began and ended, and when it published, by the message's seq; a payload that does not
+    decode leaves no event; the trace is written whole when the service closes."""
+    monkeypatch.setenv(TRACE_ENV, str(tmp_path))
+    bus = MemoryBus()
+    svc = Echo(EchoConfig(), bus)
+    odom_key = keys.key("tb3", keys.ODOM)
+    bus.put(odom_key, encode(Odom(x=0, y=0, yaw=0, v=0.5, w=0.1, stamp=1.0, seq=7)))
+    bus.put(odom_key, b"\x00garbage")
+    bus.put(odom_key, encode(Odom(x=0, y=0, yaw=0, v=0.5, w=0.1, stamp=1.1, seq=8)))
+    assert svc.spin_pending() == 3
+    assert not list(tmp_path.iterdir())  # written at close, not before
+    svc.close()
+    events = read_traces(tmp_path)["echo"]
+    # both reached the process (the memory bus delivers on put) before the loop ran either
+    assert [(k, topic, seq) for k, topic, seq, _ in events] == [
+        ("recv", keys.ODOM, 7),
+        ("recv", keys.ODOM, 8),
+        *[
+            (kind, topic, seq)
+            for seq in (7, 8)
+            for kind, topic in (("start", keys.ODOM), ("pub", keys.CMD_RAW), ("end", keys.ODOM))
+        ],
+    ]
+    times = [t for *_, t in events]
+    assert times == sorted(times)
+    assert [p.name for p in tmp_path.iterdir()] == [f"echo-{os.getpid()}.json"]
+
+
+def test_untraced_service_writes_nothing_and_a_bad_event_limit_is_named(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv(TRACE_ENV, raising=False)
+    svc = Echo(EchoConfig(), MemoryBus())
+    assert not svc.trace.on
+    svc.close()
+    monkeypatch.setenv(TRACE_ENV, str(tmp_path))
+    monkeypatch.setenv(TRACE_EVENTS_ENV, "many")
+    with pytest.raises(ValueError, match=TRACE_EVENTS_ENV):
+        Echo(EchoConfig(), MemoryBus())
+    monkeypatch.setenv(TRACE_EVENTS_ENV, "2")
+    t = Trace.from_env("x")
+    for seq in range(5):
+        t.add("pub", "cmd/raw", seq)
+    assert [e[2] for e in t.events] == [3, 4]  # the newest kept
+
+
+def test_timeline_lines_up_the_services_events_by_tick() -> None:
+    """Events of different services, as ms after their tick's origin; ticks without an origin
+    or outside the chosen ones are left out; rows in the order of their medians."""
+    traces = {
+        "a": [("recv", "scan", 1, 10.001), ("recv", "scan", 2, 20.003)],
+        "b": [("pub", "cmd", 1, 10.004), ("pub", "cmd", 2, 20.002), ("pub", "cmd", 3, 30.0)],
+    }
+    rows = timeline(traces, {1: 10.0, 2: 20.0})
+    assert [(r["service"], r["kind"], r["n"]) for r in rows] == [("a", "recv", 2), ("b", "pub", 2)]
+    assert np.isclose(rows[0]["median"], 2.0) and np.isclose(rows[1]["median"], 3.0)
+    only2 = timeline(traces, {1: 10.0, 2: 20.0}, ticks={2})
+    assert [(r["service"], round(r["median"], 6)) for r in only2] == [("b", 2.0), ("a", 3.0)]
+    table = timeline_table(rows)
+    assert any("| a | gets `scan` | 2.00 | - | - |" in line for line in table)
+    assert any("| b | publishes `cmd` | 3.00 |" in line for line in table)
+    assert timeline_table([]) == []

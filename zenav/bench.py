@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from zenav.config import ROOT, git_commit, load
+from zenav.trace import TRACE_ENV, read_traces, timeline
 
 BENCH_MD = ROOT / "docs" / "benchmarks.md"
 
@@ -518,7 +519,12 @@ def bench_latency(
         stats_before: dict[str, tuple[float, float]] = {}
         peak: dict[str, float] = {}
         log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
+        trace_dir = log_dir / "trace"
         with contextlib.ExitStack() as halves:
+            if probes:
+                # the probed pass also traces every service's messages (zenav/trace.py): the
+                # services write their events when they stop, at the end of this block
+                halves.enter_context(mock.patch.dict(os.environ, {TRACE_ENV: str(trace_dir)}))
             if split:
                 # the robot half (safety; this process plays the sim through its router) and the
                 # laptop half, on this machine, over TLS with throw-away keys
@@ -622,13 +628,27 @@ def bench_latency(
                 if k in a[keys.CMD_RAW]
             ],
         }
-        return {"graph_ms": graph_ms, "hops": hops, "cpu": cpu, "peak": peak, "lost": lost}
+        steps = timeline(read_traces(trace_dir), sent, set(meas)) if trace_dir.is_dir() else []
+        return {
+            "graph_ms": graph_ms,
+            "hops": hops,
+            "cpu": cpu,
+            "peak": peak,
+            "lost": lost,
+            "timeline": steps,
+        }
 
     def timed_graph(graph_file: str, split: bool) -> dict[str, Any]:
         """The end-to-end ticks of a pass with no probe, the hops of a second pass with them."""
         e2e, probed = through(graph_file, split, False), through(graph_file, split, True)
         peak = {nid: max(e2e["peak"][nid], probed["peak"].get(nid, 0.0)) for nid in e2e["peak"]}
-        return {**e2e, "peak": peak, "hops": probed["hops"], "probed_ms": probed["graph_ms"]}
+        return {
+            **e2e,
+            "peak": peak,
+            "hops": probed["hops"],
+            "probed_ms": probed["graph_ms"],
+            "timeline": probed["timeline"],
+        }
 
     main = timed_graph(cfg.graph, split)
     # the same graph with perception and the planners composed in one process, in the same run
@@ -660,6 +680,7 @@ def bench_latency(
         "cpu_percent": cpu,
         "lost": lost,
         "rate_hz": cfg.rate_hz,
+        "timeline_ms": main["timeline"],
     }
     comp_rows: list[str] = []
     if comp is not None:
@@ -721,8 +742,47 @@ def bench_latency(
         ),
         "",
         "Targets: no service above 400 MB RSS, the non-torch services below 150 MB.",
+        *timeline_table(main["timeline"]),
     ]
     return res, "\n".join(lines)
+
+
+def timeline_table(steps: list[dict[str, Any]]) -> list[str]:
+    """Markdown lines: the traced pass's timeline (:func:`zenav.trace.timeline`, ms after the
+    tick's scan was published), one row per message a service received (when it reached the
+    process, when its handler began and ended) or published; none without a trace."""
+    if not steps:
+        return []
+    at = {(r["service"], r["kind"], r["topic"]): r for r in steps}
+    rows = []
+    for (svc, kind, topic), r in at.items():
+        if kind == "recv":
+            start, end = at.get((svc, "start", topic)), at.get((svc, "end", topic))
+            cells = [f"{x['median']:.2f}" if x else "-" for x in (r, start, end)]
+            rows.append(
+                (
+                    r["median"],
+                    f"| {svc} | gets `{topic}` | {' | '.join(cells)} | {end['p90'] if end else r['p90']:.2f} |",
+                )
+            )
+        elif kind == "pub":
+            rows.append(
+                (
+                    r["median"],
+                    f"| {svc} | publishes `{topic}` | {r['median']:.2f} | | | {r['p90']:.2f} |",
+                )
+            )
+    return [
+        "",
+        "One tick through the graph, traced (the probed pass; every service stamps each message "
+        "as it reaches the process on Zenoh's thread, as its handler begins and ends on the "
+        "service's loop, and as it publishes: `zenav/trace.py`), in ms after the tick's scan was "
+        "published, medians (p90 of the last column's event):",
+        "",
+        "| service | message | reached the process / published | handler begins | handler ends | p90 |",
+        "|---|---|---|---|---|---|",
+        *[line for _, line in sorted(rows)],
+    ]
 
 
 @dataclass(frozen=True)

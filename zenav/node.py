@@ -62,6 +62,7 @@ from zenav.bus.base import Bus, Query
 from zenav.config import project_path, to_dict
 from zenav.errors import ConfigError, DecodeError, ZenavError
 from zenav.msg import Message, ServiceStatus, decode, encode
+from zenav.trace import Trace
 
 C = TypeVar("C")
 
@@ -152,6 +153,7 @@ class Service(Generic[C]):
         self._seen_errors: set[tuple[str, str]] = set()
         self._t0 = time.monotonic()
         self._handles: list[Any] = []
+        self.trace = Trace.from_env(self.instance)  # off unless $ZENAV_TRACE (zenav/trace.py)
         ins, outs = self.ports(config)
         self._inputs = list(ins)
         self._outputs = {o.topic: o for o in outs}
@@ -183,7 +185,8 @@ class Service(Generic[C]):
         return topic if absolute else keys.key(self.ns, topic)
 
     def _on_sample(self, index: int, _key: str, payload: bytes) -> None:
-        self._enqueue(index, payload)
+        # traced: the payload travels with the time it reached this process
+        self._enqueue(index, (payload, time.perf_counter()) if self.trace.on else payload)
 
     def _enqueue(self, index: int, item: Any) -> None:
         # Runs on a bus thread: hand over and return, never block.
@@ -225,6 +228,8 @@ class Service(Generic[C]):
             raise ZenavError(
                 f"{self.name}: {topic} carries {port.msg.__name__}, not {type(msg).__name__}"
             )
+        if self.trace.on:
+            self.trace.add("pub", topic, int(getattr(msg, "seq", -1)))
         self.bus.put(self._out_keys[topic], encode(msg))
         self.counters.published += 1
 
@@ -272,16 +277,25 @@ class Service(Generic[C]):
             finally:
                 q.finish()
             return
+        t_recv = None
+        if self.trace.on:
+            item, t_recv = item
         try:
             msg = port.decoder(item) if port.decoder else decode(item, port.msg)
         except DecodeError as e:
             self.counters.dropped += 1
             self.note_error(k, e.field, str(e))
             return
+        if t_recv is not None:
+            seq = int(getattr(msg, "seq", -1))
+            self.trace.add("recv", port.topic, seq, t_recv)
+            self.trace.add("start", port.topic, seq)
         try:
             handler(msg)
         except Exception as e:
             self._handler_failed(k, e)
+        if t_recv is not None:
+            self.trace.add("end", port.topic, seq)
 
     def _handler_failed(self, key: str, e: Exception) -> None:
         self.counters.errors += 1
@@ -349,6 +363,10 @@ class Service(Generic[C]):
             h.undeclare()
         self._handles.clear()
         self.teardown()
+        try:
+            self.trace.write()
+        except OSError as e:  # a trace is for diagnosis: losing it must not fail the stop
+            self.log.warning("trace not written to %s: %s", self.trace.directory, e)
 
 
 def spin_once(
