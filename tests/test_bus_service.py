@@ -10,11 +10,18 @@ import numpy as np
 import pytest
 
 from zenav import keys
-from zenav.bench import timeline_table
 from zenav.bus import MemoryBus, key_matches
 from zenav.msg import Odom, ServiceStatus, Twist, decode, encode
 from zenav.node import In, Out, Service
-from zenav.trace import TRACE_ENV, TRACE_EVENTS_ENV, Trace, read_traces, timeline
+from zenav.trace import (
+    TRACE_ENV,
+    TRACE_EVENTS_ENV,
+    Trace,
+    origins,
+    read_traces,
+    timeline,
+    timeline_table,
+)
 
 
 @dataclass(frozen=True)
@@ -209,3 +216,41 @@ def test_timeline_lines_up_the_services_events_by_tick() -> None:
     assert any("| a | gets `scan` | 2.00 | - | - |" in line for line in table)
     assert any("| b | publishes `cmd` | 3.00 |" in line for line in table)
     assert timeline_table([]) == []
+
+
+def test_origins_take_the_first_publication_and_refuse_ticks_starting_over() -> None:
+    traces = {
+        "sim": [("pub", "scan", 1, 10.0), ("pub", "scan", 2, 20.0)],
+        "replay": [("pub", "scan", 1, 9.5), ("pub", "odom", 3, 30.0)],
+    }
+    assert origins(traces, "scan") == {1: 9.5, 2: 20.0}
+    assert origins(traces, "cmd/safe") == {}
+    resent = {"sim": [("pub", "scan", 0, 1.0), ("pub", "scan", 0, 1.2), ("pub", "scan", 1, 2.0)]}
+    assert origins(resent, "scan") == {0: 1.0, 1: 2.0}  # a resent tick keeps its first time
+    with pytest.raises(ValueError, match="sim published 'scan' with seq 0 after 1"):
+        origins({"sim": [("pub", "scan", 1, 1.0), ("pub", "scan", 0, 5.0)]}, "scan")
+
+
+def test_trace_command_prints_the_timeline_and_names_what_is_missing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from zenav.cli import main
+
+    assert main(["trace", str(tmp_path)]) == 2
+    assert "no trace files" in capsys.readouterr().err
+    sim, perception = Trace(tmp_path, "sim"), Trace(tmp_path, "perception")
+    for seq in range(3):
+        t0 = 10.0 * seq
+        sim.add("pub", "scan", seq, t0)
+        perception.add("recv", "scan", seq, t0 + 0.001)
+        perception.add("start", "scan", seq, t0 + 0.002)
+        perception.add("pub", "perception/obstacles", seq, t0 + 0.003 + 0.001 * seq)
+        perception.add("end", "scan", seq, t0 + 0.005)
+    sim.write(), perception.write()
+    assert main(["trace", str(tmp_path), "--skip", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "2 ticks of perception, sim" in out
+    assert "| perception | gets `scan` | 1.00 | 2.00 | 5.00 |" in out
+    assert "| perception | publishes `perception/obstacles` | 4.50 |" in out  # ticks 1, 2: 4, 5
+    assert main(["trace", str(tmp_path), "--origin", "odom"]) == 2
+    assert "among: perception/obstacles, scan" in capsys.readouterr().err

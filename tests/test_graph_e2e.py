@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from zenav import keys
 from zenav.launch.graph import load_graph
@@ -14,6 +15,7 @@ from zenav.launch.runner import Launcher
 from zenav.msg import EpisodeReply, EpisodeRequest, Goal, NavStatus, SimTruth, decode, encode
 from zenav.planning.highlevel import load_highlevel_config
 from zenav.testing import query_one
+from zenav.trace import TRACE_ENV, origins, read_traces, timeline
 
 GOAL_WAIT_S = 1.0  # the goal is not part of the lockstep join: give it time to arrive
 
@@ -74,7 +76,12 @@ def _episode(
     return state, np.array([(x, y) for _, x, y in poses]), rep.episode
 
 
-def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(tmp_path: Path) -> None:
+def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Two seeded episodes through the launched graph give the same trajectory; the graph runs
+    traced (``$ZENAV_TRACE``), and the traces line up along the chain on one clock."""
+    monkeypatch.setenv(TRACE_ENV, str(tmp_path / "trace"))
     g = load_graph("launch/sim.yaml")
     sim_args = [
         "--set",
@@ -98,3 +105,32 @@ def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(tmp_path: Path) 
     assert arrived[0] == arrived[1] > 50, arrived
     k = arrived[0] + 1
     assert np.allclose(traj1[:k], traj2[:k], atol=1e-9)
+    _check_trace(tmp_path / "trace", {n.id for n in g.nodes})
+
+
+def _check_trace(d: Path, services: set[str]) -> None:
+    """Every service wrote its trace when it stopped; the second episode's ticks start over
+    (the timeline refuses the two together); within the first, every stage's median comes
+    after the one it waits for, scan to safe command and back to the sim."""
+    traces = read_traces(d)
+    assert set(traces) == services
+    with pytest.raises(ValueError, match="several episodes"):
+        origins(traces, keys.SCAN)
+    restart = [e[3] for e in traces["sim"] if e[:3] == ("pub", keys.SCAN, 0)][-1]
+    first = {s: [e for e in ev if e[3] < restart] for s, ev in traces.items()}
+    rows = timeline(first, origins(first, keys.SCAN))
+    at = {(r["service"], r["kind"], r["topic"]): r["median"] for r in rows}
+    chain = [
+        ("sim", "pub", keys.SCAN),
+        ("perception", "recv", keys.SCAN),
+        ("perception", "start", keys.SCAN),
+        ("perception", "pub", keys.OBSTACLES),
+        ("lowlevel", "recv", keys.OBSTACLES),
+        ("lowlevel", "pub", keys.CMD_RAW),
+        ("safety", "recv", keys.CMD_RAW),
+        ("safety", "pub", keys.CMD_SAFE),
+        ("sim", "recv", keys.CMD_SAFE),
+        ("sim", "end", keys.CMD_SAFE),
+    ]
+    medians = [at[c] for c in chain]
+    assert medians == sorted(medians), list(zip(chain, medians, strict=True))

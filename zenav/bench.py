@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from zenav.config import ROOT, git_commit, load
-from zenav.trace import TRACE_ENV, read_traces, timeline
+from zenav.trace import TRACE_ENV, read_traces, timeline, timeline_table
 
 BENCH_MD = ROOT / "docs" / "benchmarks.md"
 
@@ -742,47 +742,18 @@ def bench_latency(
         ),
         "",
         "Targets: no service above 400 MB RSS, the non-torch services below 150 MB.",
-        *timeline_table(main["timeline"]),
+        *(
+            [
+                "",
+                "One tick through the graph, traced on the probed pass:",
+                "",
+                *timeline_table(main["timeline"]),
+            ]
+            if main["timeline"]
+            else []
+        ),
     ]
     return res, "\n".join(lines)
-
-
-def timeline_table(steps: list[dict[str, Any]]) -> list[str]:
-    """Markdown lines: the traced pass's timeline (:func:`zenav.trace.timeline`, ms after the
-    tick's scan was published), one row per message a service received (when it reached the
-    process, when its handler began and ended) or published; none without a trace."""
-    if not steps:
-        return []
-    at = {(r["service"], r["kind"], r["topic"]): r for r in steps}
-    rows = []
-    for (svc, kind, topic), r in at.items():
-        if kind == "recv":
-            start, end = at.get((svc, "start", topic)), at.get((svc, "end", topic))
-            cells = [f"{x['median']:.2f}" if x else "-" for x in (r, start, end)]
-            rows.append(
-                (
-                    r["median"],
-                    f"| {svc} | gets `{topic}` | {' | '.join(cells)} | {end['p90'] if end else r['p90']:.2f} |",
-                )
-            )
-        elif kind == "pub":
-            rows.append(
-                (
-                    r["median"],
-                    f"| {svc} | publishes `{topic}` | {r['median']:.2f} | | | {r['p90']:.2f} |",
-                )
-            )
-    return [
-        "",
-        "One tick through the graph, traced (the probed pass; every service stamps each message "
-        "as it reaches the process on Zenoh's thread, as its handler begins and ends on the "
-        "service's loop, and as it publishes: `zenav/trace.py`), in ms after the tick's scan was "
-        "published, medians (p90 of the last column's event):",
-        "",
-        "| service | message | reached the process / published | handler begins | handler ends | p90 |",
-        "|---|---|---|---|---|---|",
-        *[line for _, line in sorted(rows)],
-    ]
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from zenav.errors import ZenavError
 
@@ -422,6 +423,35 @@ def _cmd_certs(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_trace(a: argparse.Namespace) -> int:
+    from zenav.trace import TRACE_ENV, origins, read_traces, timeline, timeline_table
+
+    d = Path(a.dir)
+    traces = read_traces(d) if d.is_dir() else {}
+    if not traces:
+        raise ZenavError(
+            f"{d}: no trace files (run the graph with {TRACE_ENV}={d} and stop it: each "
+            "service writes its trace when it stops)"
+        )
+    try:
+        origin = origins(traces, a.origin)
+    except ValueError as e:
+        raise ZenavError(f"{d}: {e}") from None
+    if not origin:
+        raise ZenavError(
+            f"{d}: no traced service published {a.origin!r} (trace the sim or driver too, "
+            f"or pick another --origin among: {', '.join(_published(traces))})"
+        )
+    ticks = set(sorted(origin)[a.skip :])
+    print(f"{len(ticks)} ticks of {', '.join(sorted(traces))}\n")
+    print("\n".join(timeline_table(timeline(traces, origin, ticks), a.origin)))
+    return 0
+
+
+def _published(traces: dict[str, list[Any]]) -> list[str]:
+    return sorted({e[1] for evs in traces.values() for e in evs if e[0] == "pub"})
+
+
 def _cmd_replay(a: argparse.Namespace) -> int:
     import signal
     import threading
@@ -759,6 +789,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-write", action="store_true", help="print, do not touch docs/results.md")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.set_defaults(fn=_cmd_report)
+
+    s = sub.add_parser(
+        "trace",
+        help="line up a traced graph's messages tick by tick",
+        description="Read the traces the services of a graph wrote (run it with ZENAV_TRACE=DIR, then stop it) and print, per message each service received or published, when it reached the process, when its handler began and ended, in ms after the tick's --origin topic was published (medians and p90).",
+    )
+    s.add_argument("dir", help="the directory ZENAV_TRACE named")
+    s.add_argument(
+        "--origin",
+        default="scan",
+        metavar="TOPIC",
+        help="topic whose publication starts a tick (default scan: the sim's or driver's)",
+    )
+    s.add_argument(
+        "--skip", type=int, default=0, metavar="N", help="leave out the first N ticks (warm-up)"
+    )
+    s.set_defaults(fn=_cmd_trace)
 
     s = sub.add_parser(
         "bench",

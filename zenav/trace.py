@@ -103,3 +103,57 @@ def timeline(
         for (s, k, tp), v in by.items()
     ]
     return sorted(rows, key=lambda r: (r["median"], r["service"], r["kind"]))
+
+
+def timeline_table(steps: list[dict[str, Any]], origin: str = "scan") -> list[str]:
+    """Markdown lines of a :func:`timeline` (ms after the tick's ``origin`` topic was
+    published): one row per message a service received (when it reached the process, when its
+    handler began and ended) or published, in time order; none for an empty timeline."""
+    if not steps:
+        return []
+    at = {(r["service"], r["kind"], r["topic"]): r for r in steps}
+    rows = []
+    for (svc, kind, topic), r in at.items():
+        if kind == "recv":
+            start, end = at.get((svc, "start", topic)), at.get((svc, "end", topic))
+            cells = " | ".join(f"{x['median']:.2f}" if x else "-" for x in (r, start, end))
+            p90 = (end or r)["p90"]
+            rows.append((r["median"], f"| {svc} | gets `{topic}` | {cells} | {p90:.2f} |"))
+        elif kind == "pub":
+            rows.append(
+                (
+                    r["median"],
+                    f"| {svc} | publishes `{topic}` | {r['median']:.2f} | | | {r['p90']:.2f} |",
+                )
+            )
+    return [
+        f"Medians in ms after the tick's `{origin}` was published (p90: of the row's last "
+        "event). Each service stamps every message as it reaches the process (Zenoh's thread), "
+        "as its handler begins and ends on the service's loop, and as it publishes "
+        "(`zenav/trace.py`).",
+        "",
+        "| service | message | reached the process / published | handler begins | handler ends | p90 |",
+        "|---|---|---|---|---|---|",
+        *[line for _, line in sorted(rows)],
+    ]
+
+
+def origins(traces: dict[str, list[Event]], topic: str) -> dict[int, float]:
+    """Each tick's origin: when ``topic`` of that seq was first published (e.g. ``scan`` by
+    the sim or the robot's driver; a tick published again, as the lockstep sim resends one,
+    keeps its first time). Ticks starting over (a second episode) are an error: the ticks of
+    the two would not line up."""
+    out: dict[int, float] = {}
+    for svc, events in traces.items():
+        last = -1
+        for kind, tp, seq, t in events:
+            if kind != "pub" or tp != topic:
+                continue
+            if seq < last:
+                raise ValueError(
+                    f"{svc} published {topic!r} with seq {seq} after {last}: the trace holds "
+                    "several episodes (trace one at a time)"
+                )
+            last = seq
+            out[seq] = min(t, out.get(seq, t))
+    return out

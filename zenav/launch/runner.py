@@ -29,6 +29,7 @@ from zenav.config import ROOT, project_path
 from zenav.errors import ServiceError
 from zenav.launch.graph import Graph, Node, processes
 from zenav.msg import ServiceStatus, decode
+from zenav.trace import TRACE_ENV
 
 #: Lines of a child's log kept in memory for error messages.
 LOG_TAIL_LINES = 30
@@ -199,6 +200,8 @@ class Launcher:
     def _spawn(self, c: Child) -> None:
         n = c.node
         env = {**os.environ, **n.env}
+        if env.get(TRACE_ENV):  # the children run in the project root, not in the caller's cwd
+            env[TRACE_ENV] = str(Path(env[TRACE_ENV]).resolve())
         env.setdefault("PYTHONUNBUFFERED", "1")
         # Keep numeric libraries to one thread per service on small machines, unless told.
         env.setdefault("OMP_NUM_THREADS", "1")
