@@ -7,6 +7,7 @@ static_policies: [ppo, cpo, hrl, dwa, oracle-cpo]   # zenav eval --policy preset
 static_seed: 1000             # episode i uses seed static_seed + i
 static_lidar_noise: 0.01      # [m] range noise on the static scenes: without it a fixed-start task
                               # is one trajectory repeated (docs/results.md); null: the sim's (none)
+static_safety: [hrl]          # also run with the safety filter, as the default graph runs them
 dynamic_scenario: site30
 dynamic_peds: [0, 5, 10, 15]
 dynamic_policies: [cpo, ppo, dwa]

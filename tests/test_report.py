@@ -89,6 +89,29 @@ def test_test_site_runs_the_configured_policies_with_the_filter_too(tmp_path: Pa
     assert "(and cpo with the safety filter)" in "\n".join(md)
 
 
+def test_static_scenes_run_the_configured_policies_with_the_filter_too(tmp_path: Path):
+    """static_safety: those presets get a second cell per scene with the safety filter, in the
+    records apart from the first; the paper's figures stand beside the runs without it."""
+    cfg = dataclasses.replace(
+        small_cfg(tmp_path),
+        static_scenarios=["office2"],
+        static_policies=["hrl", "dwa"],
+        static_safety=["hrl"],
+    )
+    st = [c for c in cells(cfg, 2) if c.section == "static"]
+    assert [(c.label, c.spec.safety) for c in st] == [
+        ("office2 hrl", False),
+        ("office2 hrl +safety", True),
+        ("office2 dwa", False),
+    ]
+    assert st[0].spec.key() != st[1].spec.key()
+    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in st}
+    md = markdown(cfg, st, res, "x").splitlines()
+    paper = "| 100 / 83 / 3.37 / 91.77 / 73.19 |"
+    assert [ln.startswith("| office2 hrl |") for ln in md if ln.endswith(paper)] == [True]
+    assert "(and hrl with the safety filter, as the default graph runs it)" in "\n".join(md)
+
+
 def test_path_figure(tmp_path: Path):
     scen = tmp_path / "myroom.yaml"
     scen.write_text(yaml.safe_dump(ROOM))

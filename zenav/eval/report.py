@@ -46,9 +46,11 @@ PAPER_RESTAURANT = {0.5: "100 / 100 / 0", 0.8: "97 / 90 / 0.15", 1.2: "95 / 78 /
 
 @dataclass(frozen=True)
 class ReportConfig:
-    """episodes: per cell. static_*: scenes, presets, seed, and the lidar's range noise there
-    [m] (None: the sim config's; without noise a static scene's fixed-start task is one
-    trajectory repeated, so its success rate moves in whole tasks). dynamic_*: the test site, its
+    """episodes: per cell. static_*: scenes, presets, seed, the lidar's range noise there [m]
+    (None: the sim config's; without noise a static scene's fixed-start task is one trajectory
+    repeated, so its success rate moves in whole tasks), and the presets also run with the
+    safety filter there (static_safety: the default graph has the filter; the paper's rows are
+    compared with the runs without it). dynamic_*: the test site, its
     pedestrian counts, presets, seed, and the presets also run with the safety filter there
     (dynamic_safety: the paper's rows are the policies alone). restaurant_*: pedestrian speeds, preset, seed (with and
     without the safety filter). records: per-cell JSON lines. figures: path pictures. results:
@@ -63,6 +65,7 @@ class ReportConfig:
     )
     static_seed: int = 1000
     static_lidar_noise: float | None = None
+    static_safety: list[str] = field(default_factory=list)
     dynamic_scenario: str = "site30"
     dynamic_peds: list[int] = field(default_factory=lambda: [0, 5, 10, 15])
     dynamic_policies: list[str] = field(default_factory=lambda: ["cpo", "ppo", "dwa"])
@@ -100,14 +103,21 @@ def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list
     statics = [scenario] if scenario else cfg.static_scenarios
     for sc in statics:
         for p in cfg.static_policies:
-            out.append(
-                Cell(
-                    "static",
-                    f"{Path(sc).stem} {p}",
-                    p,
-                    spec(p, sc, cfg.static_seed, lidar_noise=cfg.static_lidar_noise),
+            for safety in (False, True) if p in cfg.static_safety else (False,):
+                out.append(
+                    Cell(
+                        "static",
+                        f"{Path(sc).stem} {p}{' +safety' if safety else ''}",
+                        p,
+                        spec(
+                            p,
+                            sc,
+                            cfg.static_seed,
+                            lidar_noise=cfg.static_lidar_noise,
+                            safety=safety,
+                        ),
+                    )
                 )
-            )
     if scenario:
         return out
     for n in cfg.dynamic_peds:
@@ -262,7 +272,14 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
     ]
     noise = "" if cfg.static_lidar_noise is None else f" --lidar-noise {cfg.static_lidar_noise}"
     titles = {
-        "static": f"### Static scenes (`--seed {cfg.static_seed}{noise}`)",
+        "static": "### Static scenes"
+        + (
+            f" (and {', '.join(cfg.static_safety)} with the safety filter, as the default graph "
+            "runs it)"
+            if cfg.static_safety
+            else ""
+        )
+        + f" (`--seed {cfg.static_seed}{noise}`)",
         "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone"
         + (
             f" (and {', '.join(cfg.dynamic_safety)} with the safety filter)"
@@ -282,7 +299,7 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         for c in rows:
             sc = Path(c.spec.scenario).stem
             paper = ""
-            if section == "static":
+            if section == "static" and not c.spec.safety:
                 paper = PAPER_STATIC.get((sc, c.policy), "")
             elif section == "dynamic" and c.policy == "cpo" and not c.spec.safety:
                 paper = PAPER_DYNAMIC.get(c.spec.peds or 0, "")
