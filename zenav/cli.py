@@ -623,7 +623,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--safety",
         default="off",
         choices=["on", "off"],
-        help="the safety filter between controller and wheels (default off)",
+        help="the safety filter between controller and wheels (default off: the policies "
+        "alone, as in the paper's tables; the default graph runs it, so 'on' is what a "
+        "launched robot does)",
     )
     s.add_argument(
         "--graph",
