@@ -96,54 +96,52 @@ def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list
     """Every run of the report (``scenario``: a user's scene, run like the static ones)."""
     out: list[Cell] = []
 
-    def spec(policy: str, sc: str, seed: int, **kw: Any) -> EvalSpec:
+    def add(
+        section: str, name: str, policy: str, sc: str, seed: int, filtered: bool, **kw: Any
+    ) -> None:
+        """The cell of ``policy`` alone and, when ``filtered``, a second with the filter."""
         hl, ll = PRESETS[policy]
-        return EvalSpec(sc, hl, ll, episodes, seed, **kw)
+        for safety in (False, True) if filtered else (False,):
+            label = f"{name} {policy}{' +safety' if safety else ''}"
+            spec = EvalSpec(sc, hl, ll, episodes, seed, safety=safety, **kw)
+            out.append(Cell(section, label, policy, spec))
 
-    statics = [scenario] if scenario else cfg.static_scenarios
-    for sc in statics:
+    for sc in [scenario] if scenario else cfg.static_scenarios:
         for p in cfg.static_policies:
-            for safety in (False, True) if p in cfg.static_safety else (False,):
-                out.append(
-                    Cell(
-                        "static",
-                        f"{Path(sc).stem} {p}{' +safety' if safety else ''}",
-                        p,
-                        spec(
-                            p,
-                            sc,
-                            cfg.static_seed,
-                            lidar_noise=cfg.static_lidar_noise,
-                            safety=safety,
-                        ),
-                    )
-                )
+            filtered = p in cfg.static_safety
+            add(
+                "static",
+                Path(sc).stem,
+                p,
+                sc,
+                cfg.static_seed,
+                filtered,
+                lidar_noise=cfg.static_lidar_noise,
+            )
     if scenario:
         return out
+    dyn, rest = cfg.dynamic_scenario, cfg.restaurant_scenario
     for n in cfg.dynamic_peds:
         for p in cfg.dynamic_policies:
-            for safety in (False, True) if p in cfg.dynamic_safety else (False,):
-                out.append(
-                    Cell(
-                        "dynamic",
-                        f"{cfg.dynamic_scenario} peds={n} {p}{' +safety' if safety else ''}",
-                        p,
-                        spec(p, cfg.dynamic_scenario, cfg.dynamic_seed, peds=n, safety=safety),
-                    )
-                )
-    for v in cfg.restaurant_speeds:
-        for safety in (False, True):
-            p = cfg.restaurant_policy
-            out.append(
-                Cell(
-                    "restaurant",
-                    f"{cfg.restaurant_scenario} v={v} {p}{' +safety' if safety else ''}",
-                    p,
-                    spec(
-                        p, cfg.restaurant_scenario, cfg.restaurant_seed, ped_speed=v, safety=safety
-                    ),
-                )
+            add(
+                "dynamic",
+                f"{dyn} peds={n}",
+                p,
+                dyn,
+                cfg.dynamic_seed,
+                p in cfg.dynamic_safety,
+                peds=n,
             )
+    for v in cfg.restaurant_speeds:
+        add(
+            "restaurant",
+            f"{rest} v={v}",
+            cfg.restaurant_policy,
+            rest,
+            cfg.restaurant_seed,
+            True,
+            ped_speed=v,
+        )
     return out
 
 
@@ -271,21 +269,16 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         "",
     ]
     noise = "" if cfg.static_lidar_noise is None else f" --lidar-noise {cfg.static_lidar_noise}"
+
+    def also(presets: list[str], why: str = "") -> str:
+        return f" (and {', '.join(presets)} with the safety filter{why})" if presets else ""
+
     titles = {
         "static": "### Static scenes"
-        + (
-            f" (and {', '.join(cfg.static_safety)} with the safety filter, as the default graph "
-            "runs it)"
-            if cfg.static_safety
-            else ""
-        )
+        + also(cfg.static_safety, ", as the default graph runs it")
         + f" (`--seed {cfg.static_seed}{noise}`)",
         "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone"
-        + (
-            f" (and {', '.join(cfg.dynamic_safety)} with the safety filter)"
-            if cfg.dynamic_safety
-            else ""
-        )
+        + also(cfg.dynamic_safety)
         + f" (`--seed {cfg.dynamic_seed}`)",
         "restaurant": f"### {cfg.restaurant_scenario}: 23 pedestrians, HRL with and without the "
         f"safety filter (`--seed {cfg.restaurant_seed}`)",
