@@ -95,6 +95,13 @@ def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(
         L.wait_ready(timeout=180)
         state1, traj1, _ = _episode(L, 1, seed=3)
         state2, traj2, _ = _episode(L, 2, seed=3)
+        # stop stepping before the graph stops, as `zenav eval --graph` ends its episodes. In
+        # one run of the whole suite the sim, stopped while still stepping, did not stop on
+        # SIGTERM (killed, no trace written); not reproduced alone, cause not yet found
+        bus = L.bus
+        assert bus is not None
+        ep = keys.key(g.namespace, keys.SIM_EPISODE)
+        assert query_one(bus, ep, EpisodeRequest(op="stop"), EpisodeReply).ok
     assert state1 == "reached", state1
     assert state2 == "reached"
     assert len(traj1) > 50
