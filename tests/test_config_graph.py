@@ -126,6 +126,19 @@ def test_graph_refuses_duplicate_ids(tmp_path: Path) -> None:
     )
 
 
+def test_graph_refuses_a_stop_timeout_within_the_services_grace(tmp_path: Path) -> None:
+    """A launcher that kills before a hung service's own forced exit would lose its log's
+    stacks and its trace."""
+    c = _sim_config(tmp_path)
+    g = _graph(
+        tmp_path,
+        f"name: t\nstop_timeout_s: 2.0\nexternal: [cmd/safe]\nnodes:\n  - {{id: a, service: sim, config: {c}}}\n",
+    )
+    with pytest.raises(GraphError) as e:
+        load_graph(g)
+    assert e.value.field == "stop_timeout_s" and "grace" in e.value.reason
+
+
 def test_graph_composed_process_must_agree(tmp_path: Path) -> None:
     """Nodes sharing a ``process`` run in one OS process: they must agree on where and how it
     runs, and a process named after a node must be that node's own."""

@@ -52,26 +52,31 @@ def test_service_process_comes_up_answers_and_survives_garbage(
     assert "stopped" in sim.output()
 
 
-#: A service process whose Zenoh session close hangs (as Zenoh's sometimes does on a callback
-#: thread), with a short shutdown grace.
-_HANGING_CLOSE = """
+#: A service process whose stop hangs, with a short shutdown grace: its Zenoh session close
+#: (as Zenoh's sometimes does on a callback thread), or its loop (a handler that never returns).
+_HANGING = """
 import sys, time
 import zenav.bus.zenoh_bus as zb
 import zenav.node as node
-zb.ZenohBus.close = lambda self: time.sleep(3600)
+if sys.argv[1] == "close":
+    zb.ZenohBus.close = lambda self: time.sleep(3600)
+else:
+    node.Service.run = lambda self: time.sleep(3600)
 node.SHUTDOWN_GRACE_S = 1.0
 from services.perception import PerceptionService
-sys.exit(node.main(PerceptionService, sys.argv[1:]))
+sys.exit(node.main(PerceptionService, sys.argv[2:]))
 """
 
 
-def test_service_exits_when_closing_its_bus_hangs(endpoint: str, zbus: ZenohBus) -> None:
-    """A stopped service whose bus close hangs still exits (code 0) after the grace, and says
-    why; it is never left running until killed."""
+@pytest.mark.parametrize("where", ["close", "loop"])
+def test_service_exits_when_its_stop_hangs(where: str, endpoint: str, zbus: ZenohBus) -> None:
+    """A stopped service whose bus close, or whose loop, hangs still exits (code 0) within the
+    grace after the signal, says why, and writes where each thread was; it is never left
+    running until killed."""
     from zenav.config import ROOT
 
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _HANGING_CLOSE, "--connect", endpoint, "--ns", NS],
+        [sys.executable, "-u", "-c", _HANGING, where, "--connect", endpoint, "--ns", NS],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -90,6 +95,8 @@ def test_service_exits_when_closing_its_bus_hangs(endpoint: str, zbus: ZenohBus)
             proc.communicate()
     assert proc.returncode == 0
     assert "did not finish within 1.0 s" in out and "perception stopped" in out
+    assert "stacks of the threads at the forced exit" in out
+    assert "<lambda>" in out  # the hung frame: the patched close or loop
 
 
 def test_service_refuses_bad_config(tmp_path: Path, endpoint: str) -> None:

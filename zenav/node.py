@@ -13,8 +13,9 @@ config, and implements one handler per input. The runtime:
 - counts and drops payloads that do not decode (logged once per key and field), keeps running;
 - declares the liveliness token ``zenav/{ns}/alive/{service}`` once set up;
 - publishes :class:`~zenav.msg.ServiceStatus` periodically on ``zenav/{ns}/status/{service}``;
-- stops cleanly on SIGINT / SIGTERM (closes the session, exit code 0; when closing hangs,
-  as Zenoh's session close sometimes does, it exits after ``SHUTDOWN_GRACE_S`` anyway).
+- stops cleanly on SIGINT / SIGTERM (closes the session, exit code 0; when stopping hangs,
+  as Zenoh's session close sometimes does, it exits ``SHUTDOWN_GRACE_S`` after the signal
+  anyway, its threads' stacks written to its log first; SIGUSR1 writes them at any time).
 
 Minimal example (the shape of every service in ``services/``)::
 
@@ -40,6 +41,7 @@ import argparse
 import collections
 import contextlib
 import dataclasses
+import faulthandler
 import functools
 import gc
 import heapq
@@ -69,10 +71,12 @@ C = TypeVar("C")
 #: How often a service publishes its status [s] (wall clock: this is health, not control).
 STATUS_PERIOD_S = 1.0
 
-#: How long closing the services and the Zenoh session may take after a stop signal [s]
-#: before the process exits anyway (wall clock). Zenoh's session close can hang on a callback
-#: thread (eclipse-zenoh/zenoh#969, zenoh-python#434); everything of ours is closed by then.
-SHUTDOWN_GRACE_S = 5.0
+#: How long stopping (the loop's last handler, closing the services and the Zenoh session)
+#: may take after a stop signal [s] before the process exits anyway (wall clock). Zenoh's
+#: session close can hang on a callback thread (eclipse-zenoh/zenoh#969, zenoh-python#434).
+#: Below a graph's ``stop_timeout_s`` (``launch/*.yaml``; checked), so that a hung service exits by
+#: itself, with its stacks and its trace written, before it is killed.
+SHUTDOWN_GRACE_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -358,15 +362,16 @@ class Service(Generic[C]):
         self.bus.put(keys.status(self.ns, self.instance), encode(st))
 
     def close(self) -> None:
-        """Undeclare the token and inputs, then tear the core down (the bus stays open)."""
-        for h in [self._token, *self._handles]:
-            h.undeclare()
-        self._handles.clear()
-        self.teardown()
+        """Write the trace, undeclare the token and inputs, then tear the core down (the bus
+        stays open). The trace comes first: a Zenoh call that hangs below cannot lose it."""
         try:
             self.trace.write()
         except OSError as e:  # a trace is for diagnosis: losing it must not fail the stop
             self.log.warning("trace not written to %s: %s", self.trace.directory, e)
+        for h in [self._token, *self._handles]:
+            h.undeclare()
+        self._handles.clear()
+        self.teardown()
 
 
 def spin_once(
@@ -550,17 +555,23 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
         return 2
     stop = threading.Event()
     svcs: list[Service[Any]] = []
+    names = [cls.name for cls, _ in specs]
+    guard: threading.Timer | None = None  # armed by a stop signal, or once the services close
 
     def on_signal(signum: int, _frame: object) -> None:
+        nonlocal guard
         stop.set()
         for s in svcs:
             s.stop()
+        if guard is None:  # the grace counts from the signal: the launcher's kill does too
+            guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S)
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    # `kill -USR1 <pid>` writes every thread's stack to the log, even while a C call holds
+    # the interpreter (a service that seems stuck can be asked where)
+    faulthandler.register(signal.SIGUSR1, file=sys.stderr, all_threads=True)
     events: queue.SimpleQueue[tuple[Service[Any], int, Any]] = queue.SimpleQueue()
-    names = [cls.name for cls, _ in specs]
-    guard: threading.Timer | None = None  # armed once the services close
     try:
         with ZenohBus(zconf, local=len(specs) > 1) as bus:
             try:
@@ -569,6 +580,8 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
                     svcs[-1].alone = len(specs) == 1
             except ZenavError as e:
                 logs[len(svcs)].error("cannot start: %s", e)
+                if guard is not None:
+                    guard.cancel()
                 guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S, code=3)
                 for s in svcs:
                     s.close()
@@ -595,7 +608,8 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
                 else:
                     run_services(svcs, events)
             finally:
-                guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S)
+                if guard is None:  # stopped without a signal (the launcher gone)
+                    guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S)
                 for s in svcs:
                     with contextlib.suppress(Exception):
                         s.publish_status("stopping")
@@ -611,13 +625,17 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
 def _shutdown_guard(
     logs: Sequence[logging.Logger], names: Sequence[str], grace: float, code: int = 0
 ) -> threading.Timer:
-    """A timer that ends the process with exit code ``code`` if closing the services and the
-    bus has not finished within ``grace`` seconds (a library hang must not keep a stopped
-    service alive until it is killed); cancel it once closed."""
+    """A timer that ends the process with exit code ``code`` if stopping (the loop, closing
+    the services and the bus) has not finished within ``grace`` seconds (a library hang must
+    not keep a stopped service alive until it is killed); cancel it once closed. Before it
+    exits it writes every thread's stack to the log: where the stop hung."""
 
     def force_exit() -> None:
+        for log in logs:
+            log.warning("stopping did not finish within %.1f s: exiting anyway", grace)
+        sys.stderr.write("stacks of the threads at the forced exit:\n")
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         for log, name in zip(logs, names, strict=True):
-            log.warning("closing the bus did not finish within %.1f s: exiting anyway", grace)
             log.info("%s stopped", name)
         logging.shutdown()
         sys.stderr.flush()

@@ -80,7 +80,8 @@ class Graph:
     connects to (``$ZENAV_CONNECT``, comma-separated, or ``zenav launch --connect`` replace
     them). external: topics fed from outside the graph (user goals, a real robot's sensors).
     ready_timeout_s: how long to wait for every liveliness token.
-    stop_timeout_s: how long a child gets after SIGTERM before SIGKILL.
+    stop_timeout_s: how long a child gets after SIGTERM before SIGKILL (more than a service's
+    own shutdown grace, ``zenav.node.SHUTDOWN_GRACE_S``, after which a hung one exits itself).
     """
 
     name: str
@@ -203,6 +204,14 @@ def validate(g: Graph) -> dict[str, NodeIO]:
         raise GraphError(src, "namespace", str(e)) from None
     if not g.nodes:
         raise GraphError(src, "nodes", "a graph needs at least one node")
+    from zenav.node import SHUTDOWN_GRACE_S
+
+    if g.stop_timeout_s <= SHUTDOWN_GRACE_S:  # a hung child must get to exit by itself first
+        raise GraphError(
+            src,
+            "stop_timeout_s",
+            f"{g.stop_timeout_s} s must exceed a service's own shutdown grace ({SHUTDOWN_GRACE_S} s)",
+        )
     seen: set[str] = set()
     for i, n in enumerate(g.nodes):
         if n.id in seen:
