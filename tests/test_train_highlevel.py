@@ -383,6 +383,29 @@ def test_trail_plane_peaks_at_the_trail_and_padding_adds_nothing(tmp_path: Path)
         load_qnet(p, dataclasses.replace(s, trail=0), 64)
 
 
+def test_planes_are_the_per_cell_gaussians_exactly():
+    """The planes are drawn from per-row and per-column squares (the trainer's hot path); they
+    must equal the Gaussians computed cell by cell, float for float, and the network's
+    forward pass must equal its head on its inputs (how the trainer shares s′'s planes)."""
+    s = dataclasses.replace(spec(), goal_sigma=0.5, trail=6, trail_sigma=0.5)
+    net = QNet(s, 64)
+    rng = np.random.default_rng(4)
+    g = torch.from_numpy(rng.uniform([0, -1, -1], [1, 1, 1], (5, 3)).astype(np.float32))
+    tr = torch.from_numpy(rng.uniform(-7, 7, (5, 6, 2)).astype(np.float32))
+    half = s.lomap_size * s.lomap_resolution / 2
+    r = torch.clamp(g[:, 0] * s.goal_scale, max=half)[:, None, None]
+    gx, gy = r * g[:, 1, None, None], r * g[:, 2, None, None]
+    goal = torch.exp(-((net.cx - gx) ** 2 + (net.cy - gy) ** 2) / (2 * s.goal_sigma**2))
+    assert torch.equal(net.goal_plane(g)[:, 0], goal)
+    px, py = tr[:, :, 0, None, None], tr[:, :, 1, None, None]
+    d2 = ((net.cx - px) ** 2 + (net.cy - py) ** 2).amin(dim=1)
+    assert torch.equal(net.trail_plane(tr)[:, 0], torch.exp(-d2 / (2 * s.trail_sigma**2)))
+    maps = torch.from_numpy(
+        rng.integers(0, 2, (5, 2 * s.history, s.lomap_size, s.lomap_size)).astype(np.float32)
+    )
+    assert torch.equal(net(maps, g, tr), net.head(net.inputs(maps, g, tr), g))
+
+
 def test_replayed_trails_are_the_ones_the_env_showed():
     """The trainer rebuilds each stored state's trail from the episode's poses: it must equal
     the env's own observation of that state, for the state and its successor."""

@@ -883,11 +883,13 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
 class TrainBenchConfig:
     """lowlevel_iterations: timed iterations of each low-level trainer (after one untimed);
     highlevel_steps: timed agent decisions of the high-level trainer (one update each);
-    highlevel_demos: demonstrations collected first."""
+    highlevel_demos: demonstrations collected first; highlevel_config: the high-level recipe
+    timed (its network's input planes are what an update costs most)."""
 
     lowlevel_iterations: int = 3
     highlevel_steps: int = 100
     highlevel_demos: int = 10
+    highlevel_config: str = "config/train/highlevel_trail.yaml"
 
 
 def bench_train(cfg: TrainBenchConfig | None = None) -> tuple[dict[str, Any], str]:
@@ -942,7 +944,8 @@ def bench_train(cfg: TrainBenchConfig | None = None) -> tuple[dict[str, Any], st
             f"{'CPO step + critics' if algo == 'cpo' else 'PPO epochs + critics'} on "
             f"{r['batch']} steps |"
         )
-    dcfg = dataclasses.replace(hl.load_dqn_config(), demo_episodes=cfg.highlevel_demos)
+    dcfg = hl.load_dqn_config(cfg.highlevel_config)
+    dcfg = dataclasses.replace(dcfg, demo_episodes=cfg.highlevel_demos)
     htr = hl.Trainer(dcfg, hl.load_hl_env_config(dcfg.env))
     htr.collect_demos(progress=False)
     t_env = t_upd = 0.0
@@ -961,7 +964,8 @@ def bench_train(cfg: TrainBenchConfig | None = None) -> tuple[dict[str, Any], st
     r = {"env_steps_per_s": steps / t_env, "updates_per_s": steps / t_upd, "batch": dcfg.batch}
     res["train"]["highlevel_ddqn"] = r
     md.append(
-        f"| high level ddqn | {r['env_steps_per_s']:.1f} decisions | {r['updates_per_s']:.1f} | "
+        f"| high level ddqn (`{cfg.highlevel_config}`) | {r['env_steps_per_s']:.1f} decisions | "
+        f"{r['updates_per_s']:.1f} | "
         f"one double-DQN + margin step on {dcfg.batch} transitions (with relabelling) |"
     )
     md.append("")

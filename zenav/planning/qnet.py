@@ -49,34 +49,49 @@ class QNet(nn.Module):
         self.value = nn.Linear(hidden, 1)
         self.advantage = nn.Linear(hidden, spec.sectors)
 
+    # The planes are drawn from squared distances summed per axis: a cell's x depends on its
+    # row only and its y on its column only, so each square is taken once per row or column
+    # and broadcast, not once per cell (the same floats as squaring at every cell).
     def goal_plane(self, goal: torch.Tensor) -> torch.Tensor:
         """float[B, 1, H, W]: a Gaussian at the goal, pulled in to the map's edge if beyond."""
         sp = self.spec
         half = sp.lomap_size * sp.lomap_resolution / 2
         r = torch.clamp(goal[:, 0] * sp.goal_scale, max=half)[:, None, None]
         gx, gy = r * goal[:, 1, None, None], r * goal[:, 2, None, None]
-        d2 = (self.cx - gx) ** 2 + (self.cy - gy) ** 2
+        d2 = (self.cx[:, :1] - gx) ** 2 + (self.cy[:1, :] - gy) ** 2  # [B, H, 1] + [B, 1, W]
         return torch.exp(-d2 / (2 * sp.goal_sigma**2))[:, None]
 
     def trail_plane(self, trail: torch.Tensor) -> torch.Tensor:
         """float[B, 1, H, W]: the largest of Gaussians at the trail's points (float[B, k, 2],
         robot frame [m]; padding lies off the map and adds nothing)."""
         px, py = trail[:, :, 0, None, None], trail[:, :, 1, None, None]
-        d2 = (self.cx - px) ** 2 + (self.cy - py) ** 2  # [B, k, H, W]
+        d2 = (self.cx[:, :1] - px) ** 2 + (self.cy[:1, :] - py) ** 2  # [B, k, H, W]
         return torch.exp(-d2.amin(dim=1) / (2 * self.spec.trail_sigma**2))[:, None]
+
+    def inputs(
+        self, maps: torch.Tensor, goal: torch.Tensor, trail: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """What the convolutions see: the maps, and the goal and trail planes where the spec
+        draws them. Two networks of one spec (online and target) can share them."""
+        planes = [maps]
+        if self.spec.goal_plane:
+            planes.append(self.goal_plane(goal))
+        if self.spec.trail_plane:
+            if trail is None:
+                raise ValueError("this network draws a trail: pass the trail points")
+            planes.append(self.trail_plane(trail))
+        return torch.cat(planes, dim=1) if len(planes) > 1 else maps
+
+    def head(self, x: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """Q-values [B, sectors] of :meth:`inputs` ``x``."""
+        h = self.body(torch.cat([self.conv(x), goal], dim=1))
+        a = self.advantage(h)
+        return self.value(h) + a - a.mean(dim=1, keepdim=True)
 
     def forward(
         self, maps: torch.Tensor, goal: torch.Tensor, trail: torch.Tensor | None = None
     ) -> torch.Tensor:
-        if self.spec.goal_plane:
-            maps = torch.cat([maps, self.goal_plane(goal)], dim=1)
-        if self.spec.trail_plane:
-            if trail is None:
-                raise ValueError("this network draws a trail: pass the trail points")
-            maps = torch.cat([maps, self.trail_plane(trail)], dim=1)
-        h = self.body(torch.cat([self.conv(maps), goal], dim=1))
-        a = self.advantage(h)
-        return self.value(h) + a - a.mean(dim=1, keepdim=True)
+        return self.head(self.inputs(maps, goal, trail), goal)
 
 
 def masked(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

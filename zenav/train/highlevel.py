@@ -401,10 +401,11 @@ class Learner:
         cfg = self.cfg
         q = self.q(b.maps, b.goal, b.trail)
         qa = q.gather(1, b.action[:, None])[:, 0]
-        with torch.no_grad():
-            qn = self.q(b.next_maps, b.next_goal, b.next_trail)
+        with torch.no_grad():  # s′'s input planes drawn once for both networks
+            xn = self.q.inputs(b.next_maps, b.next_goal, b.next_trail)
+            qn = self.q.head(xn, b.next_goal)
             a2 = masked(qn, b.next_mask).argmax(1, keepdim=True)
-            q2 = self.target(b.next_maps, b.next_goal, b.next_trail).gather(1, a2)[:, 0]
+            q2 = self.target.head(xn, b.next_goal).gather(1, a2)[:, 0]
             y = b.reward + b.discount * q2
         td = torch.nn.functional.smooth_l1_loss(qa, y)
         margin = torch.zeros((), dtype=q.dtype)
