@@ -97,7 +97,8 @@ def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(
         state2, traj2, _ = _episode(L, 2, seed=3)
         # stop stepping before the graph stops, as `zenav eval --graph` ends its episodes. In
         # one run of the whole suite the sim, stopped while still stepping, did not stop on
-        # SIGTERM (killed, no trace written); not reproduced alone, cause not yet found
+        # SIGTERM (killed, no trace written); not reproduced alone, cause not yet found (a
+        # hung stop now ends by itself with every thread's stack in the service's log)
         bus = L.bus
         assert bus is not None
         ep = keys.key(g.namespace, keys.SIM_EPISODE)
