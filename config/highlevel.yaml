@@ -1,6 +1,7 @@
 # High-level planner (zenav/planning/highlevel.py: HighLevelConfig).
 policy: ddqn            # ddqn: the trained sub-goal policy (the paper's high level, default) |
                         # direct: the goal clipped into lidar range (the paper's low-level-only setup)
+                        # local: the mapless local planner over the current LOMap (config/local_planner.yaml)
 goal_tolerance: 0.5     # [m] (paper)
 forced_update_s: 30.0   # [s, sim time] (paper)
 time_limit_s: 300.0     # [s, sim time] a goal not reached by then has failed

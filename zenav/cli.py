@@ -21,6 +21,8 @@ PRESET_HELP = {
     "oracle-cpo": "map-based upper bound: sub-goals along the shortest path + the CPO policy",
     "oracle-sectors-cpo": "the sub-goal mask's upper bound: the allowed sector nearest the goal "
     "by A* distance (the map's) + the CPO policy",
+    "local-cpo": "mapless local planner: the allowed sector nearest the goal by a Dijkstra "
+    "distance over the current LOMap (config/local_planner.yaml) + the CPO policy",
 }
 
 #: The laptop half of a split: ``zenav goal`` joins it where its nodes do.

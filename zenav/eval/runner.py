@@ -50,6 +50,7 @@ PRESETS: dict[str, tuple[str, str]] = {
     "hrl-ppo": ("ddqn", "ppo"),
     "oracle-cpo": ("oracle", "cpo"),
     "oracle-sectors-cpo": ("oracle-sectors", "cpo"),
+    "local-cpo": ("local", "cpo"),
 }
 
 

@@ -27,7 +27,8 @@ Point = tuple[float, float]
 
 @dataclass(frozen=True)
 class HighLevelConfig:
-    """policy: sub-goal policy name ("direct"; "ddqn" once trained). goal_tolerance: reached
+    """policy: sub-goal policy name ("direct", "ddqn" once trained, "local": the mapless
+    local planner of :mod:`zenav.planning.local`; "oracle", "oracle-sectors": evaluation only). goal_tolerance: reached
     within this [m] (paper: 0.5). forced_update_s: new sub-goal after this much sim time
     without reaching d_u [s] (paper: 30). time_limit_s: a goal fails after this much sim time
     [s]. history: LOMaps kept at decisions (paper: 4). final_leg: drive straight to a goal in
@@ -426,6 +427,15 @@ def make_subgoal_policy(
         return OracleSectorPolicy(
             sector_polar(pcfg or load_perception_config()), DirectPolicy(cfg.direct_range)
         )
+    if cfg.policy == "local":  # numba: loaded only for this policy
+        from zenav.perception.core import load_perception_config
+        from zenav.planning.local import LocalPlannerPolicy, load_local_planner_config
+
+        return LocalPlannerPolicy(
+            pcfg or load_perception_config(),
+            load_local_planner_config(),
+            DirectPolicy(cfg.direct_range),
+        )
     if cfg.policy == "ddqn":
         from zenav.config import project_path
         from zenav.perception.core import load_perception_config
@@ -442,4 +452,6 @@ def make_subgoal_policy(
             trail_sigma=cfg.trail_sigma,
         )
         return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads)
-    raise ValueError(f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, oracle)")
+    raise ValueError(
+        f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, local, oracle, oracle-sectors)"
+    )

@@ -1,0 +1,116 @@
+"""The mapless local planner (zenav/planning/local.py): hand-built LOMaps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from zenav.perception.core import FREE, OCCUPIED, UNKNOWN, load_perception_config, sector_polar
+from zenav.planning.highlevel import (
+    TRAIL_PAD,
+    DirectPolicy,
+    HighLevelConfig,
+    HighLevelObs,
+    make_subgoal_policy,
+)
+from zenav.planning.local import (
+    LocalPlannerConfig,
+    LocalPlannerPolicy,
+    local_field,
+    local_sector,
+)
+
+PCFG = load_perception_config()
+N, RES = PCFG.lomap_size, PCFG.lomap_resolution
+POLAR = sector_polar(PCFG)
+NO_TRAIL = np.full((1, 2), TRAIL_PAD)
+ALL = np.ones(len(POLAR), bool)
+
+
+def cell(x: float, y: float) -> tuple[int, int]:
+    return int(math.floor(x / RES + N / 2)), int(math.floor(y / RES + N / 2))
+
+
+def field(lomap: np.ndarray, gx: float, gy: float, trail: np.ndarray = NO_TRAIL, **kw: float):
+    c = LocalPlannerConfig(**kw)  # type: ignore[arg-type]
+    return local_field(
+        lomap, gx, gy, RES, c.inflate, c.unknown_cost, trail, c.trail_cost, c.trail_radius
+    )
+
+
+def test_open_map_distances_are_straight_lines_to_the_goal_on_or_off_the_map():
+    """All free: the field is the 8-connected grid distance, within a cell of the straight
+    line, from a goal on the map or through the border towards one beyond it."""
+    free = np.full((N, N), FREE, np.uint8)
+    f = field(free, 3.0, 0.0)
+    assert f[cell(3.0, 0.0)] == 0.0
+    assert abs(f[cell(0.0, 0.0)] - 3.0) <= RES
+    far = field(free, 20.0, 0.0)  # beyond the map's 6 m: the border starts at its distance
+    assert abs(far[cell(0.0, 0.0)] - 20.0) <= 2 * RES
+    assert far[cell(5.0, 0.0)] < far[cell(0.0, 0.0)] < far[cell(-5.0, 0.0)]
+
+
+def test_walls_block_unknown_costs_more_and_the_trail_costs_more():
+    lomap = np.full((N, N), FREE, np.uint8)
+    i, _ = cell(2.0, 0.0)
+    lomap[i, :] = OCCUPIED  # a wall across the whole map 2 m ahead
+    f = field(lomap, 4.0, 0.0)
+    assert not np.isfinite(f[cell(0.0, 0.0)])  # no way round on this map
+    lomap[i, cell(0.0, 3.0)[1] :] = FREE  # a gap from 3 m to the left
+    f = field(lomap, 4.0, 0.0)
+    # round through the gap: at least 2 x hypot(2, 3) m, against 4 straight through
+    assert np.isfinite(f[cell(0.0, 0.0)]) and f[cell(0.0, 0.0)] > 2 * math.hypot(2.0, 3.0) - RES
+    unknown = np.full((N, N), UNKNOWN, np.uint8)
+    free = np.full((N, N), FREE, np.uint8)
+    here = cell(0.0, 0.0)
+    assert field(unknown, 3.0, 0.0)[here] == field(free, 3.0, 0.0)[here]  # optimistic
+    assert field(unknown, 3.0, 0.0, unknown_cost=2.0)[here] > 2 * 3.0 - RES
+    trail = np.array([[1.5, 0.0]])
+    assert field(free, 3.0, 0.0, trail)[here] > field(free, 3.0, 0.0)[here]
+
+
+def test_it_chooses_the_way_round_a_wall_and_away_from_where_it_has_been():
+    """A wall 2 m ahead, 5 m wide, the goal behind it: the chosen sub-goal leads round one
+    end; with the robot's past positions by the left end, round the right one."""
+    lomap = np.full((N, N), FREE, np.uint8)
+    i, _ = cell(2.0, 0.0)
+    lo, hi = cell(0.0, -2.5)[1], cell(0.0, 2.5)[1]
+    lomap[i, lo:hi] = OCCUPIED
+    # the mask, as perception's would: no sector whose straight way crosses the wall
+    x, y = POLAR[:, 0] * np.cos(POLAR[:, 1]), POLAR[:, 0] * np.sin(POLAR[:, 1])
+    crosses = (x > 2.0 - 0.3) & (np.abs(2.0 * np.tan(POLAR[:, 1])) < 2.5 + 0.3)
+    mask = ~crosses
+    cfg = LocalPlannerConfig()
+    k = local_sector(lomap, (5.0, 0.0), mask, POLAR, NO_TRAIL, RES, cfg)
+    assert abs(y[k]) > 2.0  # towards an end of the wall, not up to it
+    left = np.array([[1.0, 2.0], [2.0, 2.8], [3.0, 2.8]])
+    assert y[local_sector(lomap, (5.0, 0.0), mask, POLAR, left, RES, cfg)] < -2.0
+    right = left * [1, -1]
+    assert y[local_sector(lomap, (5.0, 0.0), mask, POLAR, right, RES, cfg)] > 2.0
+
+
+def test_the_mask_is_respected_and_an_empty_one_falls_back():
+    free = np.full((N, N), FREE, np.uint8)
+    cfg = LocalPlannerConfig()
+    best = local_sector(free, (4.0, 0.0), ALL, POLAR, NO_TRAIL, RES, cfg)
+    mask = ALL.copy()
+    mask[best] = False
+    other = local_sector(free, (4.0, 0.0), mask, POLAR, NO_TRAIL, RES, cfg)
+    assert other != best and mask[other]
+    assert local_sector(free, (4.0, 0.0), ~ALL, POLAR, NO_TRAIL, RES, cfg) == -1
+    pol = LocalPlannerPolicy(PCFG, cfg, DirectPolicy(100.0))
+    lomaps = np.stack([free] * 4)
+    d, th, k = pol.choose(HighLevelObs(lomaps, ~ALL, (4.0, 0.3)))
+    assert (d, th, k) == (4.0, 0.3, -1)  # the direct fallback
+    d, th, k = pol.choose(HighLevelObs(lomaps, ALL, (4.0, 0.0)))
+    assert k == best and (d, th) == (POLAR[k, 0], POLAR[k, 1])
+
+
+def test_config_is_checked_and_the_policy_is_named_local():
+    with pytest.raises(ValueError, match="unknown_cost"):
+        LocalPlannerConfig(unknown_cost=0.5).validate()
+    assert isinstance(
+        make_subgoal_policy(HighLevelConfig(policy="local"), PCFG), LocalPlannerPolicy
+    )

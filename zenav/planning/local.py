@@ -1,0 +1,193 @@
+"""A sub-goal chooser that plans on what the robot sees now: no map, no learning.
+
+At a decision it takes the current LOMap (robot frame), blocks its occupied cells grown by
+``inflate`` cells, and computes a geodesic distance to the goal over the rest (8-connected
+Dijkstra): from the goal's cell when the goal lies on the map, else from every open cell on
+the map's border, each starting at its straight-line distance to the goal (optimistic beyond
+what the lidar reaches). Unknown cells cost ``unknown_cost`` times a free one per metre, and
+cells within ``trail_radius`` of the robot's positions at this goal's last ``trail``
+decisions cost ``trail_cost`` more (the only memory: places it has been, as the learned
+policy's trail plane has them). It chooses the allowed sector whose point has the smallest
+distance. Everything it uses is in the learned policy's observation, so its choices are ones a
+network could learn from that observation, unlike the map's A* oracle's.
+
+It needs numba, which the highlevel service loads only when this policy is configured.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from zenav.config import ROOT, load
+from zenav.perception.core import OCCUPIED, UNKNOWN, PerceptionConfig, sector_polar
+from zenav.planning.highlevel import HighLevelObs, SubgoalPolicy, trail_points
+
+SQRT2 = math.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class LocalPlannerConfig:
+    """inflate: occupied cells grow by this many cells before planning (the robot's radius).
+    unknown_cost: the cost of a metre through an unknown cell, in free metres (1: optimistic).
+    trail: how many of the robot's positions at its last decisions count. trail_cost: extra
+    cost per metre near one of them. trail_radius: how near [m]."""
+
+    inflate: int = 1
+    unknown_cost: float = 1.0
+    trail: int = 16
+    trail_cost: float = 2.0
+    trail_radius: float = 0.75
+
+    def validate(self) -> None:
+        if self.inflate < 0 or self.trail < 0:
+            raise ValueError("inflate and trail must be >= 0")
+        if self.unknown_cost < 1.0 or self.trail_cost < 0 or self.trail_radius <= 0:
+            raise ValueError("unknown_cost >= 1, trail_cost >= 0 and trail_radius > 0")
+
+
+def load_local_planner_config(path: str = "config/local_planner.yaml") -> LocalPlannerConfig:
+    return load(LocalPlannerConfig, ROOT / path)
+
+
+@njit(cache=True)
+def local_field(
+    lomap: np.ndarray,
+    gx: float,
+    gy: float,
+    res: float,
+    inflate: int,
+    unknown_cost: float,
+    trail: np.ndarray,
+    trail_cost: float,
+    trail_radius: float,
+) -> np.ndarray:
+    """float64[n, n]: the distance [m] from each cell of ``lomap`` (uint8[n, n], robot frame,
+    axis 0 x, axis 1 y, the robot at the centre) to the goal (gx, gy) [m, robot frame];
+    ``inf`` for blocked and unreachable cells. ``trail``: float[k, 2] positions [m, robot
+    frame] whose neighbourhood costs more."""
+    n = lomap.shape[0]
+    blocked = np.zeros((n, n), np.bool_)
+    for i in range(n):
+        for j in range(n):
+            if lomap[i, j] == OCCUPIED:
+                for a in range(max(0, i - inflate), min(n, i + inflate + 1)):
+                    for b in range(max(0, j - inflate), min(n, j + inflate + 1)):
+                        blocked[a, b] = True
+    step = np.ones((n, n))
+    r2 = trail_radius * trail_radius
+    for i in range(n):
+        x = (i + 0.5 - n / 2) * res
+        for j in range(n):
+            y = (j + 0.5 - n / 2) * res
+            if lomap[i, j] == UNKNOWN:
+                step[i, j] = unknown_cost
+            for k in range(trail.shape[0]):
+                if (x - trail[k, 0]) ** 2 + (y - trail[k, 1]) ** 2 < r2:
+                    step[i, j] += trail_cost
+    dist = np.full((n, n), np.inf)
+    heap = [(0.0, 0, 0)]
+    heap.pop()
+    gi = int(math.floor(gx / res + n / 2))
+    gj = int(math.floor(gy / res + n / 2))
+    if 0 <= gi < n and 0 <= gj < n:
+        if not blocked[gi, gj]:
+            dist[gi, gj] = 0.0
+            heap.append((0.0, gi, gj))
+    else:
+        for i in range(n):
+            for j in range(n):
+                if (i == 0 or j == 0 or i == n - 1 or j == n - 1) and not blocked[i, j]:
+                    x = (i + 0.5 - n / 2) * res
+                    y = (j + 0.5 - n / 2) * res
+                    d0 = math.sqrt((x - gx) ** 2 + (y - gy) ** 2)
+                    dist[i, j] = d0
+                    heap.append((d0, i, j))
+        heapq.heapify(heap)
+    while heap:
+        d, i, j = heapq.heappop(heap)
+        if d > dist[i, j]:
+            continue
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                if di == 0 and dj == 0:
+                    continue
+                a, b = i + di, j + dj
+                if a < 0 or b < 0 or a >= n or b >= n or blocked[a, b]:
+                    continue
+                w = res * (SQRT2 if di != 0 and dj != 0 else 1.0)
+                nd = d + w * 0.5 * (step[i, j] + step[a, b])
+                if nd < dist[a, b]:
+                    dist[a, b] = nd
+                    heapq.heappush(heap, (nd, a, b))
+    return dist
+
+
+def local_sector(
+    lomap: np.ndarray,
+    goal_polar: tuple[float, float],
+    mask: np.ndarray,
+    polar: np.ndarray,
+    trail: np.ndarray,
+    res: float,
+    cfg: LocalPlannerConfig,
+) -> int:
+    """The allowed sector (``mask``) whose point (``polar``: d, theta) is nearest the goal by
+    :func:`local_field`; -1 when none is allowed or none reaches it."""
+    allowed = np.flatnonzero(np.asarray(mask, bool))
+    if len(allowed) == 0:
+        return -1
+    d, th = goal_polar
+    field = local_field(
+        lomap,
+        d * math.cos(th),
+        d * math.sin(th),
+        res,
+        cfg.inflate,
+        cfg.unknown_cost,
+        np.asarray(trail, np.float64).reshape(-1, 2),
+        cfg.trail_cost,
+        cfg.trail_radius,
+    )
+    n = lomap.shape[0]
+    sd, sth = polar[allowed, 0], polar[allowed, 1]
+    i = np.floor(sd * np.cos(sth) / res + n / 2).astype(np.int64)
+    j = np.floor(sd * np.sin(sth) / res + n / 2).astype(np.int64)
+    inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+    vals = np.full(len(allowed), np.inf)
+    vals[inside] = field[i[inside], j[inside]]
+    if not np.isfinite(vals).any():
+        return -1
+    return int(allowed[int(np.argmin(vals))])
+
+
+class LocalPlannerPolicy:
+    """:func:`local_sector` as a sub-goal policy (``policy: local`` in config/highlevel.yaml):
+    mapless, so the highlevel service runs it like the learned one."""
+
+    def __init__(
+        self, pcfg: PerceptionConfig, cfg: LocalPlannerConfig, fallback: SubgoalPolicy
+    ) -> None:
+        self.pcfg = pcfg
+        self.cfg = cfg
+        self.polar = sector_polar(pcfg)
+        self.fallback = fallback
+
+    def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
+        trail = trail_points(obs.pose, obs.visited, self.cfg.trail)
+        k = local_sector(
+            obs.lomaps[0],
+            obs.goal_polar,
+            obs.mask,
+            self.polar,
+            trail,
+            self.pcfg.lomap_resolution,
+            self.cfg,
+        )
+        if k < 0:
+            return self.fallback.choose(obs)
+        return float(self.polar[k, 0]), float(self.polar[k, 1]), k
