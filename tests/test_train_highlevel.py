@@ -186,8 +186,12 @@ def test_double_dqn_target_uses_the_next_states_mask():
 # -- hindsight ----------------------------------------------------------------------------------
 
 
-def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal():
-    env = HighLevelEnv(ENV_CFG)
+@pytest.mark.parametrize("path_cost", [0.0, 0.7])
+def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal(path_cost: float):
+    """For every hindsight goal: the paper's reward (and, with ``path_cost``, minus the metres
+    between the two decision points) and the done flag the env would have given."""
+    cfg = dataclasses.replace(ENV_CFG, path_cost=path_cost)
+    env = HighLevelEnv(cfg)
     for seed in range(10):
         rec, _ = oracle_episode(env, seed)
         if len(rec.actions) >= 3:
@@ -199,7 +203,14 @@ def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal():
         future = np.flatnonzero(ep.her_index > t)
         if not len(future):
             continue
-        b = make_batch([(ep, t)] * 20, ENV_CFG, 1.0, rng, load_dqn_config().gamma)
+        b = make_batch([(ep, t)] * 20, cfg, 1.0, rng, load_dqn_config().gamma)
+        own = ENV_CFG.step_reward + ENV_CFG.bad_reward * ep.bad[t]  # the env's, own goal
+        moved = math.hypot(*(ep.poses[t + 1, :2] - ep.poses[t, :2]))
+        if not ep.dones[t]:
+            f = env.field
+            d0, d1 = f.value(*ep.poses[t, :2]), f.value(*ep.poses[t + 1, :2])
+            own += ENV_CFG.progress_weight * (d0 - d1) - path_cost * moved
+            assert float(ep.rewards[t]) == pytest.approx(own, abs=1e-6)
         for g in future:
             goal = ep.poses[ep.her_index[g], :2]
             f = grid.distance_field(*goal)
@@ -207,6 +218,7 @@ def test_relabelled_rewards_and_done_flags_are_recomputed_for_the_new_goal():
             done = env.reached(ep.poses[t + 1], goal, ep.lomaps[t + 1])
             r = ENV_CFG.step_reward + ENV_CFG.progress_weight * (d0 - d1)
             r += ENV_CFG.bad_reward * ep.bad[t] + ENV_CFG.arrival_reward * done
+            r -= path_cost * moved
             dx, dy = goal - ep.poses[t, :2]
             feat = [min(math.hypot(dx, dy) / ENV_CFG.goal_scale, 1.0)]
             rows = [

@@ -297,6 +297,7 @@ def transition_reward(
     r += env_cfg.arrival_reward if done else 0.0
     if math.isfinite(d0) and math.isfinite(d1):
         r += env_cfg.progress_weight * (d0 - d1)
+    r -= env_cfg.path_cost * float(np.hypot(*(ep.poses[t + 1, :2] - ep.poses[t, :2])))
     return r, done
 
 

@@ -73,7 +73,10 @@ class HighLevelEnvConfig:
     the straight mover's spacing of those tests. lowlevel: policy name;
     lowlevel_model: its weights instead of those config/lowlevel.yaml names ("": those).
     input: lomap | lidar (the ablation: the raw scan instead of the LOMaps). trail: where the
-    robot was at the episode's last this-many decisions, in the observation (0: none)."""
+    robot was at the episode's last this-many decisions, in the observation (0: none).
+    path_cost: reward per metre between consecutive decision points, subtracted (an addition:
+    0, the paper's reward; with mu's progress, which telescopes to the start's distance
+    whatever the way, it makes the return count the metres driven)."""
 
     maps: int = 512
     map_seed: int = 0
@@ -102,8 +105,11 @@ class HighLevelEnvConfig:
     lowlevel_model: str = ""
     input: str = "lomap"
     trail: int = 0
+    path_cost: float = 0.0
 
     def validate(self) -> None:
+        if self.path_cost < 0:
+            raise ValueError("path_cost must be >= 0")
         if self.reward not in ("astar", "euclid", "sparse"):
             raise ValueError(f"reward must be astar, euclid or sparse, not {self.reward!r}")
         if self.mover not in ("straight", "policy"):
@@ -384,6 +390,7 @@ class HighLevelEnv(gym.Env):
         )
         if math.isfinite(d0) and math.isfinite(d1):
             r += cfg.progress_weight * (d0 - d1)
+        r -= cfg.path_cost * float(np.hypot(*(w.pose[:2] - before[:2])))
         trunc = not done and self.count >= cfg.max_subgoals
         info = {
             "action_mask": self.out.mask.copy(),
