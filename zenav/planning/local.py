@@ -4,7 +4,7 @@ At a decision it takes the current LOMap (robot frame), blocks its occupied cell
 ``inflate`` cells, and computes a geodesic distance to the goal over the rest (8-connected
 Dijkstra): from the goal's cell when the goal lies on the map, else from every open cell on
 the map's border, each starting at its straight-line distance to the goal (optimistic beyond
-what the lidar reaches). Unknown cells cost ``unknown_cost`` times a free one per metre, and
+what the lidar reaches; the oracle's :func:`~zenav.planning.oracle.geodesic` searches). Unknown cells cost ``unknown_cost`` times a free one per metre, and
 cells within ``trail_radius`` of the robot's positions at this goal's last ``trail``
 decisions cost ``trail_cost`` more (the only memory: places it has been, as the learned
 policy's trail plane has them). It chooses the allowed sector whose point has the smallest
@@ -16,7 +16,6 @@ It needs numba, which the highlevel service loads only when this policy is confi
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass
 
@@ -26,8 +25,7 @@ from numba import njit
 from zenav.config import ROOT, load
 from zenav.perception.core import OCCUPIED, UNKNOWN, PerceptionConfig, sector_polar
 from zenav.planning.highlevel import HighLevelObs, SubgoalPolicy, trail_points
-
-SQRT2 = math.sqrt(2.0)
+from zenav.planning.oracle import geodesic
 
 
 @dataclass(frozen=True)
@@ -89,42 +87,19 @@ def local_field(
             for k in range(trail.shape[0]):
                 if (x - trail[k, 0]) ** 2 + (y - trail[k, 1]) ** 2 < r2:
                     step[i, j] += trail_cost
-    dist = np.full((n, n), np.inf)
-    heap = [(0.0, 0, 0)]
-    heap.pop()
+    seeds = np.full((n, n), np.inf)
     gi = int(math.floor(gx / res + n / 2))
     gj = int(math.floor(gy / res + n / 2))
     if 0 <= gi < n and 0 <= gj < n:
-        if not blocked[gi, gj]:
-            dist[gi, gj] = 0.0
-            heap.append((0.0, gi, gj))
-    else:
+        seeds[gi, gj] = 0.0
+    else:  # beyond the map: through its border, at the straight line's length from there
         for i in range(n):
             for j in range(n):
-                if (i == 0 or j == 0 or i == n - 1 or j == n - 1) and not blocked[i, j]:
+                if i == 0 or j == 0 or i == n - 1 or j == n - 1:
                     x = (i + 0.5 - n / 2) * res
                     y = (j + 0.5 - n / 2) * res
-                    d0 = math.sqrt((x - gx) ** 2 + (y - gy) ** 2)
-                    dist[i, j] = d0
-                    heap.append((d0, i, j))
-        heapq.heapify(heap)
-    while heap:
-        d, i, j = heapq.heappop(heap)
-        if d > dist[i, j]:
-            continue
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                if di == 0 and dj == 0:
-                    continue
-                a, b = i + di, j + dj
-                if a < 0 or b < 0 or a >= n or b >= n or blocked[a, b]:
-                    continue
-                w = res * (SQRT2 if di != 0 and dj != 0 else 1.0)
-                nd = d + w * 0.5 * (step[i, j] + step[a, b])
-                if nd < dist[a, b]:
-                    dist[a, b] = nd
-                    heapq.heappush(heap, (nd, a, b))
-    return dist
+                    seeds[i, j] = math.sqrt((x - gx) ** 2 + (y - gy) ** 2)
+    return geodesic(~blocked, step, seeds, res)
 
 
 def local_sector(

@@ -58,13 +58,21 @@ def load_oracle_config(path: str = "config/oracle.yaml") -> OracleConfig:
 
 
 @njit(cache=True)
-def _dijkstra(free: np.ndarray, gi: int, gj: int, res: float) -> np.ndarray:
+def geodesic(free: np.ndarray, step: np.ndarray, seeds: np.ndarray, res: float) -> np.ndarray:
+    """float64[H, W]: 8-connected Dijkstra distances over the ``free`` cells (bool[H, W], cell
+    size ``res``) from every free cell with a finite ``seeds`` value, which is its starting
+    distance. A move costs its length times the mean of its two cells' ``step`` (cost per
+    metre); never between two blocked cells' corners. Unreached cells stay ``inf``."""
     H, W = free.shape
     dist = np.full((H, W), np.inf)
-    if not free[gi, gj]:
-        return dist
-    dist[gi, gj] = 0.0
-    heap = [(0.0, gi, gj)]
+    heap = [(0.0, 0, 0)]
+    heap.pop()
+    for i in range(H):
+        for j in range(W):
+            if free[i, j] and np.isfinite(seeds[i, j]):
+                dist[i, j] = seeds[i, j]
+                heap.append((seeds[i, j], i, j))
+    heapq.heapify(heap)
     while heap:
         d, i, j = heapq.heappop(heap)
         if d > dist[i, j]:
@@ -78,11 +86,19 @@ def _dijkstra(free: np.ndarray, gi: int, gj: int, res: float) -> np.ndarray:
                     continue
                 if di != 0 and dj != 0 and not (free[i + di, j] and free[i, j + dj]):
                     continue  # no corner cutting between two blocked cells
-                nd = d + (res * 1.4142135623730951 if di != 0 and dj != 0 else res)
+                w = res * 1.4142135623730951 if di != 0 and dj != 0 else res
+                nd = d + w * 0.5 * (step[i, j] + step[ni, nj])
                 if nd < dist[ni, nj]:
                     dist[ni, nj] = nd
                     heapq.heappush(heap, (nd, ni, nj))
     return dist
+
+
+def _dijkstra(free: np.ndarray, gi: int, gj: int, res: float) -> np.ndarray:
+    """Geodesic distances to the cell (gi, gj) at unit cost."""
+    seeds = np.full(free.shape, np.inf)
+    seeds[gi, gj] = 0.0
+    return geodesic(free, np.ones(free.shape), seeds, res)
 
 
 @njit(cache=True)
