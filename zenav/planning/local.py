@@ -1,7 +1,7 @@
 """A sub-goal chooser that plans on what the robot sees now: no map, no learning.
 
 At a decision it takes the current LOMap (robot frame), blocks its occupied cells grown by
-``inflate`` cells, and computes a geodesic distance to the goal over the rest (8-connected
+``inflate`` cells along rows and columns, and computes a geodesic distance to the goal over the rest (8-connected
 Dijkstra): from the goal's cell when the goal lies on the map, else from every open cell on
 the map's border, each starting at its straight-line distance to the goal (optimistic beyond
 what the lidar reaches; the oracle's :func:`~zenav.planning.oracle.geodesic` searches). Unknown cells cost ``unknown_cost`` times a free one per metre, and
@@ -30,7 +30,8 @@ from zenav.planning.oracle import geodesic
 
 @dataclass(frozen=True)
 class LocalPlannerConfig:
-    """inflate: occupied cells grow by this many cells before planning (the robot's radius).
+    """inflate: occupied cells grow by this many cells (in steps along rows and columns)
+    before planning (the robot's radius).
     unknown_cost: the cost of a metre through an unknown cell, in free metres (1: optimistic).
     trail: how many of the robot's positions at its last decisions count. trail_cost: extra
     cost per metre near one of them. trail_radius: how near [m]."""
@@ -75,7 +76,8 @@ def local_field(
             if lomap[i, j] == OCCUPIED:
                 for a in range(max(0, i - inflate), min(n, i + inflate + 1)):
                     for b in range(max(0, j - inflate), min(n, j + inflate + 1)):
-                        blocked[a, b] = True
+                        if abs(a - i) + abs(b - j) <= inflate:  # a diamond: cells, not corners
+                            blocked[a, b] = True
     step = np.ones((n, n))
     r2 = trail_radius * trail_radius
     for i in range(n):
