@@ -680,6 +680,31 @@ def test_tiny_run_with_expert_labels_trains_the_margin_without_demonstrations(tm
     assert margins and max(margins) > 0
 
 
+def test_the_local_planner_demonstrates_when_it_is_the_expert(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
+    """expert: local: every demonstration's action is the local planner's sector at its state
+    (a function of the observation, not of the map); the map's oracle is never asked."""
+    from zenav.train.highlevel import Trainer
+
+    cfg = tiny_dqn_cfg(tmp_path, expert="local", demo_episodes=3)
+    tr = Trainer(cfg, ENV_CFG)
+    given: list[int] = []
+    real = tr.env.local_action
+
+    def spy() -> int:
+        given.append(real())
+        return given[-1]
+
+    monkeypatch.setattr(tr.env, "local_action", spy)
+    monkeypatch.setattr(tr.env, "oracle_action", lambda: pytest.fail("the oracle was asked"))
+    tr.collect_demos(progress=False)
+    acts = [int(a) for ep in tr.demos.episodes for a in ep.actions]
+    assert acts and acts == [max(a, 0) for a in given]
+    with pytest.raises(ValueError, match="expert"):
+        dataclasses.replace(cfg, expert="nobody").validate()
+
+
 def test_sector_oracle_reaches_the_home2_bedroom_in_the_deployed_loop():
     """The mask's upper bound (the allowed sector nearest the goal by A* distance, what the
     sub-goal env is checked with) drives the deployed loop into the bedroom on a near-shortest

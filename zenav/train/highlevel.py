@@ -80,8 +80,11 @@ class DQNConfig:
     run_dir, model. n_step: TD targets over this many decisions (the rewards summed with
     their discounts, then the bootstrap; 1: the one-step target). init: a sub-goal model whose
     weights start the training (fine-tuning; "" = from scratch); its metadata is carried into
-    the new model's. expert_labels: label the agent's own states with the A* oracle's sector
-    and apply the margin loss to them too (DAgger-style; an addition, docs/learning.md)."""
+    the new model's. expert_labels: label the agent's own states with the expert's sector
+    and apply the margin loss to them too (DAgger-style; an addition, docs/learning.md).
+    expert: who demonstrates and labels: "oracle" (the map's A* choice among the allowed
+    sectors) or "local" (the mapless local planner, :mod:`zenav.planning.local`, whose choice
+    is a function of the policy's own input)."""
 
     env: str = "config/train/highlevel_env.yaml"
     seed: int = 0
@@ -119,8 +122,11 @@ class DQNConfig:
     n_step: int = 1
     init: str = ""
     expert_labels: bool = False
+    expert: str = "oracle"
 
     def validate(self) -> None:
+        if self.expert not in ("oracle", "local"):
+            raise ValueError(f"expert must be oracle or local, not {self.expert!r}")
         if len(self.channels) != 3 or self.batch < 1 or self.total_steps < 0:
             raise ValueError("channels needs three widths; batch >= 1; total_steps >= 0")
         if self.n_step < 1:
@@ -485,6 +491,11 @@ def evaluate_policies(
     return out
 
 
+def expert_action(env: HighLevelEnv, expert: str) -> int:
+    """The sector of ``expert`` (``DQNConfig.expert``) in the env's state; -1 for none."""
+    return env.local_action() if expert == "local" else env.oracle_action()
+
+
 def oracle_chooser(env: HighLevelEnv) -> Any:
     def choose(obs: dict[str, np.ndarray]) -> int:
         a = env.oracle_action()
@@ -613,7 +624,10 @@ class Trainer:
     def collect_demos(self, progress: bool) -> None:
         from tqdm import tqdm
 
-        choose = oracle_chooser(self.env)
+        def choose(obs: dict[str, np.ndarray]) -> int:
+            a = expert_action(self.env, self.cfg.expert)
+            return a if a >= 0 else 0
+
         for _ in tqdm(range(self.cfg.demo_episodes), desc="demonstrations", disable=not progress):
             obs, _ = self.env.reset(seed=int(self.rng.integers(2**31)))
             rec = Recorder(self.env, obs, demo=True)
@@ -797,7 +811,7 @@ def train(
         ret, n = 0.0, 0
         while True:
             a = explore(tr.learner, obs, tr.eps(), tr.rng)
-            label = tr.env.oracle_action() if cfg.expert_labels else None
+            label = expert_action(tr.env, cfg.expert) if cfg.expert_labels else None
             obs, r, term, trunc, info = tr.env.step(a)
             rec.add(a, obs, r, term, info, label)
             ret, n = ret + r, n + 1

@@ -191,6 +191,7 @@ class HighLevelEnv(gym.Env):
         self.out: PerceptionOutput | None = None
         self.lomaps = np.zeros((cfg.history, H, H), np.uint8)
         self.visited: list[tuple[float, float]] = []  # positions at decisions, newest first
+        self._local_cfg: Any = None  # the local planner's config, loaded on first use
 
     # -- maps and distances --
 
@@ -401,6 +402,27 @@ class HighLevelEnv(gym.Env):
         return self._obs(), float(r), bool(done), bool(trunc), info
 
     # -- reference policies --
+
+    def local_action(self) -> int:
+        """The mapless local planner's sector (:mod:`zenav.planning.local`, its shipped
+        config) from this state: a demonstrator whose choice is a function of what the
+        policy sees; -1 when it has none."""
+        from zenav.planning.local import load_local_planner_config, local_sector
+
+        assert self.world is not None and self.out is not None
+        if self._local_cfg is None:
+            self._local_cfg = load_local_planner_config()
+        c = self._local_cfg
+        pose = self.world.pose
+        return local_sector(
+            self.out.lomap,
+            self.goal_polar(pose, self.goal),
+            self.out.mask,
+            self.polar,
+            trail_points(pose, self.visited, c.trail),
+            self.pcfg.lomap_resolution,
+            c,
+        )
 
     def oracle_action(self) -> int:
         """The allowed sector whose point has the smallest A* distance to the goal (the env
