@@ -15,7 +15,7 @@ import torch
 from gymnasium.utils.env_checker import check_env
 
 from zenav.config import project_path
-from zenav.errors import ModelError
+from zenav.errors import ConfigError, ModelError
 from zenav.eval.runner import load_eval_config, make_stack, run_episode
 from zenav.perception.core import load_perception_config
 from zenav.planning.ddqn import MASKED_Q, DDQNPolicy, HighLevelSpec, NumpyQNet
@@ -523,14 +523,52 @@ def test_shipped_policy_picks_allowed_sectors():
 
 
 def test_validate_runs_models_beside_the_oracle_on_the_same_episodes():
-    """``zenav train validate``: each model built from its own metadata, the oracle and random
-    sectors on the same fresh held-out episodes; the oracle is never worse than random."""
+    """``zenav train validate``: each model built from its own metadata, the oracle, the
+    local planner and random sectors on the same fresh held-out episodes; the oracle is never
+    worse than random, and the detour shares are shares of the successes."""
     from zenav.train.highlevel import validate
 
-    res = validate(["models/highlevel_ddqn.safetensors"], 4, 50000, ENV_CFG)
-    assert set(res) == {"models/highlevel_ddqn.safetensors", "oracle", "random"}
+    res = validate(["models/highlevel_ddqn.safetensors"], 4, 50000, ENV_CFG, (2.0,))
+    assert set(res) == {"models/highlevel_ddqn.safetensors", "oracle", "local", "random"}
     assert all(0 <= r["SR"] <= 100 and r["subgoals"] >= 1 for r in res.values())
     assert res["oracle"]["SR"] >= res["random"]["SR"]
+    oracle = res["oracle"]
+    assert oracle["SR"] > 0 and oracle["way_median"] > 0 and 0 <= oracle["over_2x"] <= 100
+
+
+def test_the_validate_config_names_shipped_models_and_refuses_a_ratio_below_one(tmp_path):
+    from zenav.train.highlevel import load_validate_config
+
+    cfg = load_validate_config()
+    assert cfg.models and all(Path(m).is_file() for m in cfg.models)
+    bad = tmp_path / "validate.yaml"
+    bad.write_text(
+        "base: " + str(Path("config/train/validate.yaml").resolve()) + "\ndetour_ratios: [0.5]\n"
+    )
+    with pytest.raises(ConfigError, match="detour_ratios"):
+        load_validate_config(bad)
+
+
+def test_an_episodes_way_is_its_straight_moves_from_the_start():
+    """The way that validate compares with the shortest is the length of the moves between
+    decision points: at least the straight distance from the start to where it ended, and
+    the shortest way is the A* distance at the start."""
+    env = HighLevelEnv(ENV_CFG, evaluation=True)
+    poses: list[np.ndarray] = []
+
+    def choose(obs: dict[str, np.ndarray]) -> int:
+        assert env.world is not None
+        poses.append(env.world.pose[:2].copy())
+        return oracle_chooser(env)(obs)
+
+    ep = hl_episode(env, choose, 50001)
+    assert env.world is not None and env.field is not None
+    poses.append(env.world.pose[:2].copy())
+    legs = float(sum(np.hypot(*(b - a)) for a, b in zip(poses, poses[1:], strict=False)))
+    assert ep.way == pytest.approx(legs)
+    assert ep.way >= float(np.hypot(*(poses[-1] - poses[0])))
+    assert ep.shortest == pytest.approx(env.field.value(*poses[0]))
+    assert ep.subgoals == len(poses) - 1
 
 
 def test_hierarchy_escapes_the_home2_trap():

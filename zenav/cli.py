@@ -286,12 +286,19 @@ def _cmd_train(a: argparse.Namespace) -> int:
         print(f"wrote {acfg.figure} and {acfg.summary}")
         return 0
     if a.level == "validate":
-        from zenav.train.highlevel import validate
+        from zenav.train.highlevel import load_validate_config, validate
 
-        for name, r in validate(a.models, a.episodes, a.seed).items():
+        vcfg = load_validate_config(a.config[0] if a.config else "config/train/validate.yaml")
+        detours = tuple(vcfg.detour_ratios)
+        episodes = a.episodes if a.episodes is not None else vcfg.episodes
+        seed = a.seed if a.seed is not None else vcfg.seed
+        for name, r in validate(a.models or vcfg.models, episodes, seed, None, detours).items():
+            shares = ", ".join(f"{r[f'over_{k:g}x']:.0f} % over {k:g} x" for k in detours)
             print(
                 f"{name}: SR {r['SR']:.1f} %, {r['subgoals']:.1f} sub-goals per episode "
-                f"({r['subgoals_success']:.1f} when it succeeds), return {r['return']:.1f}"
+                f"({r['subgoals_success']:.1f} when it succeeds), return {r['return']:.1f}; "
+                f"way / shortest median {r['way_median']:.2f}, mean {r['way_mean']:.2f}"
+                + (f", {shares}" if shares else "")
             )
         return 0
     if a.level == "highlevel":
@@ -720,7 +727,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "level",
         choices=["lowlevel", "highlevel", "ablation", "validate"],
-        help="which policy; ablation: the paper's high-level ablations (config/train/ablation.yaml; finished runs are kept, interrupted ones resume); validate: compare sub-goal models (--models) with the A* oracle and random sectors on fresh held-out episodes",
+        help="which policy; ablation: the paper's high-level ablations (config/train/ablation.yaml; finished runs are kept, interrupted ones resume); validate: compare sub-goal models (--models) with the A* oracle, the local planner and random sectors on fresh held-out episodes (config/train/validate.yaml)",
     )
     s.add_argument(
         "--algo",
@@ -731,7 +738,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--config",
         nargs="+",
-        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel_trail.yaml, the shipped recipes); low level: several configs train side by side, one process and one core each (e.g. config/train/lowlevel_cpo.yaml config/train/lowlevel_cpo_berth.yaml, the shipped CPO pair), each logging to its run folder",
+        help="training config (default config/train/lowlevel_<algo>.yaml or config/train/highlevel_trail.yaml, the shipped recipes); low level: several configs train side by side, one process and one core each (e.g. config/train/lowlevel_cpo.yaml config/train/lowlevel_cpo_berth.yaml, the shipped CPO pair), each logging to its run folder; validate: config/train/validate.yaml",
     )
     s.add_argument("--resume", action="store_true", help="continue from the run's checkpoint")
     s.add_argument("--steps", type=int, help="override total_steps")
@@ -741,20 +748,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--models",
         nargs="+",
-        default=[
-            "models/highlevel_ddqn_nstep_long.safetensors",
-            "models/highlevel_ddqn_nstep.safetensors",
-            "models/highlevel_ddqn_trail.safetensors",
-            "models/highlevel_ddqn.safetensors",
-        ],
-        help="validate: sub-goal model files (default: the shipped one and those before it)",
+        help="validate: sub-goal model files (default: config/train/validate.yaml's, the "
+        "shipped one and those before it)",
     )
-    s.add_argument("--episodes", type=int, default=400, help="validate: episodes (default 400)")
+    s.add_argument(
+        "--episodes", type=int, help="validate: episodes (default config/train/validate.yaml)"
+    )
     s.add_argument(
         "--seed",
         type=int,
-        default=50000,
-        help="validate: first episode seed, apart from the trainer's (default 50000)",
+        help="validate: first episode seed, apart from the trainer's (default "
+        "config/train/validate.yaml)",
     )
     s.set_defaults(fn=_cmd_train)
 

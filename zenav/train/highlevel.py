@@ -43,7 +43,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -138,6 +138,25 @@ class DQNConfig:
 
 def load_dqn_config(path: str | Path = "config/train/highlevel.yaml") -> DQNConfig:
     return load(DQNConfig, project_path(path))
+
+
+@dataclass
+class ValidateConfig:
+    """``zenav train validate``: sub-goal models beside the references on fresh episodes."""
+
+    models: list[str] = field(default_factory=list)  # the shipped model and those before it
+    episodes: int = 400
+    seed: int = 50000  # the first episode's seed, apart from the trainer's evaluation seeds
+    # the shares of successes whose way is longer than these multiples of the shortest
+    detour_ratios: list[float] = field(default_factory=list)
+
+    def validate(self) -> None:
+        if self.episodes < 1 or any(k <= 1.0 for k in self.detour_ratios):
+            raise ValueError("episodes >= 1; detour_ratios above 1")
+
+
+def load_validate_config(path: str | Path = "config/train/validate.yaml") -> ValidateConfig:
+    return load(ValidateConfig, project_path(path))  # validated as it loads
 
 
 # -- replay ----------------------------------------------------------------------------------
@@ -458,36 +477,62 @@ def explore(
     return learner.act(obs)
 
 
-def run_episode(env: HighLevelEnv, choose: Any, seed: int) -> tuple[bool, int, float]:
-    """One episode with ``choose(obs) -> sector``; (success, sub-goals, return)."""
+class HLEpisode(NamedTuple):
+    """One high-level episode: its outcome, and the way the robot drove (the sum of the
+    straight displacements between decision points, to where the low level takes over) over
+    the A* distance from its start (the way's ratio to the shortest one)."""
+
+    success: bool
+    subgoals: int
+    ret: float
+    way: float
+    shortest: float
+
+
+def run_episode(env: HighLevelEnv, choose: Any, seed: int) -> HLEpisode:
+    """One episode with ``choose(obs) -> sector``."""
     obs, _ = env.reset(seed=seed)
-    ret, n = 0.0, 0
+    assert env.world is not None and env.field is not None
+    shortest = float(env.field.value(*env.world.pose[:2]))
+    ret, n, way = 0.0, 0, 0.0
     while True:
+        before = env.world.pose[:2].copy()
         obs, r, term, trunc, _ = env.step(choose(obs))
+        way += float(np.hypot(*(env.world.pose[:2] - before)))
         ret += r
         n += 1
         if term or trunc:
-            return term, n, ret
+            return HLEpisode(term, n, ret, way, shortest)
 
 
 def evaluate_policies(
-    env_cfg: HighLevelEnvConfig, choosers: dict[str, Any], episodes: int, seed: int
+    env_cfg: HighLevelEnvConfig,
+    choosers: dict[str, Any],
+    episodes: int,
+    seed: int,
+    detours: tuple[float, ...] = (),
 ) -> dict[str, dict[str, float]]:
-    """SR, sub-goals per episode and return of each policy on the same held-out episodes."""
+    """SR, sub-goals per episode and return of each policy on the same held-out episodes,
+    and over its successes the way driven over the shortest (median, mean, and the share
+    of successes ``over_{k}x`` beyond each of ``detours`` times it)."""
     out: dict[str, dict[str, float]] = {}
     for name, make in choosers.items():
         env = HighLevelEnv(env_cfg, evaluation=True)
         choose = make(env)
         res = [run_episode(env, choose, seed + i) for i in range(episodes)]
-        ok = np.array([r[0] for r in res])
-        out[name] = {
-            "SR": float(ok.mean() * 100),
-            "subgoals": float(np.mean([r[1] for r in res])),
-            "subgoals_success": float(np.mean([r[1] for r in res if r[0]]))
-            if ok.any()
-            else math.nan,
-            "return": float(np.mean([r[2] for r in res])),
+        ok = [r for r in res if r.success]
+        ratio = np.array([r.way / r.shortest for r in ok if r.shortest > 0.0])
+        stats = {
+            "SR": 100.0 * len(ok) / len(res),
+            "subgoals": float(np.mean([r.subgoals for r in res])),
+            "subgoals_success": float(np.mean([r.subgoals for r in ok])) if ok else math.nan,
+            "return": float(np.mean([r.ret for r in res])),
+            "way_median": float(np.median(ratio)) if len(ratio) else math.nan,
+            "way_mean": float(ratio.mean()) if len(ratio) else math.nan,
         }
+        for k in detours:
+            stats[f"over_{k:g}x"] = float(100.0 * (ratio > k).mean()) if len(ratio) else math.nan
+        out[name] = stats
     return out
 
 
@@ -499,6 +544,14 @@ def expert_action(env: HighLevelEnv, expert: str) -> int:
 def oracle_chooser(env: HighLevelEnv) -> Any:
     def choose(obs: dict[str, np.ndarray]) -> int:
         a = env.oracle_action()
+        return a if a >= 0 else 0
+
+    return choose
+
+
+def local_chooser(env: HighLevelEnv) -> Any:
+    def choose(obs: dict[str, np.ndarray]) -> int:
+        a = env.local_action()
         return a if a >= 0 else 0
 
     return choose
@@ -534,15 +587,20 @@ def model_chooser(path: str | Path, threads: int = 1) -> Any:
 
 
 def validate(
-    models: list[str], episodes: int, seed: int, env_cfg: HighLevelEnvConfig | None = None
+    models: list[str],
+    episodes: int,
+    seed: int,
+    env_cfg: HighLevelEnvConfig | None = None,
+    detours: tuple[float, ...] = (),
 ) -> dict[str, dict[str, float]]:
-    """Sub-goal models side by side with the A* oracle and random sectors on the same fresh
-    held-out episodes (seeds ``seed`` .. ``seed + episodes - 1`` of the evaluation maps): a
-    comparison that the trainer's choice of its best evaluation does not flatter."""
+    """Sub-goal models side by side with the A* oracle, the mapless local planner and
+    random sectors on the same fresh held-out episodes (seeds ``seed`` .. ``seed + episodes
+    - 1`` of the evaluation maps): a comparison that the trainer's choice of its best
+    evaluation does not flatter."""
     env_cfg = env_cfg or load_hl_env_config()
     choosers: dict[str, Any] = {m: model_chooser(m) for m in models}
-    choosers.update(oracle=oracle_chooser, random=random_chooser)
-    return evaluate_policies(env_cfg, choosers, episodes, seed)
+    choosers.update(oracle=oracle_chooser, local=local_chooser, random=random_chooser)
+    return evaluate_policies(env_cfg, choosers, episodes, seed, detours)
 
 
 def random_chooser(env: HighLevelEnv) -> Any:
