@@ -22,3 +22,7 @@ goal_sigma: 0.5         # [m] the goal drawn as a map plane (0: the paper's inpu
 trail: 16               # the last decisions' positions drawn as a plane (0: none; an addition)
 trail_sigma: 0.5        # [m] their width on that plane
 threads: 1              # torch threads: the raw-lidar ablation's network only (the LOMap one runs in numpy)
+tie_margin: 4.0         # ddqn: among the allowed sectors whose Q is within this of the best, the one the
+                        # local planner (config/local_planner.yaml) puts nearest the goal over the current
+                        # LOMap (an addition; 0: the plain argmax, the paper's). Chosen among 0, 0.5, 1, 2,
+                        # 4 and 8 on 100 generated maps no training or report uses (docs/learning.md)

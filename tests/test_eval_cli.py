@@ -229,6 +229,38 @@ def test_the_crowd_model_can_be_named_or_dropped(tmp_path: Path) -> None:
     assert reads_scan(with_policy(base, "cpo"))
 
 
+def test_a_tie_margin_is_the_runs_own_and_keys_its_records(tmp_path: Path) -> None:
+    """--tie-margin: the stack's sub-goal policy gets the tie break, the records' key and the
+    summary say so, a negative one and --graph refuse."""
+    import pytest
+
+    from zenav.errors import ConfigError
+    from zenav.eval.runner import make_stack
+    from zenav.planning.highlevel import load_highlevel_config
+    from zenav.planning.local import LocalTieBreak
+
+    stack = make_stack("ddqn", "cpo", tie_margin=1.0)
+    assert isinstance(stack.highlevel.policy.tie_break, LocalTieBreak)  # type: ignore[attr-defined]
+    untied = make_stack("ddqn", "cpo", tie_margin=0.0).highlevel.policy
+    assert untied.tie_break is None  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match="tie_margin"):
+        make_stack("ddqn", "cpo", tie_margin=-1.0)
+    plain = EvalSpec("home1", "ddqn", "cpo", 1, seed=5, task=1)
+    tied = EvalSpec("home1", "ddqn", "cpo", 1, seed=5, task=1, tie_margin=1.0)
+    configured = load_highlevel_config().tie_margin
+    assert plain.key() != tied.key() or configured == 1.0
+    # the key is the margin the run has, given or configured
+    same = EvalSpec("home1", "ddqn", "cpo", 1, seed=5, task=1, tie_margin=configured)
+    assert same.key() == plain.key()
+    summary, _ = evaluate(tied, tmp_path / "r.jsonl", progress=False)
+    assert summary["tie_margin"] == 1.0
+    with pytest.raises(ConfigError, match="--tie-margin"):
+        evaluate(
+            EvalSpec("home1", "ddqn", "cpo", 1, seed=5, graph=True, tie_margin=1.0),
+            progress=False,
+        )
+
+
 def test_a_generated_scenario_runs_a_new_map_every_episode(tmp_path: Path) -> None:
     """``procedural:S`` evaluates episode i on map S + i: the second episode of a run is the
     first of a run on the next map with the next seed (its record, but for the index)."""

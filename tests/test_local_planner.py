@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -114,3 +115,45 @@ def test_config_is_checked_and_the_policy_is_named_local():
     assert isinstance(
         make_subgoal_policy(HighLevelConfig(policy="local"), PCFG), LocalPlannerPolicy
     )
+
+
+def test_the_tie_break_takes_the_planners_pick_among_near_values_only():
+    """The learned policy's values decide unless another allowed sector is within the
+    margin of the best; then the one the planner puts nearest the goal. Masked sectors never
+    count, however near the goal."""
+    from zenav.planning.ddqn import MASKED_Q
+    from zenav.planning.local import LocalTieBreak
+
+    free = np.full((N, N), FREE, np.uint8)
+    obs = HighLevelObs(np.stack([free] * 4), ALL, (4.0, 0.0))
+    toward = local_sector(free, (4.0, 0.0), ALL, POLAR, NO_TRAIL, RES, LocalPlannerConfig())
+    away = int(np.argmax(POLAR[:, 0] * -np.cos(POLAR[:, 1])))  # the farthest point behind
+    q = np.zeros(len(POLAR))
+    q[away], q[toward] = 10.0, 9.5  # every other sector 10 below the best
+    assert LocalTieBreak(PCFG, LocalPlannerConfig(), 0.4)(obs, q) == away
+    assert LocalTieBreak(PCFG, LocalPlannerConfig(), 1.0)(obs, q) == toward
+    masked = HighLevelObs(obs.lomaps, ALL & (np.arange(len(POLAR)) != toward), (4.0, 0.0))
+    q_masked = np.where(masked.mask, q, MASKED_Q)
+    k = LocalTieBreak(PCFG, LocalPlannerConfig(), 1.0)(masked, q_masked)
+    assert k == away  # the planner's own pick is masked: no other sector within the margin
+    with pytest.raises(ValueError, match="positive"):
+        LocalTieBreak(PCFG, LocalPlannerConfig(), 0.0)
+
+
+def test_a_tie_margin_gives_the_learned_policy_the_tie_break():
+    from zenav.planning.ddqn import DDQNPolicy
+    from zenav.planning.local import LocalTieBreak
+
+    base = HighLevelConfig(
+        policy="ddqn",
+        model="models/highlevel_ddqn_nstep_long.safetensors",
+        goal_sigma=0.5,
+        trail=16,
+        trail_sigma=0.5,
+    )
+    plain = make_subgoal_policy(base, PCFG)
+    assert isinstance(plain, DDQNPolicy) and plain.tie_break is None
+    tied = make_subgoal_policy(dataclasses.replace(base, tie_margin=1.0), PCFG)
+    assert isinstance(tied, DDQNPolicy) and isinstance(tied.tie_break, LocalTieBreak)
+    with pytest.raises(ValueError, match="tie_margin"):
+        dataclasses.replace(base, tie_margin=-1.0).validate()

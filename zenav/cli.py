@@ -135,6 +135,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         highlevel_model=a.highlevel_model or "",
         lowlevel_model=a.lowlevel_model or "",
         crowd_model=a.crowd_model or "",
+        tie_margin=a.tie_margin,
     )
     records = (
         Path(a.records)
@@ -602,6 +603,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--highlevel-model",
         metavar="FILE",
         help="sub-goal model to run instead of the one config/highlevel.yaml names (ddqn only)",
+    )
+    s.add_argument(
+        "--tie-margin",
+        type=float,
+        metavar="Q",
+        help="ddqn: among sectors within Q of the best value, the local planner's nearest to "
+        "the goal, instead of config/highlevel.yaml's tie_margin (0: the plain argmax)",
     )
     s.add_argument(
         "--lowlevel-model",

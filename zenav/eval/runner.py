@@ -90,14 +90,22 @@ def make_stack(
     highlevel_model: str = "",
     lowlevel_model: str = "",
     crowd_model: str = "",
+    tie_margin: float | None = None,
 ) -> Stack:
     """The cores of one stack. highlevel_model / lowlevel_model / crowd_model: weights to run
     instead of those config/highlevel.yaml and config/lowlevel.yaml name ("": those; a crowd
-    model "none": no crowd switch)."""
+    model "none": no crowd switch). tie_margin: the ddqn policy's instead of
+    config/highlevel.yaml's (None: that one)."""
     import dataclasses
 
     pcfg = load_perception_config()
     hcfg = dataclasses.replace(load_highlevel_config(), policy=highlevel)
+    if tie_margin is not None:
+        if tie_margin < 0:
+            raise ConfigError(
+                "tie_margin", "", f"must be >= 0 (0: the plain argmax), not {tie_margin}"
+            )
+        hcfg = dataclasses.replace(hcfg, tie_margin=tie_margin)
     lcfg = with_policy(load_lowlevel_config(), lowlevel, lowlevel_model, crowd_model)
     if highlevel_model:
         if highlevel != "ddqn":
@@ -239,6 +247,7 @@ class EvalSpec:
     highlevel_model: str = ""
     lowlevel_model: str = ""
     crowd_model: str = ""
+    tie_margin: float | None = None  # the ddqn policy's (None: config/highlevel.yaml's)
 
     def weights(self) -> dict[str, str]:
         """Content hashes of the model files this run loads (:func:`model_fingerprints`)."""
@@ -248,6 +257,15 @@ class EvalSpec:
             self.highlevel_model,
             self.lowlevel_model,
             self.crowd_model,
+        )
+
+    def effective_tie_margin(self) -> float:
+        """The ddqn policy's tie margin this run has (given, else config/highlevel.yaml's);
+        0 for other sub-goal policies."""
+        if self.highlevel != "ddqn":
+            return 0.0
+        return (
+            self.tie_margin if self.tie_margin is not None else load_highlevel_config().tie_margin
         )
 
     def key(self, weights: dict[str, str] | None = None) -> str:
@@ -262,6 +280,9 @@ class EvalSpec:
         d["scenario_file"] = hashlib.sha256(resolve(self.scenario).read_bytes()).hexdigest()[:16]
         if d["lidar_noise"] is None:
             del d["lidar_noise"]
+        d["tie_margin"] = self.effective_tie_margin()
+        if not d["tie_margin"]:  # the plain argmax, as records before the option had it
+            del d["tie_margin"]
         for k in ("highlevel_model", "lowlevel_model", "crowd_model"):
             if not d[k]:
                 del d[k]
@@ -371,6 +392,13 @@ def evaluate(
                     "config/lowlevel.yaml name; point `model:` / `models:` there instead of "
                     "giving a model file",
                 )
+            if spec.tie_margin is not None:
+                raise ConfigError(
+                    "graph",
+                    "",
+                    "--graph runs the highlevel service with config/highlevel.yaml's "
+                    "tie_margin; set it there instead of giving --tie-margin",
+                )
 
             ge = stack_ctx.enter_context(
                 GraphEvaluator(
@@ -404,6 +432,7 @@ def evaluate(
                 spec.highlevel_model,
                 spec.lowlevel_model,
                 spec.crowd_model,
+                spec.tie_margin,
             )
 
             def one(i: int) -> Episode:
@@ -453,6 +482,7 @@ def evaluate(
             "safety": spec.safety,
             "graph": spec.graph,
             "lidar_noise": spec.lidar_noise,
+            "tie_margin": spec.effective_tie_margin(),
             "weights": weights,
             **{
                 k: v

@@ -20,6 +20,7 @@ network (training, the raw-lidar ablation) is :mod:`zenav.planning.qnet`'s.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -209,13 +210,22 @@ def check_qnet_meta(path: Path, meta: dict[str, Any], spec: HighLevelSpec, hidde
 
 class DDQNPolicy:
     """The trained sub-goal policy for :class:`~zenav.planning.highlevel.HighLevel`: the
-    allowed sector of highest Q. With no sector allowed it falls back to the direct policy.
-    The LOMap network runs in numpy; the raw-lidar ablation's in torch (``threads``)."""
+    allowed sector of highest Q, or ``tie_break(obs, masked_q)``'s choice (e.g.
+    :class:`~zenav.planning.local.LocalTieBreak`). With no sector allowed it falls back to the
+    direct policy. The LOMap network runs in numpy; the raw-lidar ablation's in torch
+    (``threads``)."""
 
     def __init__(
-        self, path: Path, pcfg: PerceptionConfig, spec: HighLevelSpec, hidden: int, threads: int
+        self,
+        path: Path,
+        pcfg: PerceptionConfig,
+        spec: HighLevelSpec,
+        hidden: int,
+        threads: int,
+        tie_break: Callable[[HighLevelObs, np.ndarray], int] | None = None,
     ) -> None:
         self.spec = spec
+        self.tie_break = tie_break
         self.path = path
         state, meta = read_model(path)
         check_qnet_meta(path, meta, spec, hidden)
@@ -251,6 +261,6 @@ class DDQNPolicy:
         if not mask.any():
             return self.fallback.choose(obs)
         q = np.where(mask, self.q_values(obs), MASKED_Q)
-        k = int(np.argmax(q))
+        k = int(np.argmax(q)) if self.tie_break is None else self.tie_break(obs, q)
         d, th = self.polar[k]
         return float(d), float(th), k

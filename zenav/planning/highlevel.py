@@ -38,7 +38,10 @@ class HighLevelConfig:
     goal to this distance along its bearing [m] (the lidar range). oracle_step: path sampling of the
     map-based reference policy [m]. model, hidden, channels, goal_scale, goal_sigma, trail,
     trail_sigma: the ddqn policy's weights and what they were trained with (checked on load);
-    threads: torch threads of the raw-lidar ablation's network (the LOMap one runs in numpy)."""
+    threads: torch threads of the raw-lidar ablation's network (the LOMap one runs in numpy).
+    tie_margin: ddqn: among the allowed sectors whose Q is within this of the best, the one
+    the local planner (config/local_planner.yaml) puts nearest the goal over the current
+    LOMap (:class:`~zenav.planning.local.LocalTieBreak`; 0: the plain argmax, the paper's)."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -57,8 +60,11 @@ class HighLevelConfig:
     trail: int = 0
     trail_sigma: float = 0.0
     threads: int = 1
+    tie_margin: float = 0.0
 
     def validate(self) -> None:
+        if self.tie_margin < 0:
+            raise ValueError("tie_margin must be >= 0 (0: the plain argmax)")
         if (
             min(self.goal_tolerance, self.forced_update_s, self.time_limit_s, self.direct_range)
             <= 0
@@ -451,7 +457,12 @@ def make_subgoal_policy(
             trail=cfg.trail,
             trail_sigma=cfg.trail_sigma,
         )
-        return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads)
+        tie_break = None
+        if cfg.tie_margin > 0:  # numba: loaded only with it
+            from zenav.planning.local import LocalTieBreak, load_local_planner_config
+
+            tie_break = LocalTieBreak(pcfg, load_local_planner_config(), cfg.tie_margin)
+        return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads, tie_break)
     raise ValueError(
         f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, local, oracle, oracle-sectors)"
     )

@@ -104,6 +104,40 @@ def local_field(
     return geodesic(~blocked, step, seeds, res)
 
 
+def local_distances(
+    lomap: np.ndarray,
+    goal_polar: tuple[float, float],
+    sectors: np.ndarray,
+    polar: np.ndarray,
+    trail: np.ndarray,
+    res: float,
+    cfg: LocalPlannerConfig,
+) -> np.ndarray:
+    """float64[len(sectors)]: the :func:`local_field` distance to the goal from the point of
+    each of ``sectors`` (indices into ``polar``: d, theta); ``inf`` for points off the map,
+    blocked or cut off."""
+    d, th = goal_polar
+    field = local_field(
+        lomap,
+        d * math.cos(th),
+        d * math.sin(th),
+        res,
+        cfg.inflate,
+        cfg.unknown_cost,
+        np.asarray(trail, np.float64).reshape(-1, 2),
+        cfg.trail_cost,
+        cfg.trail_radius,
+    )
+    n = lomap.shape[0]
+    sd, sth = polar[sectors, 0], polar[sectors, 1]
+    i = np.floor(sd * np.cos(sth) / res + n / 2).astype(np.int64)
+    j = np.floor(sd * np.sin(sth) / res + n / 2).astype(np.int64)
+    inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+    vals = np.full(len(sectors), np.inf)
+    vals[inside] = field[i[inside], j[inside]]
+    return vals
+
+
 def local_sector(
     lomap: np.ndarray,
     goal_polar: tuple[float, float],
@@ -118,28 +152,46 @@ def local_sector(
     allowed = np.flatnonzero(np.asarray(mask, bool))
     if len(allowed) == 0:
         return -1
-    d, th = goal_polar
-    field = local_field(
-        lomap,
-        d * math.cos(th),
-        d * math.sin(th),
-        res,
-        cfg.inflate,
-        cfg.unknown_cost,
-        np.asarray(trail, np.float64).reshape(-1, 2),
-        cfg.trail_cost,
-        cfg.trail_radius,
-    )
-    n = lomap.shape[0]
-    sd, sth = polar[allowed, 0], polar[allowed, 1]
-    i = np.floor(sd * np.cos(sth) / res + n / 2).astype(np.int64)
-    j = np.floor(sd * np.sin(sth) / res + n / 2).astype(np.int64)
-    inside = (i >= 0) & (i < n) & (j >= 0) & (j < n)
-    vals = np.full(len(allowed), np.inf)
-    vals[inside] = field[i[inside], j[inside]]
+    vals = local_distances(lomap, goal_polar, allowed, polar, trail, res, cfg)
     if not np.isfinite(vals).any():
         return -1
     return int(allowed[int(np.argmin(vals))])
+
+
+class LocalTieBreak:
+    """For the learned policy (``tie_margin`` in config/highlevel.yaml): among the allowed
+    sectors whose Q is within ``margin`` of the best, the one :func:`local_distances` puts
+    nearest the goal; the best Q's sector when none of them reaches it. The network's values
+    decide where they differ by more (its learned way out of a trap), the map it sees where
+    they barely do (a detour the values do not tell from the direct way)."""
+
+    def __init__(self, pcfg: PerceptionConfig, cfg: LocalPlannerConfig, margin: float) -> None:
+        if margin <= 0:
+            raise ValueError(f"tie margin must be positive, not {margin}")
+        self.pcfg, self.cfg, self.margin = pcfg, cfg, margin
+        self.polar = sector_polar(pcfg)
+
+    def __call__(self, obs: HighLevelObs, q: np.ndarray) -> int:
+        """``q``: float[S], masked sectors already at the mask's value (below every allowed
+        one); returns a sector index."""
+        best = int(np.argmax(q))
+        mask = np.asarray(obs.mask, bool)
+        near = np.flatnonzero(mask & (q >= q[best] - self.margin))
+        if len(near) < 2:
+            return best
+        trail = trail_points(obs.pose, obs.visited, self.cfg.trail)
+        vals = local_distances(
+            obs.lomaps[0],
+            obs.goal_polar,
+            near,
+            self.polar,
+            trail,
+            self.pcfg.lomap_resolution,
+            self.cfg,
+        )
+        if not np.isfinite(vals).any():
+            return best
+        return int(near[int(np.argmin(vals))])
 
 
 class LocalPlannerPolicy:
