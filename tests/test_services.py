@@ -332,6 +332,12 @@ def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service)
     assert (d.v, d.w) == (0.0, 0.0)
 
 
+HIGHLEVEL = (
+    "from services.highlevel import HighLevelService as S\n"
+    "import dataclasses\n"
+    "from zenav.planning.highlevel import load_highlevel_config, make_subgoal_policy\n"
+    "cfg = load_highlevel_config()\n"
+)
 LOWLEVEL = (
     "from services.lowlevel import LowLevelService as S\n"
     "import dataclasses\n"
@@ -351,19 +357,20 @@ LOWLEVEL = (
             [],
         ),
         (
-            "from services.highlevel import HighLevelService as S\n"
-            "from zenav.planning.highlevel import load_highlevel_config, make_subgoal_policy\n"
-            "make_subgoal_policy(load_highlevel_config())",
+            HIGHLEVEL + "make_subgoal_policy(dataclasses.replace(cfg, tie_margin=0.0))",
             [],
         ),
+        (HIGHLEVEL + "make_subgoal_policy(cfg)", ["numba", "scipy"]),
     ],
-    ids=["lowlevel", "lowlevel-without-crowd-model", "highlevel"],
+    ids=["lowlevel", "lowlevel-without-crowd-model", "highlevel-argmax", "highlevel"],
 )
 def test_learned_planners_load_neither_torch_nor_numba(build: str, loaded: list[str]) -> None:
     """The learned planners' processes run their networks in numpy from safetensors files and
-    never import torch (about 220 MB), nor numba (with LLVM and scipy, about 130 MB): the
-    shipped low level's crowd switch runs the free-space test in numpy. Service module and the
-    shipped policy, with and without its crowd model, in a fresh interpreter."""
+    never import torch (about 220 MB), nor numba (with LLVM and scipy, about 130 MB) unless
+    their config needs it: the shipped low level's crowd switch runs the free-space test in
+    numpy; the shipped high level's tie-break runs the local planner's Dijkstra, compiled
+    (``tie_margin``), and without it the high level loads neither. Service module and the
+    policy, in a fresh interpreter."""
     import subprocess
     import sys
 

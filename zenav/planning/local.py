@@ -11,7 +11,8 @@ policy's trail plane has them). It chooses the allowed sector whose point has th
 distance. Everything it uses is in the learned policy's observation, so its choices are ones a
 network could learn from that observation, unlike the map's A* oracle's.
 
-It needs numba, which the highlevel service loads only when this policy is configured.
+It needs numba, which the highlevel service loads only when this policy or the learned
+policy's tie-break (:class:`LocalTieBreak`, ``tie_margin``) is configured.
 """
 
 from __future__ import annotations
