@@ -157,3 +157,25 @@ def test_a_tie_margin_gives_the_learned_policy_the_tie_break():
     assert isinstance(tied, DDQNPolicy) and isinstance(tied.tie_break, LocalTieBreak)
     with pytest.raises(ValueError, match="tie_margin"):
         dataclasses.replace(base, tie_margin=-1.0).validate()
+
+
+def test_the_numpy_dijkstra_is_the_oracles_bit_for_bit():
+    """The local planner's geodesic (numpy, so the services load no numba) against the
+    oracle's compiled Dijkstra: random maps, per-cell costs, a seeded cell or a seeded border,
+    equal to the last bit."""
+    from zenav.planning.local import geodesic
+    from zenav.planning.oracle import geodesic as compiled
+
+    rng = np.random.default_rng(0)
+    for t in range(40):
+        free = rng.random((N, N)) > rng.uniform(0.05, 0.4)
+        step = np.where(rng.random((N, N)) < 0.3, rng.uniform(1.0, 4.0, (N, N)), 1.0)
+        seeds = np.full((N, N), np.inf)
+        if t % 2:
+            i, j = rng.integers(N, size=2)
+            free[i, j], seeds[i, j] = True, 0.0
+        else:
+            seeds[0, :], seeds[:, 0] = rng.uniform(5, 20, N), rng.uniform(5, 20, N)
+        ours, theirs = geodesic(free, step, seeds, RES), compiled(free, step, seeds, RES)
+        assert np.array_equal(ours, theirs)
+        assert np.isfinite(ours).any()

@@ -360,17 +360,16 @@ LOWLEVEL = (
             HIGHLEVEL + "make_subgoal_policy(dataclasses.replace(cfg, tie_margin=0.0))",
             [],
         ),
-        (HIGHLEVEL + "make_subgoal_policy(cfg)", ["numba", "scipy"]),
+        (HIGHLEVEL + "make_subgoal_policy(cfg)", []),
     ],
     ids=["lowlevel", "lowlevel-without-crowd-model", "highlevel-argmax", "highlevel"],
 )
 def test_learned_planners_load_neither_torch_nor_numba(build: str, loaded: list[str]) -> None:
     """The learned planners' processes run their networks in numpy from safetensors files and
-    never import torch (about 220 MB), nor numba (with LLVM and scipy, about 130 MB) unless
-    their config needs it: the shipped low level's crowd switch runs the free-space test in
-    numpy; the shipped high level's tie-break runs the local planner's Dijkstra, compiled
-    (``tie_margin``), and without it the high level loads neither. Service module and the
-    policy, in a fresh interpreter."""
+    never import torch (about 220 MB), nor numba (with LLVM and scipy, about 130 MB): the
+    shipped low level's crowd switch runs the free-space test in numpy, and the shipped high
+    level's tie-break (``tie_margin``) the local planner's Dijkstra. Service module and the
+    policy, with and without the crowd model and the tie-break, in a fresh interpreter."""
     import subprocess
     import sys
 

@@ -11,8 +11,9 @@ policy's trail plane has them). It chooses the allowed sector whose point has th
 distance. Everything it uses is in the learned policy's observation, so its choices are ones a
 network could learn from that observation, unlike the map's A* oracle's.
 
-It needs numba, which the highlevel service loads only when this policy or the learned
-policy's tie-break (:class:`LocalTieBreak`, ``tie_margin``) is configured.
+It runs in numpy (its Dijkstra relaxed to the same distances, bit for bit, as the oracle's
+compiled one), so the highlevel service that runs it, alone or as the learned policy's
+tie-break (:class:`LocalTieBreak`, ``tie_margin``), loads no numba.
 """
 
 from __future__ import annotations
@@ -21,12 +22,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from zenav.config import ROOT, load
 from zenav.perception.core import OCCUPIED, UNKNOWN, PerceptionConfig, sector_polar
 from zenav.planning.highlevel import HighLevelObs, SubgoalPolicy, trail_points
-from zenav.planning.oracle import geodesic
 
 
 @dataclass(frozen=True)
@@ -54,7 +53,38 @@ def load_local_planner_config(path: str = "config/local_planner.yaml") -> LocalP
     return load(LocalPlannerConfig, ROOT / path)
 
 
-@njit(cache=True)
+#: the 8 moves of :func:`geodesic`, as (row, column) steps
+MOVES = tuple((di, dj) for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0))
+
+
+def geodesic(free: np.ndarray, step: np.ndarray, seeds: np.ndarray, res: float) -> np.ndarray:
+    """The oracle's :func:`zenav.planning.oracle.geodesic` in numpy, bit for bit: 8-connected
+    distances over the ``free`` cells from the seeded ones, a move costing its length times
+    the mean of its two cells' ``step``, never between two blocked cells' corners. Relaxed to
+    its fixed point (each sweep takes every move at once), which for positive costs is the one
+    Dijkstra's order reaches, with the same float operations on every move: tested against it.
+    For the small LOMap (milliseconds), so that the services need not load numba."""
+    H, W = free.shape
+    dist = np.where(free & np.isfinite(seeds), seeds, np.inf)
+    moves = []
+    for di, dj in MOVES:
+        vi, vj = slice(max(di, 0), H + min(di, 0)), slice(max(dj, 0), W + min(dj, 0))
+        ui, uj = slice(max(-di, 0), H + min(-di, 0)), slice(max(-dj, 0), W + min(-dj, 0))
+        ok = free[vi, vj] & free[ui, uj]
+        diagonal = di != 0 and dj != 0
+        if diagonal:  # no corner cutting: both cells beside the move are free
+            ok &= free[vi, uj] & free[ui, vj]
+        w = res * math.sqrt(2.0) if diagonal else res
+        moves.append((vi, vj, ui, uj, ok, w * 0.5 * (step[ui, uj] + step[vi, vj])))
+    while True:
+        new = dist.copy()
+        for vi, vj, ui, uj, ok, cost in moves:
+            np.minimum(new[vi, vj], np.where(ok, dist[ui, uj] + cost, np.inf), out=new[vi, vj])
+        if np.array_equal(new, dist):
+            return dist
+        dist = new
+
+
 def local_field(
     lomap: np.ndarray,
     gx: float,
@@ -71,37 +101,27 @@ def local_field(
     ``inf`` for blocked and unreachable cells. ``trail``: float[k, 2] positions [m, robot
     frame] whose neighbourhood costs more."""
     n = lomap.shape[0]
-    blocked = np.zeros((n, n), np.bool_)
-    for i in range(n):
-        for j in range(n):
-            if lomap[i, j] == OCCUPIED:
-                for a in range(max(0, i - inflate), min(n, i + inflate + 1)):
-                    for b in range(max(0, j - inflate), min(n, j + inflate + 1)):
-                        if abs(a - i) + abs(b - j) <= inflate:  # a diamond: cells, not corners
-                            blocked[a, b] = True
-    step = np.ones((n, n))
+    occupied = lomap == OCCUPIED
+    blocked = occupied.copy()
+    for a in range(-inflate, inflate + 1):  # a diamond: cells, not corners
+        for b in range(abs(a) - inflate, inflate - abs(a) + 1):
+            src = occupied[max(-a, 0) : n - max(a, 0), max(-b, 0) : n - max(b, 0)]
+            blocked[max(a, 0) : n - max(-a, 0), max(b, 0) : n - max(-b, 0)] |= src
+    c = (np.arange(n) + 0.5 - n / 2) * res  # cell centres [m]
+    x, y = c[:, None], c[None, :]
+    step = np.where(lomap == UNKNOWN, unknown_cost, 1.0)
     r2 = trail_radius * trail_radius
-    for i in range(n):
-        x = (i + 0.5 - n / 2) * res
-        for j in range(n):
-            y = (j + 0.5 - n / 2) * res
-            if lomap[i, j] == UNKNOWN:
-                step[i, j] = unknown_cost
-            for k in range(trail.shape[0]):
-                if (x - trail[k, 0]) ** 2 + (y - trail[k, 1]) ** 2 < r2:
-                    step[i, j] += trail_cost
+    for tx, ty in np.asarray(trail, np.float64).reshape(-1, 2):
+        step = np.where((x - tx) ** 2 + (y - ty) ** 2 < r2, step + trail_cost, step)
     seeds = np.full((n, n), np.inf)
     gi = int(math.floor(gx / res + n / 2))
     gj = int(math.floor(gy / res + n / 2))
     if 0 <= gi < n and 0 <= gj < n:
         seeds[gi, gj] = 0.0
     else:  # beyond the map: through its border, at the straight line's length from there
-        for i in range(n):
-            for j in range(n):
-                if i == 0 or j == 0 or i == n - 1 or j == n - 1:
-                    x = (i + 0.5 - n / 2) * res
-                    y = (j + 0.5 - n / 2) * res
-                    seeds[i, j] = math.sqrt((x - gx) ** 2 + (y - gy) ** 2)
+        border = np.zeros((n, n), bool)
+        border[[0, -1], :] = border[:, [0, -1]] = True
+        seeds[border] = np.sqrt((x - gx) ** 2 + (y - gy) ** 2)[border]
     return geodesic(~blocked, step, seeds, res)
 
 
