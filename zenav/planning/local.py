@@ -1,10 +1,11 @@
 """A sub-goal chooser that plans on what the robot sees now: no map, no learning.
 
 At a decision it takes the current LOMap (robot frame), blocks its occupied cells grown by
-``inflate`` cells along rows and columns, and computes a geodesic distance to the goal over the rest (8-connected
-Dijkstra): from the goal's cell when the goal lies on the map, else from every open cell on
-the map's border, each starting at its straight-line distance to the goal (optimistic beyond
-what the lidar reaches; the oracle's :func:`~zenav.planning.oracle.geodesic` searches). Unknown cells cost ``unknown_cost`` times a free one per metre, and
+``inflate`` cells along rows and columns, and computes a geodesic distance to the goal over
+the rest (8-connected, :func:`geodesic`): from the goal's cell when the goal lies on the map,
+else from every open cell on the map's border, each starting at its straight-line distance to
+the goal (optimistic beyond what the lidar reaches). Unknown cells cost ``unknown_cost`` times
+a free one per metre, and
 cells within ``trail_radius`` of the robot's positions at this goal's last ``trail``
 decisions cost ``trail_cost`` more (the only memory: places it has been, as the learned
 policy's trail plane has them). It chooses the allowed sector whose point has the smallest
