@@ -101,11 +101,11 @@ def make_stack(
     pcfg = load_perception_config()
     hcfg = dataclasses.replace(load_highlevel_config(), policy=highlevel)
     if tie_margin is not None:
-        if tie_margin < 0:
-            raise ConfigError(
-                "tie_margin", "", f"must be >= 0 (0: the plain argmax), not {tie_margin}"
-            )
         hcfg = dataclasses.replace(hcfg, tie_margin=tie_margin)
+        try:
+            hcfg.validate()
+        except ValueError as e:
+            raise ConfigError("tie_margin", "", f"{e}, not {tie_margin}") from None
     lcfg = with_policy(load_lowlevel_config(), lowlevel, lowlevel_model, crowd_model)
     if highlevel_model:
         if highlevel != "ddqn":

@@ -433,7 +433,7 @@ def make_subgoal_policy(
         return OracleSectorPolicy(
             sector_polar(pcfg or load_perception_config()), DirectPolicy(cfg.direct_range)
         )
-    if cfg.policy == "local":  # numba: loaded only for this policy
+    if cfg.policy == "local":
         from zenav.perception.core import load_perception_config
         from zenav.planning.local import LocalPlannerPolicy, load_local_planner_config
 
@@ -458,7 +458,7 @@ def make_subgoal_policy(
             trail_sigma=cfg.trail_sigma,
         )
         tie_break = None
-        if cfg.tie_margin > 0:  # numba: loaded only with it
+        if cfg.tie_margin > 0:
             from zenav.planning.local import LocalTieBreak, load_local_planner_config
 
             tie_break = LocalTieBreak(pcfg, load_local_planner_config(), cfg.tie_margin)

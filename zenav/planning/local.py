@@ -160,6 +160,25 @@ def local_distances(
     return vals
 
 
+def local_nearest(
+    lomap: np.ndarray,
+    goal_polar: tuple[float, float],
+    sectors: np.ndarray,
+    polar: np.ndarray,
+    trail: np.ndarray,
+    res: float,
+    cfg: LocalPlannerConfig,
+) -> int:
+    """Of ``sectors`` (indices into ``polar``: d, theta), the one whose point
+    :func:`local_field` puts nearest the goal; -1 when there is none or none reaches it."""
+    if len(sectors) == 0:
+        return -1
+    vals = local_distances(lomap, goal_polar, sectors, polar, trail, res, cfg)
+    if not np.isfinite(vals).any():
+        return -1
+    return int(sectors[int(np.argmin(vals))])
+
+
 def local_sector(
     lomap: np.ndarray,
     goal_polar: tuple[float, float],
@@ -172,17 +191,21 @@ def local_sector(
     """The allowed sector (``mask``) whose point (``polar``: d, theta) is nearest the goal by
     :func:`local_field`; -1 when none is allowed or none reaches it."""
     allowed = np.flatnonzero(np.asarray(mask, bool))
-    if len(allowed) == 0:
-        return -1
-    vals = local_distances(lomap, goal_polar, allowed, polar, trail, res, cfg)
-    if not np.isfinite(vals).any():
-        return -1
-    return int(allowed[int(np.argmin(vals))])
+    return local_nearest(lomap, goal_polar, allowed, polar, trail, res, cfg)
+
+
+def nearest_in_view(
+    obs: HighLevelObs, sectors: np.ndarray, polar: np.ndarray, res: float, cfg: LocalPlannerConfig
+) -> int:
+    """:func:`local_nearest` from a decision's observation: its newest LOMap, its goal and its
+    trail (the positions at this goal's last ``cfg.trail`` decisions)."""
+    trail = trail_points(obs.pose, obs.visited, cfg.trail)
+    return local_nearest(obs.lomaps[0], obs.goal_polar, sectors, polar, trail, res, cfg)
 
 
 class LocalTieBreak:
     """For the learned policy (``tie_margin`` in config/highlevel.yaml): among the allowed
-    sectors whose Q is within ``margin`` of the best, the one :func:`local_distances` puts
+    sectors whose Q is within ``margin`` of the best, the one :func:`local_field` puts
     nearest the goal; the best Q's sector when none of them reaches it. The network's values
     decide where they differ by more (its learned way out of a trap), the map it sees where
     they barely do (a detour the values do not tell from the direct way)."""
@@ -201,19 +224,8 @@ class LocalTieBreak:
         near = np.flatnonzero(mask & (q >= q[best] - self.margin))
         if len(near) < 2:
             return best
-        trail = trail_points(obs.pose, obs.visited, self.cfg.trail)
-        vals = local_distances(
-            obs.lomaps[0],
-            obs.goal_polar,
-            near,
-            self.polar,
-            trail,
-            self.pcfg.lomap_resolution,
-            self.cfg,
-        )
-        if not np.isfinite(vals).any():
-            return best
-        return int(near[int(np.argmin(vals))])
+        k = nearest_in_view(obs, near, self.polar, self.pcfg.lomap_resolution, self.cfg)
+        return best if k < 0 else k
 
 
 class LocalPlannerPolicy:
@@ -229,16 +241,8 @@ class LocalPlannerPolicy:
         self.fallback = fallback
 
     def choose(self, obs: HighLevelObs) -> tuple[float, float, int]:
-        trail = trail_points(obs.pose, obs.visited, self.cfg.trail)
-        k = local_sector(
-            obs.lomaps[0],
-            obs.goal_polar,
-            obs.mask,
-            self.polar,
-            trail,
-            self.pcfg.lomap_resolution,
-            self.cfg,
-        )
+        allowed = np.flatnonzero(np.asarray(obs.mask, bool))
+        k = nearest_in_view(obs, allowed, self.polar, self.pcfg.lomap_resolution, self.cfg)
         if k < 0:
             return self.fallback.choose(obs)
         return float(self.polar[k, 0]), float(self.polar[k, 1]), k

@@ -541,20 +541,22 @@ def expert_action(env: HighLevelEnv, expert: str) -> int:
     return env.local_action() if expert == "local" else env.oracle_action()
 
 
-def oracle_chooser(env: HighLevelEnv) -> Any:
-    def choose(obs: dict[str, np.ndarray]) -> int:
-        a = env.oracle_action()
-        return a if a >= 0 else 0
+def expert_chooser(expert: str) -> Any:
+    """A chooser for :func:`evaluate_policies` acting as ``expert`` (:func:`expert_action`;
+    sector 0 where it has none)."""
 
-    return choose
+    def make(env: HighLevelEnv) -> Any:
+        def choose(obs: dict[str, np.ndarray]) -> int:
+            a = expert_action(env, expert)
+            return a if a >= 0 else 0
+
+        return choose
+
+    return make
 
 
-def local_chooser(env: HighLevelEnv) -> Any:
-    def choose(obs: dict[str, np.ndarray]) -> int:
-        a = env.local_action()
-        return a if a >= 0 else 0
-
-    return choose
+oracle_chooser = expert_chooser("oracle")
+local_chooser = expert_chooser("local")
 
 
 def model_chooser(path: str | Path, threads: int = 1) -> Any:
@@ -682,10 +684,7 @@ class Trainer:
     def collect_demos(self, progress: bool) -> None:
         from tqdm import tqdm
 
-        def choose(obs: dict[str, np.ndarray]) -> int:
-            a = expert_action(self.env, self.cfg.expert)
-            return a if a >= 0 else 0
-
+        choose = expert_chooser(self.cfg.expert)(self.env)
         for _ in tqdm(range(self.cfg.demo_episodes), desc="demonstrations", disable=not progress):
             obs, _ = self.env.reset(seed=int(self.rng.integers(2**31)))
             rec = Recorder(self.env, obs, demo=True)
