@@ -389,5 +389,6 @@ def test_bench_echo_service_returns_every_scan_through_the_runtime() -> None:
     queued, handled and encoded by the service runtime) comes back; no timing is asserted."""
     from zenav.bench import zenoh_hop_floor
 
-    hops = zenoh_hop_floor("config/zenoh/local.json5", 5, 0.0, 1080 * 4, service=True)
+    hops, cpu_ms = zenoh_hop_floor("config/zenoh/local.json5", 5, 0.0, 1080 * 4, service=True)
     assert len(hops) == 5 and all(h > 0 for h in hops)
+    assert cpu_ms >= 0.0  # the echo's CPU per round trip, from /proc (coarse: may read 0)

@@ -329,11 +329,13 @@ s.close()
 
 def zenoh_hop_floor(
     zenoh_cfg: str, n: int, period: float, size: int, service: bool = False
-) -> list[float]:
+) -> tuple[list[float], float]:
     """Half the round trip of ``size`` bytes to an echo process and back over Zenoh on loopback,
     at the given period [ms per hop]: what one hop costs before any service code runs; with
     ``service``, a scan of ``size`` bytes of ranges through the echo service
-    (:mod:`zenav.bench_echo`): what one hop costs through the service runtime."""
+    (:mod:`zenav.bench_echo`): what one hop costs through the service runtime. Also returns the
+    echo process's CPU time per round trip [ms] (one message in, one out: Zenoh's threads and
+    the interpreter's together), from /proc at the clock tick's resolution."""
     import sys
     import threading
 
@@ -387,6 +389,7 @@ def zenoh_hop_floor(
             else:
                 echo.stdout.readline()
             time.sleep(0.5)
+            cpu0 = _proc_stats(echo.pid)[0]
             for _ in range(n):
                 back.clear()
                 t0 = time.perf_counter()
@@ -394,6 +397,7 @@ def zenoh_hop_floor(
                 if back.wait(2.0):
                     out.append((time.perf_counter() - t0) * 1e3 / 2)
                 time.sleep(period)
+            cpu_ms = (_proc_stats(echo.pid)[0] - cpu0) * 1e3 / max(1, len(out))
         finally:
             if service:  # a service stops on a signal; the bare echo when its stdin closes
                 echo.terminate()
@@ -402,7 +406,7 @@ def zenoh_hop_floor(
             except subprocess.TimeoutExpired:  # never leave the echo behind
                 echo.kill()
                 echo.communicate()
-    return out
+    return out, cpu_ms
 
 
 def _await_seq(done: Any, seq: int, until: float) -> None:
@@ -656,15 +660,20 @@ def bench_latency(
     graph_ms, hops, cpu, peak, lost = (main[k] for k in ("graph_ms", "hops", "cpu", "peak", "lost"))
 
     scan_bytes = len(frames[0][0]) * 4
-    floor = stats(
-        zenoh_hop_floor("config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, scan_bytes)
+    floor_ms, floor_cpu = zenoh_hop_floor(
+        "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, scan_bytes
     )
-    runtime = stats(
-        zenoh_hop_floor(
-            "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, scan_bytes, service=True
-        )
+    runtime_ms, runtime_cpu = zenoh_hop_floor(
+        "config/zenoh/local.json5", cfg.ticks, 1.0 / cfg.rate_hz, scan_bytes, service=True
     )
+    floor, runtime = stats(floor_ms), stats(runtime_ms)
     sg, si, sp = stats(graph_ms), stats(inproc), stats(main["probed_ms"])
+    # where the cores go: the services' CPU per tick, and the tick's deliveries between
+    # processes (the probed pass's traces: every message that reached a service)
+    tick_cpu = sum(cpu.values()) / 100.0 * period * 1e3
+    deliveries = sum(r["n"] for r in main["timeline"] if r["kind"] == "recv") / max(
+        1, len(main["probed_ms"])
+    )
     res: dict[str, Any] = {
         "latency_ms": {
             "graph": {"p50": sg["median"], "p99": sg["p99"], **sg},
@@ -674,6 +683,10 @@ def bench_latency(
         "hops_ms": {h: stats(v) for h, v in hops.items() if v},
         "zenoh_hop_ms": floor,
         "service_hop_ms": runtime,
+        "zenoh_hop_cpu_ms": floor_cpu,
+        "service_hop_cpu_ms": runtime_cpu,
+        "tick_cpu_ms": tick_cpu,
+        "deliveries_per_tick": deliveries,
         "overhead_p50_ms": sg["median"] - si["median"],
         "ratio_p50": sg["median"] / si["median"],
         "rss_mb": peak,
@@ -725,8 +738,8 @@ def bench_latency(
             )
             for h, st in res["hops_ms"].items()
         ],
-        f"| one bare Zenoh hop (echo process, same rate and scan size) | {floor['min']:.2f} | {floor['median']:.2f} | {floor['p99']:.2f} |",
-        f"| one hop through the service runtime (echo service: decode, queue, loop, encode) | {runtime['min']:.2f} | {runtime['median']:.2f} | {runtime['p99']:.2f} |",
+        f"| one bare Zenoh hop (echo process, same rate and scan size; its CPU {floor_cpu:.2f} ms a message in and out) | {floor['min']:.2f} | {floor['median']:.2f} | {floor['p99']:.2f} |",
+        f"| one hop through the service runtime (echo service: decode, queue, loop, encode; its CPU {runtime_cpu:.2f} ms) | {runtime['min']:.2f} | {runtime['median']:.2f} | {runtime['p99']:.2f} |",
         "",
         "| service | CPU % | peak RSS [MB] |",
         "|---|---|---|",
@@ -742,6 +755,8 @@ def bench_latency(
         ),
         "",
         "Targets: no service above 400 MB RSS, the non-torch services below 150 MB.",
+        "",
+        f"Where the cores go: the services used {tick_cpu:.1f} ms of CPU a tick together (the CPU % column x {period * 1e3:.0f} ms), where the same cores in one process compute for {si['median']:.1f} ms (median); a tick made {deliveries:.1f} deliveries between processes (the probed pass's traces), each costing the echo process above {floor_cpu:.2f} ms of CPU in and out before any service code.",
         *(
             [
                 "",
