@@ -668,8 +668,9 @@ def bench_latency(
     )
     floor, runtime = stats(floor_ms), stats(runtime_ms)
     sg, si, sp = stats(graph_ms), stats(inproc), stats(main["probed_ms"])
-    # where the cores go: the services' CPU per tick, and the tick's deliveries between
-    # processes (the probed pass's traces: every message that reached a service)
+    # where the cores go: the services' CPU per tick, and the messages a tick delivers to the
+    # services (the probed pass's traces; each is a Zenoh delivery between processes unless
+    # the graph composes its sender and receiver in one process)
     tick_cpu = sum(cpu.values()) / 100.0 * period * 1e3
     deliveries = sum(r["n"] for r in main["timeline"] if r["kind"] == "recv") / max(
         1, len(main["probed_ms"])
@@ -756,7 +757,7 @@ def bench_latency(
         "",
         "Targets: no service above 400 MB RSS, the non-torch services below 150 MB.",
         "",
-        f"Where the cores go: the services used {tick_cpu:.1f} ms of CPU a tick together (the CPU % column x {period * 1e3:.0f} ms), where the same cores in one process compute for {si['median']:.1f} ms (median); a tick made {deliveries:.1f} deliveries between processes (the probed pass's traces), each costing the echo process above {floor_cpu:.2f} ms of CPU in and out before any service code.",
+        f"Where the cores go: the services used {tick_cpu:.1f} ms of CPU a tick together (the CPU % column x {period * 1e3:.0f} ms), where the same cores in one process compute for {si['median']:.1f} ms (median); a tick delivered {deliveries:.1f} messages to the services (the probed pass's traces; between processes unless the graph composes some), each costing the echo process above {floor_cpu:.2f} ms of CPU in and out before any service code.",
         *(
             [
                 "",
