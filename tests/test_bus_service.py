@@ -254,3 +254,40 @@ def test_trace_command_prints_the_timeline_and_names_what_is_missing(
     assert "| perception | publishes `perception/obstacles` | 4.50 |" in out  # ticks 1, 2: 4, 5
     assert main(["trace", str(tmp_path), "--origin", "odom"]) == 2
     assert "among: perception/obstacles, scan" in capsys.readouterr().err
+
+
+def test_a_stop_signal_ends_the_loop_even_when_its_handler_outlasts_the_wait() -> None:
+    """A signal that interrupts the loop's wait for an event, with a handler that returns after
+    the wait's deadline, leaves CPython's ``SimpleQueue.get`` waiting with no timeout: the stop
+    must wake the loop itself. A watchdog thread would release a hung loop (and say so)."""
+    import signal
+    import threading
+    import time
+
+    svc = Echo(EchoConfig(), MemoryBus())
+    handled, done, rescued = threading.Event(), threading.Event(), threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        svc.stop()
+        time.sleep(0.3)  # outlasts the loop's wait of 0.1 s
+        handled.set()
+
+    def watchdog() -> None:
+        if not done.wait(30.0):
+            rescued.set()
+            svc._events.put((svc, 0, encode(Odom(x=0, y=0, yaw=0, v=0, w=0, stamp=0, seq=0))))
+
+    main = threading.main_thread().ident
+    assert main is not None and threading.get_ident() == main
+    old = signal.signal(signal.SIGUSR2, on_signal)
+    try:
+        threading.Thread(target=watchdog, daemon=True).start()
+        sender = threading.Timer(0.05, signal.pthread_kill, (main, signal.SIGUSR2))
+        sender.start()
+        svc.run()
+        done.set()
+        sender.join()
+    finally:
+        signal.signal(signal.SIGUSR2, old)
+    assert handled.is_set()
+    assert not rescued.is_set(), "the stopped loop waited on until the watchdog's event"

@@ -95,10 +95,10 @@ def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(
         L.wait_ready(timeout=180)
         state1, traj1, _ = _episode(L, 1, seed=3)
         state2, traj2, _ = _episode(L, 2, seed=3)
-        # stop stepping before the graph stops, as `zenav eval --graph` ends its episodes. In
-        # one run of the whole suite the sim, stopped while still stepping, did not stop on
-        # SIGTERM (killed, no trace written); not reproduced alone, cause not yet found (a
-        # hung stop now ends by itself with every thread's stack in the service's log)
+        # stop stepping before the graph stops, as `zenav eval --graph` ends its episodes.
+        # Under load a service once in a while stopped only at its shutdown grace, with no
+        # trace: a signal that interrupted its wait for an event left CPython's queue waiting
+        # with no timeout (Service.stop now wakes the loop; tests/test_bus_service.py)
         bus = L.bus
         assert bus is not None
         ep = keys.key(g.namespace, keys.SIM_EPISODE)
@@ -113,14 +113,18 @@ def test_graph_reaches_the_goal_in_lockstep_and_repeats_exactly(
     assert arrived[0] == arrived[1] > 50, arrived
     k = arrived[0] + 1
     assert np.allclose(traj1[:k], traj2[:k], atol=1e-9)
-    _check_trace(tmp_path / "trace", {n.id for n in g.nodes})
+    _check_trace(tmp_path / "trace", {n.id for n in g.nodes}, tmp_path / "logs")
 
 
-def _check_trace(d: Path, services: set[str]) -> None:
-    """Every service wrote its trace when it stopped; the second episode's ticks start over
-    (the timeline refuses the two together); within the first, every stage's median comes
-    after the one it waits for, scan to safe command and back to the sim."""
+def _check_trace(d: Path, services: set[str], logs: Path) -> None:
+    """Every service wrote its trace when it stopped (the message shows the log of one that
+    did not); the second episode's ticks start over (the timeline refuses the two together);
+    within the first, every stage's median comes after the one it waits for, scan to safe
+    command and back to the sim."""
     traces = read_traces(d)
+    missing = sorted(services - set(traces))
+    tails = {m: p.read_text()[-3000:] if (p := logs / f"{m}.log").exists() else "" for m in missing}
+    assert not missing, tails
     assert set(traces) == services
     with pytest.raises(ValueError, match="several episodes"):
         origins(traces, keys.SCAN)

@@ -69,11 +69,14 @@ sys.exit(node.main(PerceptionService, sys.argv[2:]))
 
 
 @pytest.mark.parametrize("where", ["close", "loop"])
-def test_service_exits_when_its_stop_hangs(where: str, endpoint: str, zbus: ZenohBus) -> None:
+def test_service_exits_when_its_stop_hangs(
+    where: str, endpoint: str, zbus: ZenohBus, tmp_path: Path
+) -> None:
     """A stopped service whose bus close, or whose loop, hangs still exits (code 0) within the
-    grace after the signal, says why, and writes where each thread was; it is never left
-    running until killed."""
+    grace after the signal, says why, writes where each thread was and its trace (a hung loop
+    never reaches the service's close); it is never left running until killed."""
     from zenav.config import ROOT
+    from zenav.trace import TRACE_ENV, read_traces
 
     proc = subprocess.Popen(
         [sys.executable, "-u", "-c", _HANGING, where, "--connect", endpoint, "--ns", NS],
@@ -81,6 +84,7 @@ def test_service_exits_when_its_stop_hangs(where: str, endpoint: str, zbus: Zeno
         stderr=subprocess.STDOUT,
         text=True,
         cwd=ROOT,
+        env={**os.environ, TRACE_ENV: str(tmp_path / "trace")},
     )
     try:
         deadline = time.monotonic() + 60
@@ -97,6 +101,7 @@ def test_service_exits_when_its_stop_hangs(where: str, endpoint: str, zbus: Zeno
     assert "did not finish within 1.0 s" in out and "perception stopped" in out
     assert "stacks of the threads at the forced exit" in out
     assert "<lambda>" in out  # the hung frame: the patched close or loop
+    assert set(read_traces(tmp_path / "trace")) == {"perception"}, out
 
 
 def test_service_refuses_bad_config(tmp_path: Path, endpoint: str) -> None:

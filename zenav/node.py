@@ -78,6 +78,9 @@ STATUS_PERIOD_S = 1.0
 #: itself, with its stacks and its trace written, before it is killed.
 SHUTDOWN_GRACE_S = 3.0
 
+#: The port index of the event :meth:`Service.stop` queues to wake a waiting loop (no port).
+WAKE = -1
+
 
 @dataclass(frozen=True)
 class In:
@@ -341,8 +344,15 @@ class Service(Generic[C]):
             self.spin_once(0.1)
 
     def stop(self) -> None:
-        """Ask the loop to end (safe from signal handlers and other threads)."""
+        """Ask the loop to end (safe from signal handlers and other threads), and wake it.
+
+        The wake matters: a ``SimpleQueue.get(timeout)`` interrupted by a signal whose handler
+        returns after the deadline waits on with a negative timeout, which in CPython's
+        ``_queue`` means forever, until the next put (seen under load: a stopped service hung
+        with no event coming, until its shutdown grace ran out). ``SimpleQueue.put`` is
+        reentrant, documented safe in a signal handler."""
         self._stop.set()
+        self._events.put((self, WAKE, None))
 
     @property
     def stopping(self) -> bool:
@@ -392,6 +402,8 @@ def spin_once(
             svc, index, item = events.get(timeout=wait) if wait > 0 else events.get_nowait()
         except queue.Empty:
             return False
+    if index == WAKE:  # a stop's wake-up (Service.stop): the caller's loop looks at its flag
+        return False
     svc._dispatch(index, item)
     return True
 
@@ -564,7 +576,7 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
         for s in svcs:
             s.stop()
         if guard is None:  # the grace counts from the signal: the launcher's kill does too
-            guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S)
+            guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S, svcs=svcs)
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -609,7 +621,7 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
                     run_services(svcs, events)
             finally:
                 if guard is None:  # stopped without a signal (the launcher gone)
-                    guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S)
+                    guard = _shutdown_guard(logs, names, SHUTDOWN_GRACE_S, svcs=svcs)
                 for s in svcs:
                     with contextlib.suppress(Exception):
                         s.publish_status("stopping")
@@ -623,16 +635,26 @@ def serve(specs: Sequence[tuple[type[Service[Any]], argparse.Namespace]], proc: 
 
 
 def _shutdown_guard(
-    logs: Sequence[logging.Logger], names: Sequence[str], grace: float, code: int = 0
+    logs: Sequence[logging.Logger],
+    names: Sequence[str],
+    grace: float,
+    code: int = 0,
+    svcs: Sequence[Service[Any]] = (),
 ) -> threading.Timer:
     """A timer that ends the process with exit code ``code`` if stopping (the loop, closing
     the services and the bus) has not finished within ``grace`` seconds (a library hang must
     not keep a stopped service alive until it is killed); cancel it once closed. Before it
-    exits it writes every thread's stack to the log: where the stop hung."""
+    exits it writes the traces of ``svcs`` (a hung loop never reaches :meth:`Service.close`)
+    and every thread's stack to the log: where the stop hung."""
 
     def force_exit() -> None:
         for log in logs:
             log.warning("stopping did not finish within %.1f s: exiting anyway", grace)
+        for s in svcs:
+            try:  # the events are copied under the interpreter lock: a hung loop adds none
+                s.trace.write()
+            except OSError as e:
+                s.log.warning("trace not written to %s: %s", s.trace.directory, e)
         sys.stderr.write("stacks of the threads at the forced exit:\n")
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         for log, name in zip(logs, names, strict=True):
