@@ -651,6 +651,8 @@ def _shutdown_guard(
         for log in logs:
             log.warning("stopping did not finish within %.1f s: exiting anyway", grace)
         for s in svcs:
+            if s.trace.written:  # by its close, before what hung
+                continue
             try:  # the events are copied under the interpreter lock: a hung loop adds none
                 s.trace.write()
             except OSError as e:

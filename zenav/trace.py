@@ -41,6 +41,7 @@ class Trace:
         self.directory = Path(directory) if directory else None
         self.instance = instance
         self.events: collections.deque[Event] = collections.deque(maxlen=max_events)
+        self.written = False  # write() has finished once
 
     @classmethod
     def from_env(cls, instance: str) -> Trace:
@@ -67,6 +68,7 @@ class Trace:
         tmp = path.with_suffix(".json.tmp")
         tmp.write_text(json.dumps({"instance": self.instance, "events": list(self.events)}))
         tmp.replace(path)
+        self.written = True
         return path
 
 
