@@ -729,7 +729,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser(
         "train",
-        help="train a learned policy (low level: CPO or PPO)",
+        help="train a learned policy (low level: CPO or PPO; high level: DDQN), run the ablations",
         description="Train on the fast backend with seeded procedural maps; logs a CSV and a curve, checkpoints, evaluates on held-out maps, and exports the best model with its metadata to models/.",
     )
     s.add_argument(
