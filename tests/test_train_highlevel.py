@@ -344,6 +344,15 @@ def test_model_that_does_not_match_is_refused(tmp_path: Path):
         load_qnet(p, s, 256)
 
 
+def test_a_model_of_the_other_level_is_refused_by_its_kind() -> None:
+    """The shipped models swapped, as the deployed stack loads them: each is refused as a
+    model of the other level, not field by field."""
+    with pytest.raises(ModelError, match="a lowlevel model \\(cpo\\), where a highlevel model"):
+        make_stack("ddqn", "cpo", highlevel_model="models/lowlevel_cpo.safetensors")
+    with pytest.raises(ModelError, match="a highlevel model \\(ddqn\\), where a lowlevel model"):
+        make_stack("direct", "cpo", lowlevel_model="models/highlevel_ddqn.safetensors")
+
+
 def test_goal_plane_peaks_at_the_goal_or_where_it_leaves_the_map(tmp_path: Path):
     """With goal_sigma > 0 the goal is drawn as a plane: its peak is the goal's cell, or the
     map's edge along the goal's bearing for a goal beyond; models keep their plane setting."""

@@ -29,7 +29,7 @@ import numpy as np
 
 from zenav.perception.core import PerceptionConfig, sector_polar
 from zenav.planning.highlevel import DirectPolicy, HighLevelObs, goal_features, trail_points
-from zenav.policy.modelfile import State, check_meta, param, read_model
+from zenav.policy.modelfile import State, check_kind, check_meta, param, read_model
 
 #: Q-value given to masked sectors (large and finite: -inf turns into NaN in the dueling mean).
 MASKED_Q = -1e9
@@ -198,7 +198,9 @@ class NumpyQNet:
 
 
 def check_qnet_meta(path: Path, meta: dict[str, Any], spec: HighLevelSpec, hidden: int) -> None:
-    """Refuse a sub-goal model trained for another input layout or network size."""
+    """Refuse a sub-goal model of the other level, or trained for another input layout or
+    network size."""
+    check_kind(path, meta, "highlevel")
     expected = dataclasses.asdict(spec)
     defaults = {f.name: f.default for f in dataclasses.fields(HighLevelSpec)}
     for name in ("goal_sigma", "trail", "trail_sigma"):

@@ -135,6 +135,17 @@ def convert_model(path: Path, date: str) -> Path:
     return out
 
 
+def check_kind(path: Path, meta: dict[str, Any], kind: str) -> None:
+    """Refuse a model of the other level (``kind`` in its metadata: "highlevel" or "lowlevel"),
+    before its spec's every field reads as a mismatch. A file without a kind is left to the
+    spec's check."""
+    got = meta.get("kind")
+    if got is not None and got != kind:
+        raise ModelError(
+            f"{path}: a {got} model ({meta.get('algo', '?')}), where a {kind} model is needed"
+        )
+
+
 def check_meta(path: Path, meta: dict[str, Any], key: str, expected: dict[str, Any]) -> None:
     got = meta.get(key)
     if not isinstance(got, dict):
@@ -218,7 +229,8 @@ def model_spec(path: Path, meta: dict[str, Any], spec: FeatureSpec) -> FeatureSp
 def check_actor_meta(
     path: Path, meta: dict[str, Any], spec: FeatureSpec, hidden: list[int], algo: str
 ) -> None:
-    """Refuse an actor trained for another observation layout, network or algorithm."""
+    """Refuse an actor trained for another level, observation layout, network or algorithm."""
+    check_kind(path, meta, "lowlevel")
     got = dict(meta.get("spec") or {})
     if got and "movers" not in got:  # a model from before the mover flags has none
         got.update(movers=False, **MoverTest().fields())
