@@ -291,3 +291,15 @@ def test_a_stop_signal_ends_the_loop_even_when_its_handler_outlasts_the_wait() -
         signal.signal(signal.SIGUSR2, old)
     assert handled.is_set()
     assert not rescued.is_set(), "the stopped loop waited on until the watchdog's event"
+
+
+def test_a_stop_wakes_the_loop_without_taking_the_place_of_an_event() -> None:
+    """The stop's wake-up is no event: events queued around it are still processed, and
+    counted, by spin_pending."""
+    bus = MemoryBus()
+    svc = Echo(EchoConfig(), bus)
+    odom_key = keys.key("tb3", keys.ODOM)
+    bus.put(odom_key, encode(Odom(x=0, y=0, yaw=0, v=0.5, w=0.1, stamp=1.0, seq=1)))
+    svc.stop()
+    bus.put(odom_key, encode(Odom(x=0, y=0, yaw=0, v=0.5, w=0.1, stamp=1.1, seq=2)))
+    assert svc.spin_pending() == 2 and svc.counters.received == 2

@@ -402,8 +402,8 @@ def spin_once(
             svc, index, item = events.get(timeout=wait) if wait > 0 else events.get_nowait()
         except queue.Empty:
             return False
-    if index == WAKE:  # a stop's wake-up (Service.stop): the caller's loop looks at its flag
-        return False
+    if index == WAKE:  # a stop's wake-up (Service.stop), no event: the next one without waiting
+        return spin_once(services, events, 0.0)
     svc._dispatch(index, item)
     return True
 
