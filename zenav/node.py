@@ -371,13 +371,20 @@ class Service(Generic[C]):
         )
         self.bus.put(keys.status(self.ns, self.instance), encode(st))
 
-    def close(self) -> None:
-        """Write the trace, undeclare the token and inputs, then tear the core down (the bus
-        stays open). The trace comes first: a Zenoh call that hangs below cannot lose it."""
+    def write_trace(self) -> None:
+        """Write the trace once (no-op when tracing is off or it is written already): by
+        :meth:`close`, or by the forced exit of a stop that hung before it."""
+        if self.trace.written:
+            return
         try:
             self.trace.write()
         except OSError as e:  # a trace is for diagnosis: losing it must not fail the stop
             self.log.warning("trace not written to %s: %s", self.trace.directory, e)
+
+    def close(self) -> None:
+        """Write the trace, undeclare the token and inputs, then tear the core down (the bus
+        stays open). The trace comes first: a Zenoh call that hangs below cannot lose it."""
+        self.write_trace()
         for h in [self._token, *self._handles]:
             h.undeclare()
         self._handles.clear()
@@ -650,13 +657,8 @@ def _shutdown_guard(
     def force_exit() -> None:
         for log in logs:
             log.warning("stopping did not finish within %.1f s: exiting anyway", grace)
-        for s in svcs:
-            if s.trace.written:  # by its close, before what hung
-                continue
-            try:  # the events are copied under the interpreter lock: a hung loop adds none
-                s.trace.write()
-            except OSError as e:
-                s.log.warning("trace not written to %s: %s", s.trace.directory, e)
+        for s in svcs:  # the events are copied under the interpreter lock: a hung loop adds none
+            s.write_trace()
         sys.stderr.write("stacks of the threads at the forced exit:\n")
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         for log, name in zip(logs, names, strict=True):
