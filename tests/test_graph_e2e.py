@@ -132,17 +132,25 @@ def _check_trace(d: Path, services: set[str], logs: Path) -> None:
     first = {s: [e for e in ev if e[3] < restart] for s, ev in traces.items()}
     rows = timeline(first, origins(first, keys.SCAN))
     at = {(r["service"], r["kind"], r["topic"]): r["median"] for r in rows}
-    chain = [
+    # the control path (the low level encodes the obstacles from the scan it reads for its
+    # crowd switch), and perception beside it
+    control = [
         ("sim", "pub", keys.SCAN),
-        ("perception", "recv", keys.SCAN),
-        ("perception", "start", keys.SCAN),
-        ("perception", "pub", keys.OBSTACLES),
-        ("lowlevel", "recv", keys.OBSTACLES),
+        ("lowlevel", "recv", keys.SCAN),
+        ("lowlevel", "start", keys.SCAN),
         ("lowlevel", "pub", keys.CMD_RAW),
         ("safety", "recv", keys.CMD_RAW),
         ("safety", "pub", keys.CMD_SAFE),
         ("sim", "recv", keys.CMD_SAFE),
         ("sim", "end", keys.CMD_SAFE),
     ]
-    medians = [at[c] for c in chain]
-    assert medians == sorted(medians), list(zip(chain, medians, strict=True))
+    maps = [
+        ("sim", "pub", keys.SCAN),
+        ("perception", "recv", keys.SCAN),
+        ("perception", "start", keys.SCAN),
+        ("perception", "pub", keys.CONGESTION),
+        ("perception", "pub", keys.LOMAP),
+    ]
+    for chain in (control, maps):
+        medians = [at[c] for c in chain]
+        assert medians == sorted(medians), list(zip(chain, medians, strict=True))

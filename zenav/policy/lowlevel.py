@@ -380,8 +380,11 @@ def reads_scan(cfg: LowLevelConfig) -> bool:
 
 
 def reads_obstacles(cfg: LowLevelConfig) -> bool:
-    """Whether ``cfg``'s motion policy reads the obstacle encoding (the learned ones)."""
-    return cfg.policy != "dwa"
+    """Whether ``cfg``'s motion policy waits for perception's obstacle encoding: a learned
+    policy that does not read the scan. One that reads the scan (:func:`reads_scan`) encodes
+    the obstacles from it with perception's own functions, so that the control path runs
+    scan -> lowlevel -> safety without waiting a hop for perception."""
+    return cfg.policy != "dwa" and not reads_scan(cfg)
 
 
 def with_policy(
