@@ -22,3 +22,4 @@ nodes:
     service: lowlevel
     config: config/services/lowlevel.yaml
     machine: laptop
+    args: [--set, mode=realtime]   # the newest sub-goal: the command never waits for the planner

@@ -1,9 +1,14 @@
-"""Low-level controller service: (scan or obstacles, odom, sub-goal) joined by seq -> (v, w).
+"""Low-level controller service: (scan or obstacles, odom) of a tick and a sub-goal -> (v, w).
 
 The motion policy is chosen by name in config (``dwa`` reads the scan; learned policies read
-the obstacle encoding, and the scan as well when they switch to a crowd model among moving
-objects). An inactive sub-goal or a degraded scan gives a stop command. A new
-goal, or ticks starting over (a new episode), resets the policy's frame history.
+the obstacle encoding: from perception, or, when they read the scan anyway for the crowd
+switch, encoded from the scan here with perception's own functions, so that the control path
+does not wait a hop for perception). Lockstep: the tick's sensors and its own sub-goal, joined
+by seq, as in-process evaluation runs them. Real time: each tick's sensors with the newest
+sub-goal, whatever tick it answered, so the command does not wait for the high level; a
+sub-goal older than ``subgoal_max_age_s`` (or none yet) gives a stop command, as does an
+inactive sub-goal or a degraded scan. A new goal, or ticks starting over (a new episode),
+resets the policy's frame history.
 """
 
 from __future__ import annotations
@@ -11,7 +16,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -33,12 +38,22 @@ from zenav.policy.lowlevel import (
 @dataclass(frozen=True)
 class LowLevelServiceConfig:
     """lowlevel / perception: core config files. policy: overrides the core's motion policy
-    when not empty. cmd_topic: output (cmd/raw, the safety filter's input)."""
+    when not empty. cmd_topic: output (cmd/raw, the safety filter's input). mode: lockstep (a
+    tick waits for its own sub-goal) or realtime (the newest sub-goal). subgoal_max_age_s:
+    real time: stop when the newest sub-goal answered a tick this much older (sensor clock)
+    than the one being acted on, or a younger one [s] (the high level stopped, or another
+    episode's)."""
 
     lowlevel: str = "config/lowlevel.yaml"
     perception: str = "config/perception.yaml"
     policy: str = ""
     cmd_topic: str = keys.CMD_RAW
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    subgoal_max_age_s: float = 0.5
+
+    def validate(self) -> None:
+        if self.subgoal_max_age_s <= 0:
+            raise ValueError("subgoal_max_age_s must be positive")
 
 
 class LowLevelService(Service[LowLevelServiceConfig]):
@@ -58,21 +73,26 @@ class LowLevelService(Service[LowLevelServiceConfig]):
 
     @classmethod
     def ports(cls, cfg: LowLevelServiceConfig) -> tuple[list[In], list[Out]]:
+        rt = cfg.mode == "realtime"  # when behind, only the newest of each
         sensors = {
-            keys.OBSTACLES: In(keys.OBSTACLES, Obstacles, "on_obstacles"),
-            keys.SCAN: In(keys.SCAN, Scan, "on_scan"),
+            keys.OBSTACLES: In(keys.OBSTACLES, Obstacles, "on_obstacles", keep_last=rt),
+            keys.SCAN: In(keys.SCAN, Scan, "on_scan", keep_last=rt),
         }
         ins = [sensors[k] for k in cls._sensors(cls._lowlevel(cfg))]
-        return [*ins, In(keys.ODOM, Odom, "on_odom"), In(keys.SUBGOAL, Subgoal, "on_subgoal")], [
-            Out(cfg.cmd_topic, Twist)
-        ]
+        return [
+            *ins,
+            In(keys.ODOM, Odom, "on_odom", keep_last=rt),
+            In(keys.SUBGOAL, Subgoal, "on_subgoal", keep_last=rt),
+        ], [Out(cfg.cmd_topic, Twist)]
 
     def setup(self) -> None:
         lcfg = self._lowlevel(self.cfg)
         self.pcfg = load_perception_config(self.cfg.perception)
         self.policy = make_motion_policy(lcfg, self.pcfg)
         self.sensors = self._sensors(lcfg)
-        self.join = SeqJoin([*self.sensors, keys.ODOM, keys.SUBGOAL])
+        self.lockstep = self.cfg.mode == "lockstep"
+        self.join = SeqJoin([*self.sensors, keys.ODOM] + [keys.SUBGOAL] * self.lockstep)
+        self.subgoal: Subgoal | None = None  # real time: the newest
         self._episode: tuple[int, int] = (-1, -1)  # (goal id, last seq)
         # a policy that reads the scan may take its share of a tick as soon as scan and
         # odometry are in, while the obstacle encoding is still on its way (the crowd switch)
@@ -104,13 +124,33 @@ class LowLevelService(Service[LowLevelServiceConfig]):
             self.policy.prepare(ranges, (odom.x, odom.y, odom.yaw), odom.stamp)
 
     def on_subgoal(self, m: Subgoal) -> None:
-        self._tick(self.join.add(keys.SUBGOAL, m))
+        if self.lockstep:
+            self._tick(self.join.add(keys.SUBGOAL, m))
+        else:
+            self.subgoal = m
+
+    def _newest_subgoal(self, odom: Odom) -> Subgoal | None:
+        """Real time: the newest sub-goal, unless none has come or it is out of date."""
+        sub = self.subgoal
+        if sub is not None and abs(odom.stamp - sub.stamp) > self.cfg.subgoal_max_age_s:
+            self.note_error(
+                keys.SUBGOAL,
+                "stale",
+                f"tick {odom.seq}: the newest sub-goal answered the tick of {sub.stamp:.2f} s, "
+                f"{odom.stamp - sub.stamp:+.2f} s from this one (limit "
+                f"{self.cfg.subgoal_max_age_s} s), stopping",
+            )
+            return None
+        return sub
 
     def _tick(self, got: dict[str, Any] | None) -> None:
         if got is None:
             return
         odom: Odom = got[keys.ODOM]
-        sub: Subgoal = got[keys.SUBGOAL]
+        sub = got[keys.SUBGOAL] if self.lockstep else self._newest_subgoal(odom)
+        if sub is None:  # real time, nothing to drive to: stand still
+            self.publish(self.cfg.cmd_topic, Twist(v=0.0, w=0.0, stamp=odom.stamp, seq=odom.seq))
+            return
         goal_id, last_seq = self._episode
         if sub.goal_id != goal_id or odom.seq <= last_seq:
             self.policy.reset()  # a new goal or a new episode: no history from the last one

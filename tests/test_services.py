@@ -271,65 +271,108 @@ def test_safety_service_lockstep(zbus: ZenohBus, start_service) -> None:  # type
     assert (c.v, c.w) == (0.0, 0.0) and "odom" in c.reason and ev.get().kind == "stale"
 
 
+def _open_tick(
+    zbus: ZenohBus,
+    seq: int,
+    v: float = 0.3,
+    scan_nan: float = 0.0,
+    stamp: float | None = None,
+    obstacles: bool = False,
+    degraded: bool = False,
+) -> None:
+    """One tick's sensors, nothing in range: scan (its first ``scan_nan`` of beams unknown),
+    perception's encoding of it when ``obstacles``, and odometry at rest at the origin."""
+    t = 0.1 * seq if stamp is None else stamp
+    scan = wall_scan(seq, dist=100.0, stamp=t)
+    if scan_nan:
+        r = scan.ranges.copy()
+        r[: int(scan_nan * len(r))] = np.nan
+        scan = dataclasses.replace(scan, ranges=r)
+    zbus.put(K(keys.SCAN), encode(scan))
+    if obstacles:
+        pooled = np.full(36, 6.0, np.float32)
+        points = np.zeros((0, 2), np.float32)
+        msg = Obstacles(pooled=pooled, points=points, degraded=degraded, stamp=t, seq=seq)
+        zbus.put(K(keys.OBSTACLES), encode(msg))
+    zbus.put(K(keys.ODOM), encode(Odom(x=0.0, y=0.0, yaw=0.0, v=v, w=0.0, stamp=t, seq=seq)))
+
+
+def _subgoal(
+    zbus: ZenohBus, seq: int, sub: tuple[float, float], stamp: float | None = None
+) -> None:
+    t = 0.1 * seq if stamp is None else stamp
+    msg = Subgoal(
+        x=sub[0], y=sub[1], sector=-1, reason="final", goal_id=1, active=True, stamp=t, seq=seq
+    )
+    zbus.put(K(keys.SUBGOAL), encode(msg))
+
+
 def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
-    """policy: cpo reads the obstacle encoding, and the scan for its crowd switch: an open field
-    and a sub-goal 3 m ahead give a forward command; the sub-goal to the left turns it left; a
-    degraded encoding or scan stops it."""
+    """policy: cpo reads the scan for its crowd switch and encodes the obstacles from it (no
+    perception message needed): an open field and a sub-goal 3 m ahead give a forward command;
+    the sub-goal to the left turns it left; a degraded or unknown scan stops it."""
     cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
     start_service("lowlevel", sets=["policy=cpo"])
-    open_field = np.full(36, 6.0, np.float32)
 
-    def tick(
-        seq: int,
-        sub: tuple[float, float],
-        degraded: bool = False,
-        v: float = 0.3,
-        scan_nan: bool = False,
-    ) -> Twist:
-        scan = wall_scan(seq, dist=100.0, stamp=0.1 * seq)  # nothing in range
-        if scan_nan:
-            scan = dataclasses.replace(scan, ranges=np.full(1080, np.nan, np.float32))
-        zbus.put(K(keys.SCAN), encode(scan))
-        zbus.put(
-            K(keys.OBSTACLES),
-            encode(
-                Obstacles(
-                    pooled=open_field,
-                    points=np.zeros((0, 2), np.float32),
-                    degraded=degraded,
-                    stamp=0.1 * seq,
-                    seq=seq,
-                )
-            ),
-        )
-        zbus.put(
-            K(keys.ODOM), encode(Odom(x=0.0, y=0.0, yaw=0.0, v=v, w=0.0, stamp=0.1 * seq, seq=seq))
-        )
-        zbus.put(
-            K(keys.SUBGOAL),
-            encode(
-                Subgoal(
-                    x=sub[0],
-                    y=sub[1],
-                    sector=-1,
-                    reason="final",
-                    goal_id=1,
-                    active=True,
-                    stamp=0.1 * seq,
-                    seq=seq,
-                )
-            ),
-        )
+    def tick(seq: int, sub: tuple[float, float], v: float = 0.3, scan_nan: float = 0.0) -> Twist:
+        _open_tick(zbus, seq, v=v, scan_nan=scan_nan)
+        _subgoal(zbus, seq, sub)
         return cmd.get()
 
     a = tick(0, (3.0, 0.0))
     assert a.seq == 0 and a.v > 0.2 and abs(a.w) < 0.5
     b = tick(1, (0.0, 3.0), v=0.0)
     assert b.w > 0.3  # turn toward the sub-goal on the left
-    c = tick(2, (3.0, 0.0), degraded=True)
-    assert (c.v, c.w) == (0.0, 0.0)
-    d = tick(3, (3.0, 0.0), scan_nan=True)
+    c = tick(2, (3.0, 0.0), scan_nan=0.5)  # half the beams unknown: degraded
+    assert (c.seq, c.v, c.w) == (2, 0.0, 0.0)
+    d = tick(3, (3.0, 0.0), scan_nan=1.0)
     assert (d.v, d.w) == (0.0, 0.0)
+
+
+def test_lowlevel_service_reads_perception_without_the_crowd_model(  # type: ignore[no-untyped-def]
+    zbus: ZenohBus, start_service, tmp_path: Path
+) -> None:
+    """A learned policy that does not read the scan (no crowd model) waits for perception's
+    obstacle encoding, and a degraded one stops it."""
+    base = yaml.safe_load((ROOT / "config/lowlevel.yaml").read_text())
+    base["crowd"]["models"] = {}
+    for k, f in base["models"].items():
+        base["models"][k] = str(ROOT / f)
+    (tmp_path / "lowlevel.yaml").write_text(yaml.safe_dump(base))
+    cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
+    start_service("lowlevel", sets=["policy=cpo", f"lowlevel={tmp_path / 'lowlevel.yaml'}"])
+    _open_tick(zbus, 0, obstacles=True)
+    _subgoal(zbus, 0, (3.0, 0.0))
+    a = cmd.get()
+    assert a.seq == 0 and a.v > 0.2 and abs(a.w) < 0.5
+    _open_tick(zbus, 1, obstacles=True, degraded=True)  # the scan itself is fine
+    _subgoal(zbus, 1, (3.0, 0.0))
+    b = cmd.get()
+    assert (b.seq, b.v, b.w) == (1, 0.0, 0.0)
+
+
+def test_lowlevel_service_realtime_acts_on_the_newest_subgoal(  # type: ignore[no-untyped-def]
+    zbus: ZenohBus, start_service
+) -> None:
+    """Real time: a tick is its scan and odometry with the newest sub-goal, whichever tick
+    that answered; with none yet, or one older than subgoal_max_age_s, the robot stands still
+    and the status names the stale sub-goal."""
+    cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
+    status = Inbox(zbus, keys.status(NS, "lowlevel"), ServiceStatus)
+    start_service("lowlevel", sets=["policy=dwa", "mode=realtime", "subgoal_max_age_s=0.5"])
+    _open_tick(zbus, 0)
+    a = cmd.get()
+    assert (a.seq, a.v, a.w) == (0, 0.0, 0.0)  # nothing to drive to yet
+    _subgoal(zbus, 0, (3.0, 0.0))
+    status.wait_for(lambda s: s.received >= 3, timeout=15)  # scan, odom, sub-goal
+    _open_tick(zbus, 1)  # no sub-goal of tick 1: the one of tick 0 serves
+    b = cmd.get()
+    assert b.seq == 1 and b.v > 0.3 and abs(b.w) < 0.2
+    _open_tick(zbus, 2, stamp=1.0)  # 1 s after the sub-goal's tick: the high level is gone
+    c = cmd.get()
+    assert (c.seq, c.v, c.w) == (2, 0.0, 0.0)
+    st = status.wait_for(lambda s: "sub-goal" in s.last_error, timeout=15)
+    assert "stopping" in st.last_error
 
 
 HIGHLEVEL = (

@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -286,7 +286,11 @@ class LatencyBenchConfig:
     ticks; warmup: untimed ones; rate_hz: publishing rate (the lidar's); goal_ahead: the goal
     sits this far ahead of the start [m]; seed. split_robot, split_laptop: the two halves of
     ``zenav bench split``. composed: the same graph with nodes composed in one process, timed
-    after it in the same run (empty: not timed)."""
+    after it in the same run (empty: not timed). mode: the lowlevel's and the filter's mode in
+    the timed graphs: realtime, as a robot runs them (the demo, launch/robot.yaml and
+    laptop.yaml: the command acts on the newest sub-goal and scan), or lockstep, as evaluation
+    does (every tick waits for its own sub-goal). compare_lockstep: with realtime, also time
+    the lockstep graph end to end in the same run."""
 
     scenario: str = "restaurant"
     graph: str = "launch/sim.yaml"
@@ -298,6 +302,8 @@ class LatencyBenchConfig:
     split_robot: str = "launch/robot.yaml"
     split_laptop: str = "launch/laptop.yaml"
     composed: str = "launch/sim_composed.yaml"
+    mode: Literal["realtime", "lockstep"] = "realtime"
+    compare_lockstep: bool = True
 
 
 def _proc_stats(pid: int) -> tuple[float, float]:
@@ -503,11 +509,13 @@ def bench_latency(
         stack.highlevel.see((x, y, yaw), perc.lomap)  # off the path, as the service does
 
     # through the graph: every stage but the sim as processes; this process plays the sim
-    def through(graph_file: str, split: bool, probes: bool) -> dict[str, Any]:
-        """Time the ticks through one launched graph (or the split halves). ``probes``: also
-        stamp each stage's output, for the hops; without, this process subscribes to the safe
+    def through(graph_file: str, split: bool, probes: bool, mode: str) -> dict[str, Any]:
+        """Time the ticks through one launched graph (or the split halves, whose launch files
+        set the modes) with the lowlevel and the filter in ``mode``. ``probes``: also stamp
+        each stage's output, for the hops; without, this process subscribes to the safe
         command alone (each probe wakes it once more per tick, on the graph's cores)."""
         stages = ("perception", "highlevel", "lowlevel", "safety")
+        modes = {nid: ["--set", f"mode={mode}"] for nid in ("lowlevel", "safety")}
         probed = (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW) if probes else ()
         arrivals: dict[str, dict[int, float]] = {t: {} for t in (*probed, keys.CMD_SAFE)}
         done: queue.SimpleQueue[int] = queue.SimpleQueue()
@@ -560,7 +568,7 @@ def bench_latency(
                 graph = load_graph(ROOT / graph_file)
                 nodes = [nd for nd in graph.nodes if nd.service in stages]
                 launcher = halves.enter_context(
-                    Launcher(graph, nodes, log_dir=log_dir, console=None)
+                    Launcher(graph, nodes, log_dir=log_dir, console=None, extra_args=modes)
                 )
             launcher.wait_ready()
             bus = launcher.bus
@@ -621,10 +629,11 @@ def bench_latency(
                 for k in meas
                 if k in a[keys.SUBGOAL] and k in a[keys.CONGESTION]
             ],
+            # real time, the lowlevel waits for no sub-goal: its hop starts with the scan
             "lowlevel": [
-                (a[keys.CMD_RAW][k] - a[keys.SUBGOAL][k]) * 1e3
+                (a[keys.CMD_RAW][k] - (sent[k] if rt else a[keys.SUBGOAL][k])) * 1e3
                 for k in meas
-                if k in a[keys.CMD_RAW] and k in a[keys.SUBGOAL]
+                if k in a[keys.CMD_RAW] and (rt or k in a[keys.SUBGOAL])
             ],
             "safety": [
                 (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3
@@ -642,9 +651,10 @@ def bench_latency(
             "timeline": steps,
         }
 
-    def timed_graph(graph_file: str, split: bool) -> dict[str, Any]:
+    def timed_graph(graph_file: str, split: bool, mode: str) -> dict[str, Any]:
         """The end-to-end ticks of a pass with no probe, the hops of a second pass with them."""
-        e2e, probed = through(graph_file, split, False), through(graph_file, split, True)
+        e2e = through(graph_file, split, False, mode)
+        probed = through(graph_file, split, True, mode)
         peak = {nid: max(e2e["peak"][nid], probed["peak"].get(nid, 0.0)) for nid in e2e["peak"]}
         return {
             **e2e,
@@ -654,9 +664,16 @@ def bench_latency(
             "timeline": probed["timeline"],
         }
 
-    main = timed_graph(cfg.graph, split)
+    rt = cfg.mode == "realtime" or split
+    main = timed_graph(cfg.graph, split, cfg.mode)
     # the same graph with perception and the planners composed in one process, in the same run
-    comp = timed_graph(cfg.composed, False) if cfg.composed and not split else None
+    comp = timed_graph(cfg.composed, False, cfg.mode) if cfg.composed and not split else None
+    # the same graph in lockstep, as evaluation runs it: each tick waits for its own sub-goal
+    lock = (
+        through(cfg.graph, False, False, "lockstep")
+        if cfg.compare_lockstep and rt and not split
+        else None
+    )
     graph_ms, hops, cpu, peak, lost = (main[k] for k in ("graph_ms", "hops", "cpu", "peak", "lost"))
 
     scan_bytes = len(frames[0][0]) * 4
@@ -694,9 +711,22 @@ def bench_latency(
         "cpu_percent": cpu,
         "lost": lost,
         "rate_hz": cfg.rate_hz,
+        "mode": "realtime" if rt else "lockstep",
         "timeline_ms": main["timeline"],
     }
     comp_rows: list[str] = []
+    if lock is not None:
+        sl = stats(lock["graph_ms"])
+        res["lockstep"] = {
+            "graph": cfg.graph,
+            "latency_ms": {"p50": sl["median"], "p99": sl["p99"], **sl},
+            "overhead_p50_ms": sl["median"] - si["median"],
+            "cpu_percent": lock["cpu"],
+            "lost": lock["lost"],
+        }
+        comp_rows.append(
+            f"| through the graph in lockstep, as evaluation runs it (each tick waits for its own sub-goal) | {sl['min']:.2f} | {sl['median']:.2f} | {sl['p99']:.2f} (overhead {sl['median'] - si['median']:.2f}) |"
+        )
     if comp is not None:
         sc = stats(comp["graph_ms"])
         res["composed"] = {
@@ -708,15 +738,20 @@ def bench_latency(
             "cpu_percent": comp["cpu"],
             "lost": comp["lost"],
         }
-        comp_rows = [
-            f"| through `{cfg.composed}` (perception and both planners in one process) | {sc['min']:.2f} | {sc['median']:.2f} | {sc['p99']:.2f} (overhead {sc['median'] - si['median']:.2f}) |",
-        ]
+        comp_rows.append(
+            f"| through `{cfg.composed}` (perception and both planners in one process) | {sc['min']:.2f} | {sc['median']:.2f} | {sc['p99']:.2f} (overhead {sc['median'] - si['median']:.2f}) |"
+        )
     lines = [
         f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel ({load_highlevel_config().policy}), lowlevel ({load_lowlevel_config().policy}) and safety services on loopback; "
         + (
             f"split as deployed: safety in the robot half (`{cfg.split_robot}`), the rest in the laptop half (`{cfg.split_laptop}`), each behind its router, the halves linked by mutual TLS; scans published and safe commands received at the robot's router; "
             if split
             else ""
+        )
+        + (
+            "the lowlevel and the filter in real time, as a robot runs them (the command acts on the newest sub-goal, which the high level sends for the tick before, and the lowlevel's hop below starts with the scan); "
+            if rt
+            else "the lowlevel and the filter in lockstep, as evaluation runs them; "
         )
         + f"this process plays the sim. {len(graph_ms)} ticks timed ({lost} lost). The end-to-end figures come from a pass in which this process subscribes to the safe command alone; the hops from a second pass that also stamps each stage's output (every probe wakes one more process per message on the graph's two cores). Command: `zenav bench {'split' if split else 'latency'}`.",
         "",

@@ -80,7 +80,8 @@ def run_demo(
         "--set",
         f"speedup={cfg.speedup}",
     ]
-    extra = {"sim": sim_args, "safety": ["--set", "mode=realtime"]}
+    realtime = ["--set", "mode=realtime"]
+    extra = {"sim": sim_args, "safety": realtime, "lowlevel": realtime}
     launcher = Launcher(
         graph,
         log_dir=out / "logs",
