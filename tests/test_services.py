@@ -435,3 +435,21 @@ def test_bench_echo_service_returns_every_scan_through_the_runtime() -> None:
     hops, cpu_ms = zenoh_hop_floor("config/zenoh/local.json5", 5, 0.0, 1080 * 4, service=True)
     assert len(hops) == 5 and all(h > 0 for h in hops)
     assert cpu_ms >= 0.0  # the echo's CPU per round trip, from /proc (coarse: may read 0)
+
+
+def test_bench_latency_times_both_modes_through_the_launched_graph() -> None:
+    """``zenav bench latency`` on a few ticks: the real-time graph, lockstep beside it and the
+    in-process baseline each time every tick they were sent (a tick can be lost only by coming
+    later than the next one), the hops start where each mode's lowlevel starts, and every
+    service's memory is read; no timing is asserted."""
+    from zenav.bench import LatencyBenchConfig, bench_latency
+
+    cfg = LatencyBenchConfig(ticks=6, warmup=3, composed="", compare_lockstep=True)
+    res, md = bench_latency(cfg)
+    lat = res["latency_ms"]
+    assert res["mode"] == "realtime" and lat["inproc"]["n"] == cfg.ticks
+    assert lat["graph"]["n"] + res["lost"] == cfg.ticks
+    assert res["lockstep"]["latency_ms"]["n"] + res["lockstep"]["lost"] == cfg.ticks
+    assert set(res["rss_mb"]) == {"perception", "highlevel", "lowlevel", "safety"}
+    assert all(mb > 0 for mb in res["rss_mb"].values())
+    assert "in lockstep, as evaluation runs it" in md and "in real time, as a robot" in md

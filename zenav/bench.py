@@ -714,33 +714,32 @@ def bench_latency(
         "mode": "realtime" if rt else "lockstep",
         "timeline_ms": main["timeline"],
     }
+
+    def beside(graph_file: str, run: dict[str, Any], what: str) -> tuple[dict[str, Any], str]:
+        """A graph timed beside the main one: its figures, and its row of the table."""
+        st = stats(run["graph_ms"])
+        over = st["median"] - si["median"]
+        fig = {
+            "graph": graph_file,
+            "latency_ms": {"p50": st["median"], "p99": st["p99"], **st},
+            "overhead_p50_ms": over,
+            "cpu_percent": run["cpu"],
+            "lost": run["lost"],
+        }
+        row = f"| {what} | {st['min']:.2f} | {st['median']:.2f} | {st['p99']:.2f} (overhead {over:.2f}) |"
+        return fig, row
+
     comp_rows: list[str] = []
     if lock is not None:
-        sl = stats(lock["graph_ms"])
-        res["lockstep"] = {
-            "graph": cfg.graph,
-            "latency_ms": {"p50": sl["median"], "p99": sl["p99"], **sl},
-            "overhead_p50_ms": sl["median"] - si["median"],
-            "cpu_percent": lock["cpu"],
-            "lost": lock["lost"],
-        }
-        comp_rows.append(
-            f"| through the graph in lockstep, as evaluation runs it (each tick waits for its own sub-goal) | {sl['min']:.2f} | {sl['median']:.2f} | {sl['p99']:.2f} (overhead {sl['median'] - si['median']:.2f}) |"
-        )
+        what = "through the graph in lockstep, as evaluation runs it (each tick waits for its own sub-goal)"
+        res["lockstep"], row = beside(cfg.graph, lock, what)
+        comp_rows.append(row)
     if comp is not None:
-        sc = stats(comp["graph_ms"])
-        res["composed"] = {
-            "graph": cfg.composed,
-            "latency_ms": {"p50": sc["median"], "p99": sc["p99"], **sc},
-            "overhead_p50_ms": sc["median"] - si["median"],
-            "hops_ms": {h: stats(v) for h, v in comp["hops"].items() if v},
-            "rss_mb": comp["peak"],
-            "cpu_percent": comp["cpu"],
-            "lost": comp["lost"],
-        }
-        comp_rows.append(
-            f"| through `{cfg.composed}` (perception and both planners in one process) | {sc['min']:.2f} | {sc['median']:.2f} | {sc['p99']:.2f} (overhead {sc['median'] - si['median']:.2f}) |"
-        )
+        what = f"through `{cfg.composed}` (perception and both planners in one process)"
+        res["composed"], row = beside(cfg.composed, comp, what)
+        res["composed"]["hops_ms"] = {h: stats(v) for h, v in comp["hops"].items() if v}
+        res["composed"]["rss_mb"] = comp["peak"]
+        comp_rows.append(row)
     lines = [
         f"Scans of a drive through `{cfg.scenario}` (1080 beams) published at {cfg.rate_hz:.0f} Hz to the launched perception, highlevel ({load_highlevel_config().policy}), lowlevel ({load_lowlevel_config().policy}) and safety services on loopback; "
         + (
