@@ -355,8 +355,8 @@ def test_lowlevel_service_realtime_acts_on_the_newest_subgoal(  # type: ignore[n
     zbus: ZenohBus, start_service
 ) -> None:
     """Real time: a tick is its scan and odometry with the newest sub-goal, whichever tick
-    that answered; with none yet, or one older than subgoal_max_age_s, the robot stands still
-    and the status names the stale sub-goal."""
+    that answered; with none yet, or one further than subgoal_max_age_s from the tick (older,
+    or another episode's), the robot stands still and the status names the stale sub-goal."""
     cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
     status = Inbox(zbus, keys.status(NS, "lowlevel"), ServiceStatus)
     start_service("lowlevel", sets=["policy=dwa", "mode=realtime", "subgoal_max_age_s=0.5"])
@@ -373,6 +373,12 @@ def test_lowlevel_service_realtime_acts_on_the_newest_subgoal(  # type: ignore[n
     assert (c.seq, c.v, c.w) == (2, 0.0, 0.0)
     st = status.wait_for(lambda s: "sub-goal" in s.last_error, timeout=15)
     assert "stopping" in st.last_error
+    # one from far ahead of this tick's clock (another episode's) is no better
+    _subgoal(zbus, 30, (3.0, 0.0), stamp=3.0)
+    status.wait_for(lambda s: s.received >= 8, timeout=15)
+    _open_tick(zbus, 3, stamp=1.1)
+    d = cmd.get()
+    assert (d.seq, d.v, d.w) == (3, 0.0, 0.0)
 
 
 HIGHLEVEL = (
