@@ -516,6 +516,7 @@ def bench_latency(
         command alone (each probe wakes it once more per tick, on the graph's cores)."""
         stages = ("perception", "highlevel", "lowlevel", "safety")
         modes = {nid: ["--set", f"mode={mode}"] for nid in ("lowlevel", "safety")}
+        realtime = mode == "realtime" or split  # the split halves' launch files: real time
         probed = (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW) if probes else ()
         arrivals: dict[str, dict[int, float]] = {t: {} for t in (*probed, keys.CMD_SAFE)}
         done: queue.SimpleQueue[int] = queue.SimpleQueue()
@@ -631,9 +632,9 @@ def bench_latency(
             ],
             # real time, the lowlevel waits for no sub-goal: its hop starts with the scan
             "lowlevel": [
-                (a[keys.CMD_RAW][k] - (sent[k] if rt else a[keys.SUBGOAL][k])) * 1e3
+                (a[keys.CMD_RAW][k] - (sent[k] if realtime else a[keys.SUBGOAL][k])) * 1e3
                 for k in meas
-                if k in a[keys.CMD_RAW] and (rt or k in a[keys.SUBGOAL])
+                if k in a[keys.CMD_RAW] and (realtime or k in a[keys.SUBGOAL])
             ],
             "safety": [
                 (a[keys.CMD_SAFE][k] - a[keys.CMD_RAW][k]) * 1e3
