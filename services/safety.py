@@ -47,6 +47,7 @@ class Observed:
     static: np.ndarray  # its static returns, float[n, 2] (odom frame)
     moving: np.ndarray
     pose: tuple[float, float, float]
+    twist: tuple[float, float]  # the odometry's (v [m/s], w [rad/s])
     scan_stamp: float
     odom_stamp: float
 
@@ -116,6 +117,7 @@ class SafetyService(Service[SafetyServiceConfig]):
                 (o.static, o.moving) if o else None,
                 self.scan.stamp if self.scan else None,
                 od.stamp if od else None,
+                (od.v, od.w) if od else (0.0, 0.0),
             )
             self._send(v, m.stamp, m.seq)
 
@@ -123,7 +125,7 @@ class SafetyService(Service[SafetyServiceConfig]):
         ranges, _ = adapt_scan_msg(scan, self.pcfg)
         pose = (odom.x, odom.y, odom.yaw)
         static, moving = self.core.prepare(ranges, self.angles, pose, scan.stamp)
-        return Observed(scan.seq, static, moving, pose, scan.stamp, odom.stamp)
+        return Observed(scan.seq, static, moving, pose, (odom.v, odom.w), scan.stamp, odom.stamp)
 
     def _observe(self, got: dict[str, Any] | None) -> None:
         if got is not None:
@@ -135,7 +137,14 @@ class SafetyService(Service[SafetyServiceConfig]):
         cmd: Twist = got[self.cfg.cmd_in]
         o: Observed = got[_OBSERVED]
         v = self.core.decide(
-            cmd.v, cmd.w, cmd.stamp, o.pose, (o.static, o.moving), o.scan_stamp, o.odom_stamp
+            cmd.v,
+            cmd.w,
+            cmd.stamp,
+            o.pose,
+            (o.static, o.moving),
+            o.scan_stamp,
+            o.odom_stamp,
+            o.twist,
         )
         self._send(v, cmd.stamp, cmd.seq)
 

@@ -2,17 +2,28 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 from scans import circle_ranges
 
-from zenav.safety.core import SafetyConfig, SafetyFilter, Zone, arc_points, contact_intervals
+from zenav.safety.core import (
+    Evade,
+    SafetyConfig,
+    SafetyFilter,
+    Zone,
+    arc_points,
+    contact_intervals,
+)
 
 N = 1080
 ANG = -math.pi + np.arange(N) * 2 * math.pi / N
-CFG = SafetyConfig()
+#: The speed scaler alone (stages 1-5, 7): the hand-computed zone cases.
+CFG = SafetyConfig(evade=Evade(enabled=False))
+#: As shipped: with the evade stage.
+SHIPPED = SafetyConfig()
 
 
 def scan_with(
@@ -65,8 +76,7 @@ def test_crossing_pedestrian_slows_the_robot() -> None:
     f = SafetyFilter(CFG)
     frames = [(0.1 * k, [(1.6, -1.2 - 0.1 * (4 - k), 0.25)], None) for k in range(5)]
     v = run(f, frames, 0.8, 0.0)
-    # the track sits on the visible arc (the centroid of its returns), ~0.2 m nearer than the
-    # centre, so the predicted contact comes a little before the 1.35 s of the centre
+    # the track's velocity is still settling after five scans: the contact comes near 1.35 s
     assert 0.0 < v.factor < 1.0 and v.v < 0.8 and 0.8 < v.ttc < 1.7
 
 
@@ -107,7 +117,9 @@ def test_robot_next_to_a_wall_can_turn_and_drive_away() -> None:
 
 
 def test_zone_order_most_restrictive_wins() -> None:
-    cfg = SafetyConfig(zones=[Zone("approach", 0.5), Zone("slowdown", 3.0, 0.3)])
+    cfg = SafetyConfig(
+        zones=[Zone("approach", 0.5), Zone("slowdown", 3.0, 0.3)], evade=Evade(enabled=False)
+    )
     f = SafetyFilter(cfg)
     v = run(f, [(0.0, [], 1.5)], 0.8, 0.0)  # contact in (1.5 - 0.25) / 0.8 = 1.56 s
     assert v.kind == "slowdown" and math.isclose(v.factor, 0.3)
@@ -223,7 +235,8 @@ def test_batched_rollouts_near_walls_equal_their_definition() -> None:
 
 
 def test_clusters_are_runs_of_close_returns() -> None:
-    """Two small objects and a wall: two centroids; a lone beam and the wide wall are none."""
+    """Two small objects and a wall: two objects, each a radius behind its nearest return on the
+    bearing of its returns' centroid; a lone beam and the wide wall are none."""
     r = np.full(N, np.inf)
     r[100:110] = 2.0  # a small object 2 m away (10 beams ~ 0.1 m wide)
     r[300:320] = 3.0
@@ -235,8 +248,22 @@ def test_clusters_are_runs_of_close_returns() -> None:
     assert len(tr) == 2
     for sl, rng_m in ((slice(100, 110), 2.0), (slice(300, 320), 3.0)):
         a = ANG[sl]
-        c = (rng_m * np.cos(a).mean(), rng_m * np.sin(a).mean())
+        bearing = math.atan2(np.sin(a).mean(), np.cos(a).mean())
+        d = rng_m + CFG.pedestrian_radius
+        c = (d * math.cos(bearing), d * math.sin(bearing))
         assert np.min(np.hypot(tr[:, 0] - c[0], tr[:, 1] - c[1])) < 1e-9
+
+
+@pytest.mark.parametrize("pose", [(0.0, 0.0, 0.0), (1.0, -2.0, 2.5)])
+def test_tracks_sit_at_the_pedestrians_centre(pose: tuple[float, float, float]) -> None:
+    """The scan sees a pedestrian's near side only; the track is at its centre (the centroid of
+    the returns would lie about 0.2 m nearer the robot)."""
+    f = SafetyFilter(CFG)
+    for cx, cy in ((3.0, 1.0), (pose[0] - 1.5, pose[1] + 0.5)):
+        f.reset()
+        f.observe(scan_with([(cx, cy, 0.25)], pose=pose), ANG, pose, 0.0)
+        (x, y, _, _), *_ = f.tracker.tracks
+        assert math.hypot(x - cx, y - cy) < 0.02
 
 
 def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> None:  # type: ignore[no-untyped-def]
@@ -248,9 +275,10 @@ def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> N
     tr.tracks = np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
     tr.seen = np.zeros(2)
     tr.origin = tr.tracks[:, :2].copy()
+    tr.moved_at = np.full(2, -math.inf)
     tr.stamp = 0.0
     cents = np.array([[0.6, 0.0], [1.55, 0.0]])
-    monkeypatch.setattr(core, "_clusters", lambda *a: cents)
+    monkeypatch.setattr(core, "_clusters", lambda *a: (cents, np.zeros(2, bool)))
     out = tr.update(np.zeros((N, 2)), np.full(N, np.inf), 0.1)  # gate 0.5 + 2.0 * 0.1 = 0.7 m
     assert len(out) == 2  # no track dropped, no new track started
     np.testing.assert_allclose(out[:, 0], [0.3, 1.275])  # each moved halfway (alpha 0.5)
@@ -315,3 +343,95 @@ def test_arc_points_are_the_exact_unicycle() -> None:
             want = (1.0 + v * t * math.cos(th), 2.0 + v * t * math.sin(th))
         assert math.isclose(x[1], want[0], abs_tol=1e-12)
         assert math.isclose(y[1], want[1], abs_tol=1e-12)
+
+
+def _stand_in_the_way(cfg: SafetyConfig, ped_y: float = 0.0) -> tuple[float, int, set[str]]:
+    """A robot at rest, its policy asking to stay put, and a pedestrian walking at 1.2 m/s
+    from 4 m ahead straight through where it stands (offset ``ped_y``), for 5 s, the robot
+    moved within its limits as the simulator moves it: (the least centre distance [m], the
+    filter's interventions, the verdicts' kinds)."""
+    from zenav.sim.kernels import integrate
+    from zenav.sim.motion import limit_twist
+
+    f = SafetyFilter(cfg)
+    rb = f.robot
+    pose, twist = (0.0, 0.0, 0.0), (0.0, 0.0)
+    ped = np.array([4.0, ped_y])
+    least, kinds = math.inf, set()
+    for k in range(50):
+        t = 0.1 * k
+        verdict = f.step(0.0, 0.0, t, scan_with([(*ped, 0.25)], pose=pose), ANG, pose, t, t, twist)
+        kinds.add(verdict.kind)
+        twist = limit_twist(rb, *twist, verdict.v, verdict.w, 0.1)
+        pose = integrate(*pose, *twist, 0.1)
+        ped = ped + np.array([-0.12, 0.0])
+        least = min(least, math.hypot(ped[0] - pose[0], ped[1] - pose[1]))
+    return least, f.interventions, kinds
+
+
+@pytest.mark.parametrize("ped_y", [0.0, 0.2, -0.3])
+def test_a_still_robot_gets_out_of_the_way_of_a_pedestrian(ped_y: float) -> None:
+    """A filter that only scales commands leaves a still robot to be walked into (contact at
+    0.45 m between centres); the evade stage moves it out of the pedestrian's way in time."""
+    contact = CFG.radius + CFG.pedestrian_radius
+    least, n, kinds = _stand_in_the_way(CFG, ped_y)
+    assert least < contact and n == 0 and kinds == {""}
+    least, n, kinds = _stand_in_the_way(SHIPPED, ped_y)
+    assert least > contact and n > 0 and "evade" in kinds
+
+
+def test_a_track_moves_only_when_its_returns_moved_into_free_space() -> None:
+    """A round table passed by a driving robot seems to move (its track, a pedestrian's radius
+    behind the nearest return, slides round its centre as the bearing turns) but never moved
+    into free space, so it is no moving track; a pedestrian walking across free space is,
+    once the scan ``movers.lag`` ticks back can tell."""
+
+    def drive_past(cfg: SafetyConfig) -> int:
+        f = SafetyFilter(cfg)
+        seen = 0
+        for k in range(25):  # the robot drives past a 0.5 m table at 0.8 m/s
+            pose = (0.08 * k, 0.0, 0.0)
+            table = scan_with([(1.0, 0.9, 0.5)], pose=pose)
+            seen += len(f.observe(table, ANG, pose, 0.1 * k)[1])
+        return seen
+
+    assert drive_past(dataclasses.replace(SHIPPED, free_space_test=False)) > 0
+    assert drive_past(SHIPPED) == 0
+    f = SafetyFilter(SHIPPED)
+    pose = (0.0, 0.0, 0.0)
+    for k in range(8):  # a pedestrian crosses 2 m ahead at 1 m/s
+        _, moving = f.observe(scan_with([(2.0, -1.0 + 0.1 * k, 0.25)]), ANG, pose, 0.1 * k)
+    assert len(moving) == 1 and np.hypot(*moving[0, 2:]) > 0.5
+
+
+def test_evade_rollouts_step_as_the_simulator_moves_the_robot() -> None:
+    """The evade stage's rollouts equal stepping the robot's limits and exact unicycle."""
+    from zenav.sim.kernels import integrate
+    from zenav.sim.motion import limit_twist
+
+    f = SafetyFilter(SHIPPED)
+    rng = np.random.default_rng(0)
+    cands = np.column_stack([rng.uniform(-0.5, 1.0, 12), rng.uniform(-3.0, 3.0, 12)])
+    for pose, twist in (((0.0, 0.0, 0.0), (0.0, 0.0)), ((1.0, -2.0, 2.0), (0.6, -1.5))):
+        xs, ys = f._ramp(pose, twist, cands)
+        for c, (cv, cw) in enumerate(cands):
+            p, tw = pose, twist
+            for k in range(xs.shape[1]):
+                tw = limit_twist(f.robot, *tw, cv, cw, CFG.dt_s)
+                p = integrate(*p, *tw, CFG.dt_s)
+                assert math.isclose(xs[c, k], p[0], abs_tol=1e-9)
+                assert math.isclose(ys[c, k], p[1], abs_tol=1e-9)
+
+
+def test_a_scan_taken_again_at_its_stamp_counts_once() -> None:
+    """A graph's episode start hands the filter its first tick twice; the free-space test
+    still compares each scan with the one ``movers.lag`` ticks before, as in one process."""
+    once, twice = SafetyFilter(SHIPPED), SafetyFilter(SHIPPED)
+    pose = (0.0, 0.0, 0.0)
+    ped = [scan_with([(2.0, -1.0 + 0.1 * k, 0.25)]) for k in range(6)]
+    twice.observe(scan_with([(3.0, 3.0, 0.25)]), ANG, pose, 0.0)  # the world before its reset
+    for k, r in enumerate(ped):
+        a = once.observe(r, ANG, pose, 0.1 * k)[1]
+        b = twice.observe(r, ANG, pose, 0.1 * k)[1]
+        assert len(a) == len(b)
+    assert len(a) == 1

@@ -271,7 +271,7 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
             "",
             "| per scan | min | median | p99 |",
             "|---|---|---|---|",
-            f"| whole filter (clustering, tracking, zones, scale search) [ms] | {sf['min']:.3f} | {sf['median']:.3f} | **{sf['p99']:.3f}** (target <= 1 ms) |",
+            f"| whole filter (clustering, free-space test, tracking, zones, scale search, evade) [ms] | {sf['min']:.3f} | {sf['median']:.3f} | **{sf['p99']:.3f}** (target <= 1 ms) |",
             f"| forward simulation of the command alone [ms] | {sb['min']:.4f} | {sb['median']:.4f} | {sb['p99']:.4f} |",
             f"| ratio filter / forward simulation (median) | | {res['safety_ratio']:.0f}x | |",
         ]
@@ -503,7 +503,7 @@ def bench_latency(
                 )
             )
         assert stack.safety is not None
-        stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t)
+        stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t, (v, om))
         if k >= cfg.warmup:
             inproc.append((time.perf_counter() - t0) * 1e3)
         stack.highlevel.see((x, y, yaw), perc.lomap)  # off the path, as the service does

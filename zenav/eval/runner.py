@@ -198,7 +198,9 @@ def run_episode(
             cmd = stack.lowlevel.act(obs)
         if stack.safety is not None:
             t = world.time
-            verdict = stack.safety.step(cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t)
+            verdict = stack.safety.step(
+                cmd[0], cmd[1], t, perc.ranges, angles, (x, y, yaw), t, t, (v, w)
+            )
             cmd = (verdict.v, verdict.w)
         world.step(*cmd)
         path += float(np.hypot(*(world.pose[:2] - prev)))

@@ -195,11 +195,11 @@ class SafeTwist(Message):
 
 @dataclass(frozen=True, eq=False)
 class SafetyEvent(Message):
-    """One safety intervention: kind (stop/slowdown/approach/stale), speed factor in [0, 1],
+    """One safety intervention: kind (stop/slowdown/approach/evade/stale), speed factor in [0, 1],
     time to collision [s] (``ttc`` < 0 when none predicted), reason text, running count."""
 
     TAG = "safety_event"
-    kind: str = text(("stop", "slowdown", "approach", "stale"))
+    kind: str = text(("stop", "slowdown", "approach", "evade", "stale"))
     factor: float = real(0, 1)
     ttc: float = real()
     reason: str = text()

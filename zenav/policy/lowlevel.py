@@ -186,7 +186,7 @@ class CrowdSwitch:
 
         tr = self.tracker
         assert tr is not None  # built for detector: track
-        tracks = tr.update(odom_points(r, self.angles, pose)[0], r, stamp)
+        tracks = tr.update(odom_points(r, self.angles, pose)[0], r, stamp, (pose[0], pose[1]))
         fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
         went = np.hypot(tracks[:, 0] - tr.origin[:, 0], tracks[:, 1] - tr.origin[:, 1])
         near = np.hypot(tracks[:, 0] - pose[0], tracks[:, 1] - pose[1]) <= self.cfg.distance

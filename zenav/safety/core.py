@@ -23,7 +23,14 @@ Pipeline for each command (all geometry in the odom frame, SI units):
 5. ``never trap``: a command whose rollout never comes closer to anything than the robot is now
    passes unchanged; when stopped, the rotation is kept (a circular footprint's clearance does
    not change when it turns in place).
-6. ``stale``: a scan or odometry older than ``max_age_s`` relative to the command stops the
+6. ``evade``: a pedestrian walks into a robot that stands still as readily as into one that
+   drives. When even the filtered command is predicted into contact with a tracked object within
+   ``evade.time_s`` (rolled out from the current twist within the robot's acceleration limits),
+   the command of a lattice over the robot's limits that keeps farthest from contact over the
+   horizon is sent instead (clearances beyond ``evade.enough_m`` count alike; ties go to the
+   command nearest the one asked for). A command that ``never trap`` lets through is never
+   replaced.
+7. ``stale``: a scan or odometry older than ``max_age_s`` relative to the command stops the
    robot with the reason.
 """
 
@@ -36,6 +43,7 @@ import lap
 import numpy as np
 
 from zenav.config import ROOT, load
+from zenav.policy.features import MoverTest, moved_in
 
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
@@ -43,6 +51,9 @@ GATED_COST = 1e6
 
 #: Zone kinds from most to least restrictive (ties in factor are broken by this order).
 ZONE_ORDER = ("stop", "slowdown", "approach")
+
+#: The reason the suppression stage gives a command it let through because it keeps clear.
+NEVER_TRAP = "never trap"
 
 
 @dataclass(frozen=True)
@@ -62,6 +73,27 @@ class Zone:
 
 
 @dataclass(frozen=True)
+class Evade:
+    """The evade stage (see the module docstring). enabled: off leaves the filter a pure speed
+    scaler. time_s [s]: trigger. v_steps, w_steps: the lattice, from the robot's v_min to v_max
+    and -w_max to w_max. enough_m [m]: a true clearance (no margins) beyond this is clear
+    enough. resolution_m [m]: clearances are compared to this."""
+
+    enabled: bool = True
+    time_s: float = 2.0
+    v_steps: int = 5
+    w_steps: int = 5
+    enough_m: float = 0.5
+    resolution_m: float = 0.01
+
+    def validate(self) -> None:
+        if self.time_s <= 0 or self.v_steps < 2 or self.w_steps < 2:
+            raise ValueError("evade needs time_s > 0 and at least 2 v_steps and w_steps")
+        if self.enough_m <= 0 or self.resolution_m <= 0:
+            raise ValueError("evade enough_m and resolution_m must be > 0")
+
+
+@dataclass(frozen=True)
 class SafetyConfig:
     """radius: footprint [m]. static_margin, moving_margin: extra clearance to static returns
     and to tracked objects [m]. pedestrian_radius: assumed radius of a tracked object [m].
@@ -71,7 +103,12 @@ class SafetyConfig:
     distance per second of prediction (plus gate_min [m]). alpha, beta: tracker gains.
     moving_speed [m/s]: slower tracks count as static. track_timeout_s: a track not seen for
     this long is dropped. max_age_s: stale inputs [s]. trap_epsilon [m]: a rollout that never
-    gets closer than the current clearance minus this passes. zones: see ``Zone``."""
+    gets closer than the current clearance minus this passes. zones: see ``Zone``. robot: the
+    profile (config/robots/<robot>.yaml) whose limits the evade stage keeps to. evade: see
+    ``Evade``. free_space_test: a fast track is moving only if its returns moved into space an
+    earlier scan saw free (``movers``, :func:`zenav.policy.features.moved_in`) within the last
+    ``mover_hold_s`` [s]; among furniture the view of a corner or a leg slides as the robot
+    drives, and its cluster's track seems to move while nothing does."""
 
     radius: float = 0.2
     static_margin: float = 0.05
@@ -98,6 +135,11 @@ class SafetyConfig:
             Zone("approach", 1.5),
         ]
     )
+    robot: str = "sim"
+    evade: Evade = field(default_factory=Evade)
+    free_space_test: bool = True
+    movers: MoverTest = field(default_factory=lambda: MoverTest(distance=6.0))
+    mover_hold_s: float = 1.0
 
 
 def load_safety_config(path: str = "config/safety.yaml") -> SafetyConfig:
@@ -219,14 +261,26 @@ def first_steps(
 
 
 def _clusters(
-    r: np.ndarray, gap: float, min_pts: int, max_width: float, xs: np.ndarray, ys: np.ndarray
-) -> np.ndarray:
-    """Centroids float[k, 2] (odom frame) of small clusters of consecutive finite returns:
-    runs of beams whose ranges jump less than ``gap`` from one to the next, at least
-    ``min_pts`` long and no wider than ``max_width`` end to end."""
+    r: np.ndarray,
+    gap: float,
+    min_pts: int,
+    max_width: float,
+    xs: np.ndarray,
+    ys: np.ndarray,
+    at: tuple[float, float],
+    radius: float,
+    moved: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(Centres float[k, 2] (odom frame), whether any of its beams is flagged in ``moved``
+    bool[n] (none without it) bool[k]) of small clusters of consecutive finite returns: runs
+    of beams whose ranges jump less than ``gap`` from one to the next, at least ``min_pts``
+    long and no wider than ``max_width`` end to end. The scan sees only the near side of an
+    object, so its centre is put ``radius`` behind the nearest return, on the bearing of the
+    returns' centroid from the sensor at ``at`` (the centroid itself lies about a radius short
+    of a pedestrian's centre, toward the robot)."""
     ok = np.isfinite(r)
     if not ok.any():
-        return np.zeros((0, 2))
+        return np.zeros((0, 2)), np.zeros(0, bool)
     with np.errstate(invalid="ignore"):
         joined = ok[1:] & ok[:-1] & (np.abs(np.diff(r)) < gap)
     start = ok & ~np.concatenate([[False], joined])
@@ -239,9 +293,15 @@ def _clusters(
     last = first + cnt - 1
     width = np.hypot(xs[last] - xs[first], ys[last] - ys[first])
     keep = (cnt >= min_pts) & (width <= max_width)
-    cx = np.bincount(lab, weights=xs[idx], minlength=runs) / cnt
-    cy = np.bincount(lab, weights=ys[idx], minlength=runs) / cnt
-    return np.stack([cx[keep], cy[keep]], axis=1)
+    cx = np.bincount(lab, weights=xs[idx], minlength=runs)[keep] / cnt[keep] - at[0]
+    cy = np.bincount(lab, weights=ys[idx], minlength=runs)[keep] / cnt[keep] - at[1]
+    near = np.minimum.reduceat(r[idx], np.searchsorted(idx, first))[keep] + radius
+    norm = np.hypot(cx, cy)
+    norm[norm == 0.0] = 1.0
+    flagged = np.zeros(int(keep.sum()), bool)
+    if moved is not None:
+        flagged = np.bincount(lab, weights=moved[idx].astype(np.float64), minlength=runs)[keep] > 0
+    return np.stack([at[0] + cx * near / norm, at[1] + cy * near / norm], axis=1), flagged
 
 
 def odom_points(
@@ -269,19 +329,32 @@ class Tracker:
         self.tracks = np.zeros((0, 4))
         self.seen = np.zeros(0)
         self.origin = np.zeros((0, 2))
+        self.moved_at = np.zeros(0)  # when each track's returns last moved into free space
         self.stamp: float | None = None
 
-    def update(self, points: np.ndarray, ranges: np.ndarray, stamp: float) -> np.ndarray:
+    def update(
+        self,
+        points: np.ndarray,
+        ranges: np.ndarray,
+        stamp: float,
+        at: tuple[float, float] = (0.0, 0.0),
+        moved: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Update with the returns (odom-frame points float[n, 2] in beam order, ranges float[n])
-        at ``stamp``; return the tracks float[m, 4]."""
+        seen from ``at`` (the sensor's odom position) at ``stamp``, ``moved`` bool[n] flagging
+        the returns that moved into free space (:func:`zenav.policy.features.moved_in`); return
+        the tracks float[m, 4]."""
         cfg = self.cfg
-        cents = _clusters(
+        cents, flagged = _clusters(
             np.asarray(ranges, np.float64),
             cfg.cluster_gap,
             cfg.min_cluster_points,
             cfg.max_object_width,
             points[:, 0].copy(),
             points[:, 1].copy(),
+            at,
+            cfg.pedestrian_radius,
+            moved,
         )
         dt = 0.0 if self.stamp is None else max(0.0, stamp - self.stamp)
         self.stamp = stamp
@@ -305,14 +378,19 @@ class Tracker:
             if dt > 0:
                 self.tracks[ti, 2:] += cfg.beta * resid / dt
             self.seen[ti] = stamp
+            self.moved_at[ti[flagged[ci]]] = stamp
         stale = (~keep) & (stamp - self.seen > cfg.track_timeout_s)
         if len(self.tracks):
             self.tracks[~keep, :2] = pred[~keep]
         self.tracks = self.tracks[~stale]
         self.seen = self.seen[~stale]
         self.origin = self.origin[~stale]
+        self.moved_at = self.moved_at[~stale]
         new = cents[~used]
         if len(new):
+            self.moved_at = np.concatenate(
+                [self.moved_at, np.where(flagged[~used], stamp, -math.inf)]
+            )
             self.tracks = np.vstack([self.tracks, np.hstack([new, np.zeros((len(new), 2))])])
             self.seen = np.concatenate([self.seen, np.full(len(new), stamp)])
             self.origin = np.vstack([self.origin, new])
@@ -326,12 +404,60 @@ class SafetyFilter:
         self.cfg = cfg
         self.tracker = Tracker(cfg)
         self.interventions = 0
+        #: (stamp, ranges, pose) of the last scans, oldest first, for the free-space test
+        self._history: list[tuple[float, np.ndarray, np.ndarray]] = []
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
+        from zenav.sim.robot import load_robot
+
+        self.robot = load_robot(cfg.robot)
+        self._r_walker = cfg.radius + cfg.pedestrian_radius  # contact with a tracked object
+        ev = cfg.evade
+        self._lattice = np.stack(
+            np.meshgrid(
+                np.linspace(self.robot.v_min, self.robot.v_max, ev.v_steps),
+                np.linspace(-self.robot.w_max, self.robot.w_max, ev.w_steps),
+                indexing="ij",
+            ),
+            axis=-1,
+        ).reshape(-1, 2)
 
     def reset(self) -> None:
         self.tracker.reset()
         self.interventions = 0
+        self._history = []
+
+    def _moved_in(
+        self, r: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
+    ) -> np.ndarray | None:
+        """bool[n]: the returns of this scan that moved into free space since the scan
+        ``movers.lag`` ticks before (None until there is one, or with the test off). A scan
+        taken again at the same stamp (a graph's episode start sends its first tick twice)
+        replaces the one before instead of counting as a tick."""
+        if not self.cfg.free_space_test:
+            return None
+        lag = self.cfg.movers.lag
+        p = np.asarray(pose, np.float64)
+        # no return (inf): seen free to the lidar's range; unknown (NaN): no evidence of it
+        seen = np.where(np.isnan(r), 0.0, np.minimum(r, self.robot.lidar_range_max))
+        if self._history and self._history[-1][0] == stamp:
+            self._history.pop()
+        self._history.append((stamp, seen, p))
+        del self._history[: -(lag + 1)]
+        if len(self._history) <= lag:
+            return None
+        _, old, old_pose = self._history[0]
+        inc = float(angles[1] - angles[0]) if len(angles) > 1 else 2.0 * math.pi
+        return moved_in(
+            r[None],
+            p[None],
+            old[None],
+            old_pose[None],
+            angles,
+            float(angles[0]),
+            inc,
+            self.cfg.movers,
+        )[0]
 
     def observe(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
@@ -340,9 +466,14 @@ class SafetyFilter:
         return (the static returns float[n, 2], the moving tracks float[m, 4]) in the odom
         frame."""
         r = np.asarray(ranges, np.float64)
-        pts, ok = odom_points(r, angles, pose)
-        tracks = self.tracker.update(pts, r, stamp)
-        moving = tracks[np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed]
+        ang = np.asarray(angles, np.float64)
+        pts, ok = odom_points(r, ang, pose)
+        moved = self._moved_in(r, ang, pose, stamp)
+        tracks = self.tracker.update(pts, r, stamp, (pose[0], pose[1]), moved)
+        fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
+        if self.cfg.free_space_test:
+            fast &= stamp - self.tracker.moved_at <= self.cfg.mover_hold_s
+        moving = tracks[fast]
         static = pts[ok]
         if len(moving) and len(static):
             # returns on a moving object are its, not static: they are predicted with the track
@@ -408,8 +539,32 @@ class SafetyFilter:
         pose: tuple[float, float, float],
         static: np.ndarray,
         moving: np.ndarray,
+        twist: tuple[float, float] = (0.0, 0.0),
     ) -> Verdict:
-        """Scale the command (v, w) so no contact is predicted (see the module docstring)."""
+        """Scale the command (v, w) so no contact is predicted, and evade what would walk into
+        it anyway, from the current ``twist`` (v [m/s], w [rad/s]; see the module
+        docstring)."""
+        verdict = self._suppress(v, w, pose, static, moving)
+        if verdict.kind == "" and verdict.reason == NEVER_TRAP:
+            return Verdict(v, w, 1.0, "", verdict.ttc, "")
+        if self.cfg.evade.enabled and len(moving):
+            evaded = self._evade(v, w, verdict, pose, static, moving, twist)
+            if evaded is not None:
+                if not verdict.intervened:
+                    self.interventions += 1
+                return evaded
+        return verdict
+
+    def _suppress(
+        self,
+        v: float,
+        w: float,
+        pose: tuple[float, float, float],
+        static: np.ndarray,
+        moving: np.ndarray,
+    ) -> Verdict:
+        """Stages 1-5: the command scaled by the zones (reason ``NEVER_TRAP`` when it passed
+        because it keeps clear)."""
         cfg = self.cfg
         r_static = cfg.radius + cfg.static_margin
         moving_clear = self._moving_clearance(pose, moving)
@@ -422,7 +577,7 @@ class SafetyFilter:
         rollouts = _Rollouts(self, pose, v, w, full[d2 < reach * reach], moving)
         ttc1 = float(rollouts.ttcs([1.0])[0])
         if not math.isfinite(ttc1) and not rollouts.closer(clear0 - cfg.trap_epsilon):
-            return Verdict(v, w, 1.0, "", ttc1, "")  # never trap the robot: moving away passes
+            return Verdict(v, w, 1.0, "", ttc1, NEVER_TRAP)  # never trap: moving away passes
         best = (1.0, "", "")
         for z in self._zones:
             if z.kind == "stop" and ttc1 < z.time_s:
@@ -451,6 +606,103 @@ class SafetyFilter:
         self.interventions += 1
         # when stopped, keep the rotation: turning in place does not change a circle's clearance
         return Verdict(f * v, w if f == 0.0 else f * w, f, kind, ttc1, reason)
+
+    def _evade(
+        self,
+        v: float,
+        w: float,
+        verdict: Verdict,
+        pose: tuple[float, float, float],
+        static: np.ndarray,
+        moving: np.ndarray,
+        twist: tuple[float, float],
+    ) -> Verdict | None:
+        """Stage 6: the lattice command that keeps farthest from contact, when the filtered
+        command is predicted into contact within ``evade.time_s``; None to keep the verdict."""
+        cfg, ev = self.cfg, self.cfg.evade
+        near_pts = self._within_reach(pose, static)
+        ds, dm = self._distances(pose, twist, np.array([[verdict.v, verdict.w]]), near_pts, moving)
+        hit = self._margin_clearance(ds, dm)[0] < 0.0
+        if not hit.any() or (np.argmax(hit) + 1) * cfg.dt_s >= ev.time_s:
+            return None
+        ls, lm = self._distances(pose, twist, self._lattice, near_pts, moving)
+        cands = np.vstack([[verdict.v, verdict.w], self._lattice])
+        true = np.minimum(
+            np.vstack([ds, ls]) - cfg.radius, np.vstack([dm, lm]) - self._r_walker
+        ).min(axis=1)
+        score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
+        rb = self.robot
+        near = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
+        best = int(np.lexsort((near, -score))[0])
+        if best == 0 or score[best] <= score[0]:
+            return None
+        ev_v, ev_w = (float(c) for c in cands[best])
+        return Verdict(
+            ev_v,
+            ev_w,
+            0.0,
+            "evade",
+            verdict.ttc,
+            f"evade: contact predicted in {(np.argmax(hit) + 1) * cfg.dt_s:.2f} s; "
+            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear",
+        )
+
+    def _margin_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
+        """Distance to contact with the margins [m] from the centre distances of
+        :meth:`_distances`."""
+        cfg = self.cfg
+        return np.minimum(
+            ds - (cfg.radius + cfg.static_margin), dm - (self._r_walker + cfg.moving_margin)
+        )
+
+    def _within_reach(self, pose: tuple[float, float, float], static: np.ndarray) -> np.ndarray:
+        """The static returns any lattice rollout can come within ``evade.enough_m`` of
+        contact with (float[n, 2])."""
+        cfg, rb = self.cfg, self.robot
+        pts = np.asarray(static, np.float64).reshape(-1, 2)
+        reach = max(rb.v_max, -rb.v_min) * self._steps * cfg.dt_s
+        reach += cfg.radius + max(cfg.static_margin, cfg.evade.enough_m)
+        return pts[(pts[:, 0] - pose[0]) ** 2 + (pts[:, 1] - pose[1]) ** 2 < reach * reach]
+
+    def _distances(
+        self,
+        pose: tuple[float, float, float],
+        twist: tuple[float, float],
+        cands: np.ndarray,
+        static: np.ndarray,
+        moving: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(The distance [m] from the robot's centre to the nearest of ``static`` float[n, 2],
+        and to the nearest tracked object's predicted centre) float[c, steps] each, along the
+        rollout of each of ``cands`` float[c, 2] (see :meth:`_ramp`); inf where none."""
+        xs, ys = self._ramp(pose, twist, cands)
+        ds = np.full(xs.shape, np.inf)
+        if len(static):
+            d2 = (xs[..., None] - static[:, 0]) ** 2 + (ys[..., None] - static[:, 1]) ** 2
+            ds = np.sqrt(d2.min(axis=-1))
+        t = self.cfg.dt_s * np.arange(1, self._steps + 1)[:, None]
+        mx, my = moving[:, 0] + moving[:, 2] * t, moving[:, 1] + moving[:, 3] * t  # [steps, m]
+        d2 = (xs[..., None] - mx) ** 2 + (ys[..., None] - my) ** 2
+        return ds, np.sqrt(d2.min(axis=-1))
+
+    def _ramp(
+        self, pose: tuple[float, float, float], twist: tuple[float, float], cands: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Positions float[c, steps] of the robot driving each of ``cands`` float[c, 2] from
+        ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
+        limits, the twist moving toward it by at most an acceleration step per rollout step
+        (after k steps v0 + clip(v - v0, -k dv, k dv)), each step the exact arc of its twist."""
+        rb, dt = self.robot, self.cfg.dt_s
+        k = np.arange(1, self._steps + 1)[None, :]
+        tv = np.clip(cands[:, :1], rb.v_min, rb.v_max)
+        tw = np.clip(cands[:, 1:], -rb.w_max, rb.w_max)
+        v = twist[0] + np.clip(tv - twist[0], -k * rb.a_max * dt, k * rb.a_max * dt)
+        w = twist[1] + np.clip(tw - twist[1], -k * rb.alpha_max * dt, k * rb.alpha_max * dt)
+        th = pose[2] + np.cumsum(w * dt, axis=1)  # heading after each step
+        mid = th - 0.5 * w * dt
+        chord = v * dt * np.sinc(w * dt / (2.0 * math.pi))  # (2 v / w) sin(w dt / 2)
+        xs = pose[0] + np.cumsum(chord * np.cos(mid), axis=1)
+        return xs, pose[1] + np.cumsum(chord * np.sin(mid), axis=1)
 
     def _approach_scale(self, rollouts: _Rollouts, t_min: float) -> float:
         """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales: the best of a coarse
@@ -482,15 +734,17 @@ class SafetyFilter:
         pose: tuple[float, float, float] | None,
         scan_stamp: float | None,
         odom_stamp: float | None,
+        twist: tuple[float, float] = (0.0, 0.0),
     ) -> Verdict:
-        """One command through the whole filter: staleness, tracking, zones. Time running
-        backwards (a new episode, a replay) starts afresh: no tracks, no interventions."""
+        """One command through the whole filter: staleness, tracking, zones, evasion from the
+        odometry's ``twist``. Time running backwards (a new episode, a replay) starts afresh:
+        no tracks, no interventions."""
         self._restart_before(cmd_stamp)
         observed = None
         fresh = not self.stale(cmd_stamp, scan_stamp, odom_stamp)
         if fresh and ranges is not None and pose is not None and scan_stamp is not None:
             observed = self.observe(ranges, angles, pose, scan_stamp)
-        return self.decide(v, w, cmd_stamp, pose, observed, scan_stamp, odom_stamp)
+        return self.decide(v, w, cmd_stamp, pose, observed, scan_stamp, odom_stamp, twist)
 
     def _restart_before(self, stamp: float) -> None:
         """Time running backwards (a new episode, a replay): no tracks, no interventions."""
@@ -515,15 +769,16 @@ class SafetyFilter:
         observed: tuple[np.ndarray, np.ndarray] | None,
         scan_stamp: float | None,
         odom_stamp: float | None,
+        twist: tuple[float, float] = (0.0, 0.0),
     ) -> Verdict:
-        """The command's half: staleness (or nothing observed yet: stop), then zones against
-        what :meth:`prepare` returned. ``prepare`` then ``decide`` gives :meth:`step`'s
+        """The command's half: staleness (or nothing observed yet: stop), then zones and
+        evasion (from the odometry's ``twist``) against what :meth:`prepare` returned. ``prepare`` then ``decide`` gives :meth:`step`'s
         verdict whenever the inputs are fresh."""
         why = self.stale(cmd_stamp, scan_stamp, odom_stamp)
         if why or observed is None or pose is None:
             self.interventions += 1
             return Verdict(0.0, 0.0, 0.0, "stale", -1.0, why or "missing input")
-        return self.filter(v, w, pose, *observed)
+        return self.filter(v, w, pose, *observed, twist)
 
 
 class _Rollouts:
