@@ -435,3 +435,14 @@ def test_a_scan_taken_again_at_its_stamp_counts_once() -> None:
         b = twice.observe(r, ANG, pose, 0.1 * k)[1]
         assert len(a) == len(b)
     assert len(a) == 1
+
+
+def test_evade_waits_while_stopping_would_serve() -> None:
+    """A pedestrian crossing 1.2 m ahead at 0.4 m/s meets the robot only if it drives on: the
+    zones slow it, and the evade stage keeps out (``resting_hit``); told to evade whenever the
+    filtered command runs into someone, it takes over."""
+    frames = [(0.1 * k, [(1.2, -0.6 + 0.04 * (k - 5), 0.25)], None) for k in range(6)]
+    v = run(SafetyFilter(SHIPPED), frames, 0.8, 0.0)
+    assert v.kind in ("stop", "slowdown", "approach") and v.v < 0.8
+    always = dataclasses.replace(SHIPPED, evade=Evade(resting_hit=False))
+    assert run(SafetyFilter(always), frames, 0.8, 0.0).kind == "evade"

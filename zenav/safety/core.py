@@ -24,8 +24,9 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    passes unchanged; when stopped, the rotation is kept (a circular footprint's clearance does
    not change when it turns in place).
 6. ``evade``: a pedestrian walks into a robot that stands still as readily as into one that
-   drives. When even the filtered command is predicted into contact with a tracked object within
-   ``evade.time_s`` (rolled out from the current twist within the robot's acceleration limits),
+   drives. When even the filtered command, and stopping too (``evade.resting_hit``), are
+   predicted into contact with a tracked object within ``evade.time_s`` (rolled out from the
+   current twist within the robot's acceleration limits),
    the command of a lattice over the robot's limits that keeps farthest from contact over the
    horizon is sent instead (clearances beyond ``evade.enough_m`` count alike; ties go to the
    command nearest the one asked for). A command that ``never trap`` lets through is never
@@ -77,7 +78,9 @@ class Evade:
     """The evade stage (see the module docstring). enabled: off leaves the filter a pure speed
     scaler. time_s [s]: trigger. v_steps, w_steps: the lattice, from the robot's v_min to v_max
     and -w_max to w_max. enough_m [m]: a true clearance (no margins) beyond this is clear
-    enough. resolution_m [m]: clearances are compared to this."""
+    enough. resolution_m [m]: clearances are compared to this. resting_hit: evade only when
+    stopping would be walked into too (else the zones' stop serves); off, whenever the
+    filtered command runs into a tracked object."""
 
     enabled: bool = True
     time_s: float = 2.0
@@ -85,6 +88,7 @@ class Evade:
     w_steps: int = 5
     enough_m: float = 0.5
     resolution_m: float = 0.01
+    resting_hit: bool = True
 
     def validate(self) -> None:
         if self.time_s <= 0 or self.v_steps < 2 or self.w_steps < 2:
@@ -621,10 +625,14 @@ class SafetyFilter:
         command is predicted into contact within ``evade.time_s``; None to keep the verdict."""
         cfg, ev = self.cfg, self.cfg.evade
         near_pts = self._within_reach(pose, static)
-        ds, dm = self._distances(pose, twist, np.array([[verdict.v, verdict.w]]), near_pts, moving)
-        hit = self._margin_clearance(ds, dm)[0] < 0.0
-        if not hit.any() or (np.argmax(hit) + 1) * cfg.dt_s >= ev.time_s:
+        first = np.array([[verdict.v, verdict.w], [0.0, 0.0]])
+        ds, dm = self._distances(pose, twist, first, near_pts, moving)
+        hits = self._margin_clearance(ds, dm) < 0.0
+        soon = hits.any(axis=1) & ((np.argmax(hits, axis=1) + 1) * cfg.dt_s < ev.time_s)
+        if not soon[0] or (ev.resting_hit and not soon[1]):
             return None
+        hit = hits[0]
+        ds, dm = ds[:1], dm[:1]
         ls, lm = self._distances(pose, twist, self._lattice, near_pts, moving)
         cands = np.vstack([[verdict.v, verdict.w], self._lattice])
         true = np.minimum(
