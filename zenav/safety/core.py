@@ -45,6 +45,7 @@ import numpy as np
 
 from zenav.config import ROOT, load
 from zenav.policy.features import MoverTest, moved_in
+from zenav.sim.robot import load_robot
 
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
@@ -412,8 +413,6 @@ class SafetyFilter:
         self._history: list[tuple[float, np.ndarray, np.ndarray]] = []
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
-        from zenav.sim.robot import load_robot
-
         self.robot = load_robot(cfg.robot)
         self._r_walker = cfg.radius + cfg.pedestrian_radius  # contact with a tracked object
         ev = cfg.evade
@@ -622,7 +621,8 @@ class SafetyFilter:
         twist: tuple[float, float],
     ) -> Verdict | None:
         """Stage 6: the lattice command that keeps farthest from contact, when the filtered
-        command is predicted into contact within ``evade.time_s``; None to keep the verdict."""
+        command (and, with ``evade.resting_hit``, stopping too) is predicted into contact within
+        ``evade.time_s``; None to keep the verdict."""
         cfg, ev = self.cfg, self.cfg.evade
         near_pts = self._within_reach(pose, static)
         first = np.array([[verdict.v, verdict.w], [0.0, 0.0]])
