@@ -88,6 +88,24 @@ def test_records_key_follows_the_scenario_file(tmp_path: Path) -> None:
     assert spec.key() != k1
 
 
+def test_records_key_follows_the_safety_filter_settings(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Records made with the filter set otherwise are a new run; without the filter its
+    settings do not matter."""
+    import dataclasses
+
+    import zenav.eval.runner as runner
+
+    on, off = (
+        EvalSpec("home1", "direct", "dwa", 1, 5, safety=True),
+        EvalSpec("home1", "direct", "dwa", 1, 5),
+    )
+    k_on, k_off = on.key(), off.key()
+    shipped = runner.load_safety_config()
+    retuned = dataclasses.replace(shipped, moving_margin=shipped.moving_margin + 0.1)
+    monkeypatch.setattr(runner, "load_safety_config", lambda *a: retuned)
+    assert on.key() != k_on and off.key() == k_off
+
+
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     r = subprocess.run(

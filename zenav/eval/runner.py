@@ -272,9 +272,10 @@ class EvalSpec:
 
     def key(self, weights: dict[str, str] | None = None) -> str:
         """Identifies the run's records (a resumed run must match it): the spec, the content
-        of its scenario file and the weights it runs (``weights``: :meth:`weights`, computed
-        when not given), so records of a model since retrained, or of a scenario since edited
-        under the same name, are never reused. (Unset options added later are left out, so
+        of its scenario file, the weights it runs (``weights``: :meth:`weights`, computed
+        when not given) and, with the filter, config/safety.yaml's settings, so records of a
+        model since retrained, of a scenario since edited under the same name, or of a filter
+        since changed, are never reused. (Unset options added later are left out, so
         older records still match.)"""
         import hashlib
 
@@ -289,6 +290,8 @@ class EvalSpec:
             if not d[k]:
                 del d[k]
         d["weights"] = self.weights() if weights is None else weights
+        if self.safety:  # a filter since retuned or changed is a new run too
+            d["safety_config"] = config_hash(load_safety_config())
         return config_hash(d)
 
 
