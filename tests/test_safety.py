@@ -424,15 +424,16 @@ def test_evade_rollouts_step_as_the_simulator_moves_the_robot() -> None:
 
 
 def test_a_scan_taken_again_at_its_stamp_counts_once() -> None:
-    """A graph's episode start hands the filter its first tick twice; the free-space test
-    still compares each scan with the one ``movers.lag`` ticks before, as in one process."""
+    """A graph's episode start hands the filter its first tick at the stamp of the sim's own
+    start; the filter starts afresh, and the free-space test still compares each scan with
+    the one ``movers.lag`` ticks before, as in one process."""
     once, twice = SafetyFilter(SHIPPED), SafetyFilter(SHIPPED)
     pose = (0.0, 0.0, 0.0)
     ped = [scan_with([(2.0, -1.0 + 0.1 * k, 0.25)]) for k in range(6)]
-    twice.observe(scan_with([(3.0, 3.0, 0.25)]), ANG, pose, 0.0)  # the world before its reset
+    twice.prepare(scan_with([(3.0, 3.0, 0.25)]), ANG, pose, 0.0)  # the world before its reset
     for k, r in enumerate(ped):
-        a = once.observe(r, ANG, pose, 0.1 * k)[1]
-        b = twice.observe(r, ANG, pose, 0.1 * k)[1]
+        a = once.prepare(r, ANG, pose, 0.1 * k)[1]
+        b = twice.prepare(r, ANG, pose, 0.1 * k)[1]
         assert len(a) == len(b)
     assert len(a) == 1
 

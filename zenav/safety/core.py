@@ -409,8 +409,8 @@ class SafetyFilter:
         self.cfg = cfg
         self.tracker = Tracker(cfg)
         self.interventions = 0
-        #: (stamp, ranges, pose) of the last scans, oldest first, for the free-space test
-        self._history: list[tuple[float, np.ndarray, np.ndarray]] = []
+        #: (ranges, pose) of the last scans, oldest first, for the free-space test
+        self._history: list[tuple[np.ndarray, np.ndarray]] = []
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
         self.robot = load_robot(cfg.robot)
@@ -431,25 +431,21 @@ class SafetyFilter:
         self._history = []
 
     def _moved_in(
-        self, r: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
+        self, r: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float]
     ) -> np.ndarray | None:
         """bool[n]: the returns of this scan that moved into free space since the scan
-        ``movers.lag`` ticks before (None until there is one, or with the test off). A scan
-        taken again at the same stamp (a graph's episode start sends its first tick twice)
-        replaces the one before instead of counting as a tick."""
+        ``movers.lag`` ticks before (None until there is one, or with the test off)."""
         if not self.cfg.free_space_test:
             return None
         lag = self.cfg.movers.lag
         p = np.asarray(pose, np.float64)
         # no return (inf): seen free to the lidar's range; unknown (NaN): no evidence of it
         seen = np.where(np.isnan(r), 0.0, np.minimum(r, self.robot.lidar_range_max))
-        if self._history and self._history[-1][0] == stamp:
-            self._history.pop()
-        self._history.append((stamp, seen, p))
+        self._history.append((seen, p))
         del self._history[: -(lag + 1)]
         if len(self._history) <= lag:
             return None
-        _, old, old_pose = self._history[0]
+        old, old_pose = self._history[0]
         inc = float(angles[1] - angles[0]) if len(angles) > 1 else 2.0 * math.pi
         return moved_in(
             r[None],
@@ -471,7 +467,7 @@ class SafetyFilter:
         r = np.asarray(ranges, np.float64)
         ang = np.asarray(angles, np.float64)
         pts, ok = odom_points(r, ang, pose)
-        moved = self._moved_in(r, ang, pose, stamp)
+        moved = self._moved_in(r, ang, pose)
         tracks = self.tracker.update(pts, r, stamp, (pose[0], pose[1]), moved)
         fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
         if self.cfg.free_space_test:
@@ -745,7 +741,7 @@ class SafetyFilter:
         twist: tuple[float, float] = (0.0, 0.0),
     ) -> Verdict:
         """One command through the whole filter: staleness, tracking, zones, evasion from the
-        odometry's ``twist``. Time running backwards (a new episode, a replay) starts afresh:
+        odometry's ``twist``. Time not advancing (a new episode, a replay) starts afresh:
         no tracks, no interventions."""
         self._restart_before(cmd_stamp)
         observed = None
@@ -755,16 +751,18 @@ class SafetyFilter:
         return self.decide(v, w, cmd_stamp, pose, observed, scan_stamp, odom_stamp, twist)
 
     def _restart_before(self, stamp: float) -> None:
-        """Time running backwards (a new episode, a replay): no tracks, no interventions."""
+        """Time not advancing (a new episode, a replay; a graph's episode start hands over its
+        first tick at the stamp of the sim's own start): no tracks, no scans, no
+        interventions."""
         last = self.tracker.stamp
-        if last is not None and stamp < last:
+        if last is not None and stamp <= last:
             self.reset()
 
     def prepare(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """The scan's half of :meth:`step`, done as soon as scan and odometry are in (before
-        the command): :meth:`observe`, starting afresh when time runs backwards."""
+        the command): :meth:`observe`, starting afresh when time does not advance."""
         self._restart_before(stamp)
         return self.observe(ranges, angles, pose, stamp)
 
