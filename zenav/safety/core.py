@@ -54,9 +54,6 @@ GATED_COST = 1e6
 #: Zone kinds from most to least restrictive (ties in factor are broken by this order).
 ZONE_ORDER = ("stop", "slowdown", "approach")
 
-#: The reason the suppression stage gives a command it let through because it keeps clear.
-NEVER_TRAP = "never trap"
-
 
 @dataclass(frozen=True)
 class Zone:
@@ -342,7 +339,7 @@ class Tracker:
         points: np.ndarray,
         ranges: np.ndarray,
         stamp: float,
-        at: tuple[float, float] = (0.0, 0.0),
+        at: tuple[float, float],
         moved: np.ndarray | None = None,
     ) -> np.ndarray:
         """Update with the returns (odom-frame points float[n, 2] in beam order, ranges float[n])
@@ -543,9 +540,9 @@ class SafetyFilter:
         """Scale the command (v, w) so no contact is predicted, and evade what would walk into
         it anyway, from the current ``twist`` (v [m/s], w [rad/s]; see the module
         docstring)."""
-        verdict = self._suppress(v, w, pose, static, moving)
-        if verdict.kind == "" and verdict.reason == NEVER_TRAP:
-            return Verdict(v, w, 1.0, "", verdict.ttc, "")
+        verdict, keeps_clear = self._suppress(v, w, pose, static, moving)
+        if keeps_clear:
+            return verdict
         if self.cfg.evade.enabled and len(moving):
             evaded = self._evade(v, w, verdict, pose, static, moving, twist)
             if evaded is not None:
@@ -561,9 +558,9 @@ class SafetyFilter:
         pose: tuple[float, float, float],
         static: np.ndarray,
         moving: np.ndarray,
-    ) -> Verdict:
-        """Stages 1-5: the command scaled by the zones (reason ``NEVER_TRAP`` when it passed
-        because it keeps clear)."""
+    ) -> tuple[Verdict, bool]:
+        """Stages 1-5: (the command scaled by the zones, whether it passed because it keeps
+        clear: never trapped, never replaced)."""
         cfg = self.cfg
         r_static = cfg.radius + cfg.static_margin
         moving_clear = self._moving_clearance(pose, moving)
@@ -576,7 +573,7 @@ class SafetyFilter:
         rollouts = _Rollouts(self, pose, v, w, full[d2 < reach * reach], moving)
         ttc1 = float(rollouts.ttcs([1.0])[0])
         if not math.isfinite(ttc1) and not rollouts.closer(clear0 - cfg.trap_epsilon):
-            return Verdict(v, w, 1.0, "", ttc1, NEVER_TRAP)  # never trap: moving away passes
+            return Verdict(v, w, 1.0, "", ttc1, ""), True  # never trap: moving away passes
         best = (1.0, "", "")
         for z in self._zones:
             if z.kind == "stop" and ttc1 < z.time_s:
@@ -591,7 +588,7 @@ class SafetyFilter:
                 best = (f, z.kind, f"{z.kind}: contact predicted in {ttc1:.2f} s")
         f, kind, reason = best
         if not kind:
-            return Verdict(v, w, 1.0, "", ttc1, "")
+            return Verdict(v, w, 1.0, "", ttc1, ""), False
         # at rest every rollout sample is the pose itself: free iff no static return touches it
         resting_free = static_clear >= 0.0
         if f < 1.0 and resting_free and rollouts.ttcs([f])[0] < ttc1 + 0.5 * cfg.dt_s:
@@ -600,11 +597,11 @@ class SafetyFilter:
             grid = np.linspace(1.0, 0.0, cfg.scales + 1)
             f = float(grid[int(np.argmax(rollouts.ttcs(grid)))])
             if f == 1.0:
-                return Verdict(v, w, 1.0, "", ttc1, "")
+                return Verdict(v, w, 1.0, "", ttc1, ""), False
             reason += f"; scale {f:.2f} delays it most"
         self.interventions += 1
         # when stopped, keep the rotation: turning in place does not change a circle's clearance
-        return Verdict(f * v, w if f == 0.0 else f * w, f, kind, ttc1, reason)
+        return Verdict(f * v, w if f == 0.0 else f * w, f, kind, ttc1, reason), False
 
     def _evade(
         self,
