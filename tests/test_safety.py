@@ -446,5 +446,24 @@ def test_evade_waits_while_stopping_would_serve() -> None:
     frames = [(0.1 * k, [(1.2, -0.6 + 0.04 * (k - 5), 0.25)], None) for k in range(6)]
     v = run(SafetyFilter(SHIPPED), frames, 0.8, 0.0)
     assert v.kind in ("stop", "slowdown", "approach") and v.v < 0.8
-    always = dataclasses.replace(SHIPPED, evade=Evade(resting_hit=False))
+    # scored over the whole horizon, undiscounted (the slowed command meets it after 1.5 s)
+    always = dataclasses.replace(
+        SHIPPED, evade=Evade(resting_hit=False, horizon_s=2.0, discount_mps=0.0)
+    )
     assert run(SafetyFilter(always), frames, 0.8, 0.0).kind == "evade"
+
+
+def test_lattice_scores_nearer_predictions_surer() -> None:
+    """A command's score is its least clearance over the lattice's steps, a walker's distance
+    t s ahead counting discount_mps x t more: hand-computed for two commands, 3 steps."""
+    cfg = dataclasses.replace(
+        SHIPPED, evade=dataclasses.replace(SHIPPED.evade, horizon_s=0.3, discount_mps=0.5)
+    )
+    f = SafetyFilter(cfg)
+    assert f._evade_steps == 3
+    ds = np.array([[2.0, 2.0, 2.0], [0.5, 0.4, 2.0]])  # centre distances to static returns
+    dm = np.array([[0.9, 0.7, 0.6], [2.0, 2.0, 2.0]])  # ... and to the walker's prediction
+    got = f._lattice_clearance(ds, dm)
+    # walker contact at 0.45 m (radii 0.2 + 0.25): 0.45 + 0.05, 0.25 + 0.1, 0.15 + 0.15 -> 0.3
+    # (undiscounted it would be 0.15); static contact at 0.2 m, never discounted: 0.3, 0.2, 1.8
+    np.testing.assert_allclose(got, [0.3, 0.2])

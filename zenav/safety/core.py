@@ -27,10 +27,11 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    drives. When even the filtered command, and stopping too (``evade.resting_hit``), are
    predicted into contact with a tracked object within ``evade.time_s`` (rolled out from the
    current twist within the robot's acceleration limits),
-   the command of a lattice over the robot's limits that keeps farthest from contact over the
-   horizon is sent instead (clearances beyond ``evade.enough_m`` count alike; ties go to the
-   command nearest the one asked for). A command that ``never trap`` lets through is never
-   replaced.
+   the command of a lattice over the robot's limits that keeps farthest from contact over
+   ``evade.horizon_s`` is sent instead (a distance to a tracked object t s ahead counts
+   ``evade.discount_mps`` x t more: the nearer a prediction, the surer; clearances beyond
+   ``evade.enough_m`` count alike; ties go to the command nearest the one asked for). A
+   command that ``never trap`` lets through is never replaced.
 7. ``stale``: a scan or odometry older than ``max_age_s`` relative to the command stops the
    robot with the reason.
 """
@@ -38,6 +39,7 @@ Pipeline for each command (all geometry in the odom frame, SI units):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import lap
@@ -50,6 +52,9 @@ from zenav.sim.robot import load_robot
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
 GATED_COST = 1e6
+
+#: Which of the beams asked about (bool[n]) moved into free space (bool[n]).
+MovedTest = Callable[[np.ndarray], np.ndarray]
 
 #: Zone kinds from most to least restrictive (ties in factor are broken by this order).
 ZONE_ORDER = ("stop", "slowdown", "approach")
@@ -78,7 +83,10 @@ class Evade:
     and -w_max to w_max. enough_m [m]: a true clearance (no margins) beyond this is clear
     enough. resolution_m [m]: clearances are compared to this. resting_hit: evade only when
     stopping would be walked into too (else the zones' stop serves); off, whenever the
-    filtered command runs into a tracked object."""
+    filtered command runs into a tracked object. horizon_s [s]: the lattice's commands are
+    scored over this much of their rollouts (at most the filter's horizon). discount_mps
+    [m/s]: a predicted distance to a tracked object t seconds ahead counts this x t larger
+    (pedestrians steer: the farther ahead, the less a constant-velocity prediction holds)."""
 
     enabled: bool = True
     time_s: float = 2.0
@@ -87,12 +95,16 @@ class Evade:
     enough_m: float = 0.5
     resolution_m: float = 0.01
     resting_hit: bool = True
+    horizon_s: float = 1.5
+    discount_mps: float = 0.2
 
     def validate(self) -> None:
         if self.time_s <= 0 or self.v_steps < 2 or self.w_steps < 2:
             raise ValueError("evade needs time_s > 0 and at least 2 v_steps and w_steps")
         if self.enough_m <= 0 or self.resolution_m <= 0:
             raise ValueError("evade enough_m and resolution_m must be > 0")
+        if self.horizon_s <= 0 or self.discount_mps < 0:
+            raise ValueError("evade needs horizon_s > 0 and discount_mps >= 0")
 
 
 @dataclass(frozen=True)
@@ -271,10 +283,11 @@ def _clusters(
     ys: np.ndarray,
     at: tuple[float, float],
     radius: float,
-    moved: np.ndarray | None = None,
+    moved: MovedTest | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(Centres float[k, 2] (odom frame), whether any of its beams is flagged in ``moved``
-    bool[n] (none without it) bool[k]) of small clusters of consecutive finite returns: runs
+    """(Centres float[k, 2] (odom frame), whether any of its beams moved in bool[k]: those
+    ``moved`` flags, asked about the beams of these clusters alone (none without it)) of small
+    clusters of consecutive finite returns: runs
     of beams whose ranges jump less than ``gap`` from one to the next, at least ``min_pts``
     long and no wider than ``max_width`` end to end. The scan sees only the near side of an
     object, so its centre is put ``radius`` behind the nearest return, on the bearing of the
@@ -301,8 +314,11 @@ def _clusters(
     norm = np.hypot(cx, cy)
     norm[norm == 0.0] = 1.0
     flagged = np.zeros(int(keep.sum()), bool)
-    if moved is not None:
-        flagged = np.bincount(lab, weights=moved[idx].astype(np.float64), minlength=runs)[keep] > 0
+    if moved is not None and keep.any():
+        member = np.zeros(len(r), bool)
+        member[idx[keep[lab]]] = True
+        hit = moved(member)[idx]
+        flagged = np.bincount(lab, weights=hit.astype(np.float64), minlength=runs)[keep] > 0
     return np.stack([at[0] + cx * near / norm, at[1] + cy * near / norm], axis=1), flagged
 
 
@@ -340,12 +356,12 @@ class Tracker:
         ranges: np.ndarray,
         stamp: float,
         at: tuple[float, float],
-        moved: np.ndarray | None = None,
+        moved: MovedTest | None = None,
     ) -> np.ndarray:
         """Update with the returns (odom-frame points float[n, 2] in beam order, ranges float[n])
-        seen from ``at`` (the sensor's odom position) at ``stamp``, ``moved`` bool[n] flagging
-        the returns that moved into free space (:func:`zenav.policy.features.moved_in`); return
-        the tracks float[m, 4]."""
+        seen from ``at`` (the sensor's odom position) at ``stamp``; ``moved`` flags which of the
+        beams it is asked about (the candidate clusters') moved into free space
+        (:meth:`SafetyFilter._moved_in`); return the tracks float[m, 4]."""
         cfg = self.cfg
         cents, flagged = _clusters(
             np.asarray(ranges, np.float64),
@@ -412,6 +428,7 @@ class SafetyFilter:
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
         self.robot = load_robot(cfg.robot)
         self._r_walker = cfg.radius + cfg.pedestrian_radius  # contact with a tracked object
+        self._evade_steps = min(self._steps, max(1, round(cfg.evade.horizon_s / cfg.dt_s)))
         ev = cfg.evade
         self._lattice = np.stack(
             np.meshgrid(
@@ -429,9 +446,12 @@ class SafetyFilter:
 
     def _moved_in(
         self, r: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float]
-    ) -> np.ndarray | None:
-        """bool[n]: the returns of this scan that moved into free space since the scan
-        ``movers.lag`` ticks before (None until there is one, or with the test off)."""
+    ) -> MovedTest | None:
+        """Keep this scan for the free-space test; return the test of its returns against the
+        scan ``movers.lag`` ticks before: given the beams to test bool[n], which of them moved
+        into free space bool[n] (None until there is an earlier scan, or with the test off).
+        Only the candidate clusters' beams are ever asked about: their flags are all the tracker
+        reads."""
         if not self.cfg.free_space_test:
             return None
         lag = self.cfg.movers.lag
@@ -444,16 +464,14 @@ class SafetyFilter:
             return None
         old, old_pose = self._history[0]
         inc = float(angles[1] - angles[0]) if len(angles) > 1 else 2.0 * math.pi
-        return moved_in(
-            r[None],
-            p[None],
-            old[None],
-            old_pose[None],
-            angles,
-            float(angles[0]),
-            inc,
-            self.cfg.movers,
-        )[0]
+
+        def test(beams: np.ndarray) -> np.ndarray:
+            asked = np.where(beams, r, np.inf)[None]  # a beam without a return is never tested
+            a0 = float(angles[0])
+            return moved_in(asked, p[None], old[None], old_pose[None], angles, a0, inc, movers)[0]
+
+        movers = self.cfg.movers
+        return test
 
     def observe(
         self, ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float], stamp: float
@@ -625,12 +643,11 @@ class SafetyFilter:
         if not soon[0] or (ev.resting_hit and not soon[1]):
             return None
         hit = hits[0]
-        ds, dm = ds[:1], dm[:1]
-        ls, lm = self._distances(pose, twist, self._lattice, near_pts, moving)
+        kh = self._evade_steps
+        ds, dm = ds[:1, :kh], dm[:1, :kh]
+        ls, lm = self._distances(pose, twist, self._lattice, near_pts, moving, kh)
         cands = np.vstack([[verdict.v, verdict.w], self._lattice])
-        true = np.minimum(
-            np.vstack([ds, ls]) - cfg.radius, np.vstack([dm, lm]) - self._r_walker
-        ).min(axis=1)
+        true = self._lattice_clearance(np.vstack([ds, ls]), np.vstack([dm, lm]))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
         rb = self.robot
         near = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
@@ -645,8 +662,17 @@ class SafetyFilter:
             "evade",
             verdict.ttc,
             f"evade: contact predicted in {(np.argmax(hit) + 1) * cfg.dt_s:.2f} s; "
-            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear",
+            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear (scored)",
         )
+
+    def _lattice_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
+        """float[c]: the clearance [m] (no margins) each of c commands keeps over the lattice's
+        horizon, from the centre distances float[c, k] of :meth:`_distances`; a distance to a
+        tracked object t seconds ahead counts ``evade.discount_mps`` x t larger."""
+        cfg = self.cfg
+        t = cfg.dt_s * np.arange(1, ds.shape[1] + 1)
+        walker = dm - self._r_walker + cfg.evade.discount_mps * t
+        return np.minimum(ds - cfg.radius, walker).min(axis=1)
 
     def _margin_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
         """Distance to contact with the margins [m] from the centre distances of
@@ -672,29 +698,36 @@ class SafetyFilter:
         cands: np.ndarray,
         static: np.ndarray,
         moving: np.ndarray,
+        steps: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(The distance [m] from the robot's centre to the nearest of ``static`` float[n, 2],
         and to the nearest tracked object's predicted centre) float[c, steps] each, along the
-        rollout of each of ``cands`` float[c, 2] (see :meth:`_ramp`); inf where none."""
-        xs, ys = self._ramp(pose, twist, cands)
+        first ``steps`` (default: the horizon's) of the rollout of each of ``cands``
+        float[c, 2] (see :meth:`_ramp`); inf where none."""
+        steps = steps or self._steps
+        xs, ys = self._ramp(pose, twist, cands, steps)
         ds = np.full(xs.shape, np.inf)
         if len(static):
             d2 = (xs[..., None] - static[:, 0]) ** 2 + (ys[..., None] - static[:, 1]) ** 2
             ds = np.sqrt(d2.min(axis=-1))
-        t = self.cfg.dt_s * np.arange(1, self._steps + 1)[:, None]
+        t = self.cfg.dt_s * np.arange(1, steps + 1)[:, None]
         mx, my = moving[:, 0] + moving[:, 2] * t, moving[:, 1] + moving[:, 3] * t  # [steps, m]
         d2 = (xs[..., None] - mx) ** 2 + (ys[..., None] - my) ** 2
         return ds, np.sqrt(d2.min(axis=-1))
 
     def _ramp(
-        self, pose: tuple[float, float, float], twist: tuple[float, float], cands: np.ndarray
+        self,
+        pose: tuple[float, float, float],
+        twist: tuple[float, float],
+        cands: np.ndarray,
+        steps: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Positions float[c, steps] of the robot driving each of ``cands`` float[c, 2] from
+        """Positions float[c, steps] (default: the horizon's) of the robot driving each of ``cands`` float[c, 2] from
         ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
         limits, the twist moving toward it by at most an acceleration step per rollout step
         (after k steps v0 + clip(v - v0, -k dv, k dv)), each step the exact arc of its twist."""
         rb, dt = self.robot, self.cfg.dt_s
-        k = np.arange(1, self._steps + 1)[None, :]
+        k = np.arange(1, (steps or self._steps) + 1)[None, :]
         tv = np.clip(cands[:, :1], rb.v_min, rb.v_max)
         tw = np.clip(cands[:, 1:], -rb.w_max, rb.w_max)
         v = twist[0] + np.clip(tv - twist[0], -k * rb.a_max * dt, k * rb.a_max * dt)
