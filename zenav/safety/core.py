@@ -155,6 +155,21 @@ class SafetyConfig:
     movers: MoverTest = field(default_factory=lambda: MoverTest(distance=6.0))
     mover_hold_s: float = 1.0
 
+    @property
+    def contact_static(self) -> float:
+        """Centre distance [m] within which a static return is too near (with the margin)."""
+        return self.radius + self.static_margin
+
+    @property
+    def contact_walker(self) -> float:
+        """Centre distance [m] at which the robot touches a tracked object (no margin)."""
+        return self.radius + self.pedestrian_radius
+
+    @property
+    def contact_moving(self) -> float:
+        """Centre distance [m] within which a tracked object is too near (with the margin)."""
+        return self.contact_walker + self.moving_margin
+
 
 def load_safety_config(path: str = "config/safety.yaml") -> SafetyConfig:
     return load(SafetyConfig, ROOT / path)
@@ -427,7 +442,6 @@ class SafetyFilter:
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
         self.robot = load_robot(cfg.robot)
-        self._r_walker = cfg.radius + cfg.pedestrian_radius  # contact with a tracked object
         self._evade_steps = min(self._steps, max(1, round(cfg.evade.horizon_s / cfg.dt_s)))
         ev = cfg.evade
         self._lattice = np.stack(
@@ -537,14 +551,14 @@ class SafetyFilter:
         pts = np.asarray(static, np.float64).reshape(-1, 2)
         d2 = (pts[:, 0] - pose[0]) ** 2 + (pts[:, 1] - pose[1]) ** 2
         near = math.sqrt(float(d2.min())) if len(d2) else math.inf
-        return pts, d2, near - (self.cfg.radius + self.cfg.static_margin)
+        return pts, d2, near - self.cfg.contact_static
 
     def _moving_clearance(self, pose: tuple[float, float, float], moving: np.ndarray) -> float:
         """Distance to contact with the nearest tracked moving object [m] (inf if none)."""
         if not len(moving):
             return math.inf
         d = float(np.min(np.hypot(moving[:, 0] - pose[0], moving[:, 1] - pose[1])))
-        return d - self.cfg.radius - self.cfg.pedestrian_radius - self.cfg.moving_margin
+        return d - self.cfg.contact_moving
 
     def filter(
         self,
@@ -580,7 +594,7 @@ class SafetyFilter:
         """Stages 1-5: (the command scaled by the zones, whether it passed because it keeps
         clear: never trapped, never replaced)."""
         cfg = self.cfg
-        r_static = cfg.radius + cfg.static_margin
+        r_static = cfg.contact_static
         moving_clear = self._moving_clearance(pose, moving)
         # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
         # the current clearance, for the first) cannot matter to any; the nearest serves the
@@ -671,16 +685,14 @@ class SafetyFilter:
         tracked object t seconds ahead counts ``evade.discount_mps`` x t larger."""
         cfg = self.cfg
         t = cfg.dt_s * np.arange(1, ds.shape[1] + 1)
-        walker = dm - self._r_walker + cfg.evade.discount_mps * t
+        walker = dm - cfg.contact_walker + cfg.evade.discount_mps * t
         return np.minimum(ds - cfg.radius, walker).min(axis=1)
 
     def _margin_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
         """Distance to contact with the margins [m] from the centre distances of
         :meth:`_distances`."""
         cfg = self.cfg
-        return np.minimum(
-            ds - (cfg.radius + cfg.static_margin), dm - (self._r_walker + cfg.moving_margin)
-        )
+        return np.minimum(ds - cfg.contact_static, dm - cfg.contact_moving)
 
     def _within_reach(self, pose: tuple[float, float, float], static: np.ndarray) -> np.ndarray:
         """The static returns any lattice rollout can come within ``evade.enough_m`` of
@@ -840,8 +852,8 @@ class _Rollouts:
         self.steps, self.dt = flt._steps, cfg.dt_s
         self.static = np.asarray(static, np.float64).reshape(-1, 2)
         self.moving = np.asarray(moving, np.float64).reshape(-1, 4)
-        self.r_static = cfg.radius + cfg.static_margin
-        self.r_moving = cfg.radius + cfg.pedestrian_radius + cfg.moving_margin
+        self.r_static = cfg.contact_static
+        self.r_moving = cfg.contact_moving
         self.intervals = self._intervals(self.r_static)
         self._known: dict[float, float] = {}
 
