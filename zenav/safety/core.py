@@ -477,14 +477,14 @@ class SafetyFilter:
         if len(self._history) <= lag:
             return None
         old, old_pose = self._history[0]
+        a0 = float(angles[0])
         inc = float(angles[1] - angles[0]) if len(angles) > 1 else 2.0 * math.pi
+        movers = self.cfg.movers
 
         def test(beams: np.ndarray) -> np.ndarray:
             asked = np.where(beams, r, np.inf)[None]  # a beam without a return is never tested
-            a0 = float(angles[0])
             return moved_in(asked, p[None], old[None], old_pose[None], angles, a0, inc, movers)[0]
 
-        movers = self.cfg.movers
         return test
 
     def observe(
@@ -572,11 +572,12 @@ class SafetyFilter:
         """Scale the command (v, w) so no contact is predicted, and evade what would walk into
         it anyway, from the current ``twist`` (v [m/s], w [rad/s]; see the module
         docstring)."""
-        verdict, keeps_clear = self._suppress(v, w, pose, static, moving)
+        near = self._static_clearance(pose, static)  # both stages start from it
+        verdict, keeps_clear = self._suppress(v, w, pose, near, moving)
         if keeps_clear:
             return verdict
         if self.cfg.evade.enabled and len(moving):
-            evaded = self._evade(v, w, verdict, pose, static, moving, twist)
+            evaded = self._evade(v, w, verdict, pose, near, moving, twist)
             if evaded is not None:
                 if not verdict.intervened:
                     self.interventions += 1
@@ -588,18 +589,19 @@ class SafetyFilter:
         v: float,
         w: float,
         pose: tuple[float, float, float],
-        static: np.ndarray,
+        near: tuple[np.ndarray, np.ndarray, float],
         moving: np.ndarray,
     ) -> tuple[Verdict, bool]:
-        """Stages 1-5: (the command scaled by the zones, whether it passed because it keeps
-        clear: never trapped, never replaced)."""
+        """Stages 1-5, given the static returns' :meth:`_static_clearance` ``near``: (the
+        command scaled by the zones, whether it passed because it keeps clear: never trapped,
+        never replaced)."""
         cfg = self.cfg
         r_static = cfg.contact_static
         moving_clear = self._moving_clearance(pose, moving)
         # every rollout below is of (v, w) scaled by at most 1: returns beyond its reach (plus
         # the current clearance, for the first) cannot matter to any; the nearest serves the
         # clearance and whether resting here is free
-        full, d2, static_clear = self._static_clearance(pose, static)
+        full, d2, static_clear = near
         clear0 = min(static_clear, moving_clear)
         reach = abs(v) * self._steps * cfg.dt_s + r_static + max(0.0, clear0)
         rollouts = _Rollouts(self, pose, v, w, full[d2 < reach * reach], moving)
@@ -641,7 +643,7 @@ class SafetyFilter:
         w: float,
         verdict: Verdict,
         pose: tuple[float, float, float],
-        static: np.ndarray,
+        near: tuple[np.ndarray, np.ndarray, float],
         moving: np.ndarray,
         twist: tuple[float, float],
     ) -> Verdict | None:
@@ -649,7 +651,7 @@ class SafetyFilter:
         command (and, with ``evade.resting_hit``, stopping too) is predicted into contact within
         ``evade.time_s``; None to keep the verdict."""
         cfg, ev = self.cfg, self.cfg.evade
-        near_pts = self._within_reach(pose, static)
+        near_pts = self._within_reach(near)
         first = np.array([[verdict.v, verdict.w], [0.0, 0.0]])
         ds, dm = self._distances(pose, twist, first, near_pts, moving)
         hits = self._margin_clearance(ds, dm) < 0.0
@@ -694,14 +696,14 @@ class SafetyFilter:
         cfg = self.cfg
         return np.minimum(ds - cfg.contact_static, dm - cfg.contact_moving)
 
-    def _within_reach(self, pose: tuple[float, float, float], static: np.ndarray) -> np.ndarray:
+    def _within_reach(self, near: tuple[np.ndarray, np.ndarray, float]) -> np.ndarray:
         """The static returns any lattice rollout can come within ``evade.enough_m`` of
-        contact with (float[n, 2])."""
+        contact with (float[n, 2]), of the :meth:`_static_clearance` ``near``."""
         cfg, rb = self.cfg, self.robot
-        pts = np.asarray(static, np.float64).reshape(-1, 2)
+        pts, d2, _ = near
         reach = max(rb.v_max, -rb.v_min) * self._steps * cfg.dt_s
         reach += cfg.radius + max(cfg.static_margin, cfg.evade.enough_m)
-        return pts[(pts[:, 0] - pose[0]) ** 2 + (pts[:, 1] - pose[1]) ** 2 < reach * reach]
+        return pts[d2 < reach * reach]
 
     def _distances(
         self,
@@ -734,8 +736,8 @@ class SafetyFilter:
         cands: np.ndarray,
         steps: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Positions float[c, steps] (default: the horizon's) of the robot driving each of ``cands`` float[c, 2] from
-        ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
+        """Positions float[c, steps] (default: the horizon's) of the robot driving each of
+        ``cands`` float[c, 2] from ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
         limits, the twist moving toward it by at most an acceleration step per rollout step
         (after k steps v0 + clip(v - v0, -k dv, k dv)), each step the exact arc of its twist."""
         rb, dt = self.robot, self.cfg.dt_s
@@ -820,8 +822,9 @@ class SafetyFilter:
         twist: tuple[float, float] = (0.0, 0.0),
     ) -> Verdict:
         """The command's half: staleness (or nothing observed yet: stop), then zones and
-        evasion (from the odometry's ``twist``) against what :meth:`prepare` returned. ``prepare`` then ``decide`` gives :meth:`step`'s
-        verdict whenever the inputs are fresh."""
+        evasion (from the odometry's ``twist``) against what :meth:`prepare` returned.
+        ``prepare`` then ``decide`` gives :meth:`step`'s verdict whenever the inputs are
+        fresh."""
         why = self.stale(cmd_stamp, scan_stamp, odom_stamp)
         if why or observed is None or pose is None:
             self.interventions += 1
