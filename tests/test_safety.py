@@ -280,7 +280,7 @@ def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> N
     cents = np.array([[0.6, 0.0], [1.55, 0.0]])
     monkeypatch.setattr(core, "_clusters", lambda *a: (cents, np.zeros(2, bool)))
     # gate 0.5 + 2.0 * 0.1 = 0.7 m
-    out = tr.update(np.zeros((N, 2)), np.full(N, np.inf), 0.1, (0.0, 0.0))
+    out = tr.update(core.scan_returns(np.full(N, np.inf), ANG, (0.0, 0.0, 0.0)), 0.1, (0.0, 0.0))
     assert len(out) == 2  # no track dropped, no new track started
     np.testing.assert_allclose(out[:, 0], [0.3, 1.275])  # each moved halfway (alpha 0.5)
 

@@ -198,7 +198,6 @@ def moved_in(
     numpy twin of the compiled :func:`zenav.policy.mover_kernels.moved_in_row`, flag for
     flag; only the returns within ``test.distance`` are transformed."""
     r = np.asarray(r, np.float64)
-    n = r.shape[1]
     hit = np.zeros(r.shape, bool)
     i, b = np.nonzero(r <= test.distance)  # false for inf and NaN
     if len(b):
@@ -206,12 +205,39 @@ def moved_in(
         a = angles[b] + pose[i, 2]
         dx = pose[i, 0] + rb * np.cos(a) - old_pose[i, 0]
         dy = pose[i, 1] + rb * np.sin(a) - old_pose[i, 1]
-        # each return's beam as the old scan saw its place, and that ray's reach
-        j = np.rint((np.arctan2(dy, dx) - old_pose[i, 2] - angle_min) / increment)
-        j = j.astype(np.int64) % n
-        seen = np.minimum(np.minimum(old[i, j], old[i, (j + 1) % n]), old[i, (j - 1) % n])
-        hit[i, b] = seen > np.hypot(dx, dy) + test.margin
+        reach = ray_reach(old)
+        hit[i, b] = seen_through(
+            dx, dy, reach, i, old_pose[i, 2], angle_min, increment, test.margin
+        )
     return in_runs(hit, test.run)
+
+
+def ray_reach(scans: np.ndarray) -> np.ndarray:
+    """float[N, beams]: how far each beam's ray and both its neighbours (round the scan)
+    reached, of scans float[N, beams] (no return read as range_max): the reach that
+    :func:`seen_through` compares a place with."""
+    s = np.asarray(scans, np.float64)
+    pad = np.concatenate([s[:, -1:], s, s[:, :1]], axis=1)
+    return np.minimum(np.minimum(pad[:, :-2], pad[:, 1:-1]), pad[:, 2:])
+
+
+def seen_through(
+    dx: np.ndarray,
+    dy: np.ndarray,
+    reach: np.ndarray,
+    i: np.ndarray | int,
+    old_th: np.ndarray | float,
+    angle_min: float,
+    increment: float,
+    margin: float,
+) -> np.ndarray:
+    """bool[k]: whether the places (dx, dy) float[k] [m], relative to the positions of
+    earlier scans (rows ``i`` of their :func:`ray_reach` ``reach`` float[N, beams]) at
+    headings ``old_th`` [rad], lie ``margin`` [m] or more nearer than those scans' rays toward
+    them and both neighbours reached (the core of :func:`moved_in`)."""
+    # each place's beam as the old scan saw it
+    j = np.rint((np.arctan2(dy, dx) - old_th - angle_min) / increment).astype(np.int64)
+    return reach[i, j % reach.shape[1]] > np.hypot(dx, dy) + margin
 
 
 def in_runs(hit: np.ndarray, run: int) -> np.ndarray:

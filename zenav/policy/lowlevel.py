@@ -182,11 +182,11 @@ class CrowdSwitch:
         return bool(fs.update(np.array([0]), r[None], np.array([pose], np.float64)).any())
 
     def _tracked(self, r: np.ndarray, pose: tuple[float, float, float], stamp: float) -> bool:
-        from zenav.safety.core import odom_points
+        from zenav.safety.core import scan_returns
 
         tr = self.tracker
         assert tr is not None  # built for detector: track
-        tracks = tr.update(odom_points(r, self.angles, pose)[0], r, stamp, (pose[0], pose[1]))
+        tracks = tr.update(scan_returns(r, self.angles, pose), stamp, (pose[0], pose[1]))
         fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
         went = np.hypot(tracks[:, 0] - tr.origin[:, 0], tracks[:, 1] - tr.origin[:, 1])
         near = np.hypot(tracks[:, 0] - pose[0], tracks[:, 1] - pose[1]) <= self.cfg.distance

@@ -46,14 +46,15 @@ import lap
 import numpy as np
 
 from zenav.config import ROOT, load
-from zenav.policy.features import MoverTest, moved_in
+from zenav.policy.features import MoverTest, in_runs, ray_reach, seen_through
 from zenav.sim.robot import load_robot
 
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
 GATED_COST = 1e6
 
-#: Which of the beams asked about (bool[n]) moved into free space (bool[n]).
+#: Which of a scan's returns asked about (bool[k], of :class:`Returns`) moved into free space
+#: (bool[k]).
 MovedTest = Callable[[np.ndarray], np.ndarray]
 
 #: Zone kinds from most to least restrictive (ties in factor are broken by this order).
@@ -289,65 +290,81 @@ def first_steps(
     return out
 
 
+@dataclass(frozen=True)
+class Returns:
+    """A scan's returns in the odom frame, in beam order: the beams that have one int[k]
+    (ascending), their ranges float[k] [m] and positions ``xy`` float[k, 2] [m], of a scan of
+    ``beams`` beams. A beam without a return (none in range, unknown) has no entry."""
+
+    beam: np.ndarray
+    r: np.ndarray
+    xy: np.ndarray
+    beams: int
+
+
+def scan_returns(
+    ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float]
+) -> Returns:
+    """A robot-frame scan (ranges, bearings) at the odom ``pose`` -> its :class:`Returns`."""
+    r = np.asarray(ranges, np.float64)
+    beam = np.flatnonzero(np.isfinite(r))
+    rb = r[beam]
+    a = np.asarray(angles, np.float64)[beam] + pose[2]
+    xy = np.empty((len(beam), 2))
+    xy[:, 0] = pose[0] + rb * np.cos(a)
+    xy[:, 1] = pose[1] + rb * np.sin(a)
+    return Returns(beam, rb, xy, len(r))
+
+
 def _clusters(
-    r: np.ndarray,
+    ret: Returns,
     gap: float,
     min_pts: int,
     max_width: float,
-    xs: np.ndarray,
-    ys: np.ndarray,
     at: tuple[float, float],
     radius: float,
     moved: MovedTest | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(Centres float[k, 2] (odom frame), whether any of its beams moved in bool[k]: those
-    ``moved`` flags, asked about the beams of these clusters alone (none without it)) of small
-    clusters of consecutive finite returns: runs
-    of beams whose ranges jump less than ``gap`` from one to the next, at least ``min_pts``
-    long and no wider than ``max_width`` end to end. The scan sees only the near side of an
-    object, so its centre is put ``radius`` behind the nearest return, on the bearing of the
-    returns' centroid from the sensor at ``at`` (the centroid itself lies about a radius short
-    of a pedestrian's centre, toward the robot)."""
-    ok = np.isfinite(r)
-    if not ok.any():
-        return np.zeros((0, 2)), np.zeros(0, bool)
-    with np.errstate(invalid="ignore"):
-        joined = ok[1:] & ok[:-1] & (np.abs(np.diff(r)) < gap)
-    start = ok & ~np.concatenate([[False], joined])
-    label = np.cumsum(start) - 1  # run index of each finite beam
-    idx = np.flatnonzero(ok)
-    lab = label[idx]
-    runs = int(start.sum())
-    cnt = np.bincount(lab, minlength=runs)
+    """(Centres float[k, 2] (odom frame), whether any of its returns moved in bool[k]: those
+    ``moved`` flags, asked about the returns of these clusters alone (none without it)) of small
+    clusters of the returns ``ret``: runs of consecutive beams whose ranges jump less than
+    ``gap`` from one to the next, at least ``min_pts`` long and no wider than ``max_width`` end
+    to end. The scan sees only the near side of an object, so its centre is put ``radius``
+    behind the nearest return, on the bearing of the returns' centroid from the sensor at
+    ``at`` (the centroid itself lies about a radius short of a pedestrian's centre, toward the
+    robot)."""
+    none = np.zeros((0, 2)), np.zeros(0, bool)
+    r, xs, ys = ret.r, ret.xy[:, 0], ret.xy[:, 1]
+    if not len(r):
+        return none
+    # a run starts at the first return, after a beam without one, and where the range jumps
+    start = np.empty(len(r), bool)
+    start[0] = True
+    b = ret.beam
+    np.logical_or(b[1:] - b[:-1] != 1, np.abs(r[1:] - r[:-1]) >= gap, out=start[1:])
     first = np.flatnonzero(start)
-    last = first + cnt - 1
+    last = np.empty_like(first)
+    last[:-1] = first[1:] - 1
+    last[-1] = len(r) - 1
+    cnt = last - first + 1
     width = np.hypot(xs[last] - xs[first], ys[last] - ys[first])
     keep = (cnt >= min_pts) & (width <= max_width)
-    cx = np.bincount(lab, weights=xs[idx], minlength=runs)[keep] / cnt[keep] - at[0]
-    cy = np.bincount(lab, weights=ys[idx], minlength=runs)[keep] / cnt[keep] - at[1]
-    near = np.minimum.reduceat(r[idx], np.searchsorted(idx, first))[keep] + radius
+    ck = cnt[keep]
+    if not len(ck):
+        return none
+    cx = np.add.reduceat(xs, first)[keep] / ck - at[0]
+    cy = np.add.reduceat(ys, first)[keep] / ck - at[1]
+    near = np.minimum.reduceat(r, first)[keep] + radius
     norm = np.hypot(cx, cy)
     norm[norm == 0.0] = 1.0
-    flagged = np.zeros(int(keep.sum()), bool)
-    if moved is not None and keep.any():
-        member = np.zeros(len(r), bool)
-        member[idx[keep[lab]]] = True
-        hit = moved(member)[idx]
-        flagged = np.bincount(lab, weights=hit.astype(np.float64), minlength=runs)[keep] > 0
-    return np.stack([at[0] + cx * near / norm, at[1] + cy * near / norm], axis=1), flagged
-
-
-def odom_points(
-    ranges: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float]
-) -> tuple[np.ndarray, np.ndarray]:
-    """A robot-frame scan (ranges, bearings) at the odom ``pose`` -> (its returns in the odom
-    frame float[n, 2], in beam order, and whether each beam has one, bool[n]). A beam without a
-    return (no return in range, unknown) gets the robot's position (the cluster pass skips it)."""
-    r = np.asarray(ranges, np.float64)
-    a = np.asarray(angles, np.float64) + pose[2]
-    ok = np.isfinite(r)
-    rf = np.where(ok, r, 0.0)
-    return np.stack([pose[0] + rf * np.cos(a), pose[1] + rf * np.sin(a)], axis=1), ok
+    flagged = np.zeros(len(ck), bool)
+    if moved is not None:
+        flagged = np.logical_or.reduceat(moved(np.repeat(keep, cnt)), first)[keep]
+    scale = near / norm
+    cents = np.empty((len(ck), 2))
+    cents[:, 0] = at[0] + cx * scale
+    cents[:, 1] = at[1] + cy * scale
+    return cents, flagged
 
 
 class Tracker:
@@ -367,24 +384,21 @@ class Tracker:
 
     def update(
         self,
-        points: np.ndarray,
-        ranges: np.ndarray,
+        ret: Returns,
         stamp: float,
         at: tuple[float, float],
         moved: MovedTest | None = None,
     ) -> np.ndarray:
-        """Update with the returns (odom-frame points float[n, 2] in beam order, ranges float[n])
-        seen from ``at`` (the sensor's odom position) at ``stamp``; ``moved`` flags which of the
-        beams it is asked about (the candidate clusters') moved into free space
-        (:meth:`SafetyFilter._moved_in`); return the tracks float[m, 4]."""
+        """Update with a scan's returns seen from ``at`` (the sensor's odom position) at
+        ``stamp``; ``moved`` flags which of the returns it is asked about (the candidate
+        clusters') moved into free space (:meth:`SafetyFilter._moved_in`); return the tracks
+        float[m, 4]."""
         cfg = self.cfg
         cents, flagged = _clusters(
-            np.asarray(ranges, np.float64),
+            ret,
             cfg.cluster_gap,
             cfg.min_cluster_points,
             cfg.max_object_width,
-            points[:, 0].copy(),
-            points[:, 1].copy(),
             at,
             cfg.pedestrian_radius,
             moved,
@@ -396,11 +410,16 @@ class Tracker:
         keep = np.zeros(len(self.tracks), bool)
         gate = cfg.gate_min + cfg.gate * dt
         if len(self.tracks) and len(cents):
-            diff = pred[:, None, :] - cents[None, :, :]
-            d = np.sqrt((diff * diff).sum(axis=-1))
+            dx, dy = pred[:, :1] - cents[:, 0], pred[:, 1:] - cents[:, 1]
+            d = np.sqrt(dx * dx + dy * dy)
             # the most pairs within the gate, and of those the nearest (pairs beyond the gate
             # cost more than any set of pairs within it, and are dropped after)
-            _, col_of, _ = lap.lapjv(np.where(d > gate, GATED_COST, d), extend_cost=True)
+            # square for the solver: padded rows and columns (a constant cost) pair off the
+            # tracks or clusters left over, which are then unmatched
+            cost = np.zeros((max(d.shape),) * 2)
+            cost[: d.shape[0], : d.shape[1]] = np.where(d > gate, GATED_COST, d)
+            col_of = lap.lapjv(cost, return_cost=False)[0][: d.shape[0]]
+            col_of[col_of >= d.shape[1]] = -1
             ti = np.flatnonzero(col_of >= 0)
             ti = ti[d[ti, col_of[ti]] <= gate]
             ci = col_of[ti]
@@ -437,7 +456,8 @@ class SafetyFilter:
         self.cfg = cfg
         self.tracker = Tracker(cfg)
         self.interventions = 0
-        #: (ranges, pose) of the last scans, oldest first, for the free-space test
+        #: (ray_reach float[1, beams], pose) of the last scans, oldest first, for the
+        #: free-space test
         self._history: list[tuple[np.ndarray, np.ndarray]] = []
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
@@ -452,6 +472,21 @@ class SafetyFilter:
             ),
             axis=-1,
         ).reshape(-1, 2)
+        rb, dt = self.robot, cfg.dt_s
+        #: the evade stage's candidates: the filtered command (row 0, set per call), the
+        #: lattice, then stopping
+        self._cands = np.vstack([np.zeros((1, 2)), self._lattice, np.zeros((1, 2))])
+        #: per rollout step (x dt): the command limits (v, w) float[2, 1, 1], and how far the
+        #: twist can move toward a command after k steps float[2, 1, steps]
+        self._limits = (
+            np.array([rb.v_min, -rb.w_max])[:, None, None] * dt,
+            np.array([rb.v_max, rb.w_max])[:, None, None] * dt,
+        )
+        k = np.arange(1, self._steps + 1)
+        self._twist_reach = np.stack([k * rb.a_max * dt, k * rb.alpha_max * dt])[:, None, :] * dt
+        self._times = dt * k  # each rollout step's time [s]
+        #: the rollout steps before the evade stage's trigger time
+        self._evade_soon = int((self._times < ev.time_s).sum())
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -459,31 +494,35 @@ class SafetyFilter:
         self._history = []
 
     def _moved_in(
-        self, r: np.ndarray, angles: np.ndarray, pose: tuple[float, float, float]
+        self, r: np.ndarray, angles: np.ndarray, ret: Returns, pose: tuple[float, float, float]
     ) -> MovedTest | None:
-        """Keep this scan for the free-space test; return the test of its returns against the
-        scan ``movers.lag`` ticks before: given the beams to test bool[n], which of them moved
-        into free space bool[n] (None until there is an earlier scan, or with the test off).
-        Only the candidate clusters' beams are ever asked about: their flags are all the tracker
-        reads."""
+        """Keep this scan (ranges ``r`` at bearings ``angles``, its returns ``ret``) for the free-space test; return the
+        test of its returns against the scan ``movers.lag`` ticks before: given the returns to
+        test bool[k], which of them moved into free space bool[k] (None until there is an
+        earlier scan, or with the test off). Only the candidate clusters' returns are ever asked
+        about: their flags are all the tracker reads."""
         if not self.cfg.free_space_test:
             return None
         lag = self.cfg.movers.lag
-        p = np.asarray(pose, np.float64)
         # no return (inf): seen free to the lidar's range; unknown (NaN): no evidence of it
         seen = np.where(np.isnan(r), 0.0, np.minimum(r, self.robot.lidar_range_max))
-        self._history.append((seen, p))
+        self._history.append((ray_reach(seen[None]), np.asarray(pose, np.float64)))
         del self._history[: -(lag + 1)]
         if len(self._history) <= lag:
             return None
-        old, old_pose = self._history[0]
+        reach, (ox, oy, oth) = self._history[0]
         a0 = float(angles[0])
         inc = float(angles[1] - angles[0]) if len(angles) > 1 else 2.0 * math.pi
         movers = self.cfg.movers
+        within = ret.r <= movers.distance
 
-        def test(beams: np.ndarray) -> np.ndarray:
-            asked = np.where(beams, r, np.inf)[None]  # a beam without a return is never tested
-            return moved_in(asked, p[None], old[None], old_pose[None], angles, a0, inc, movers)[0]
+        def test(ask: np.ndarray) -> np.ndarray:
+            sel = np.flatnonzero(ask & within)
+            hit = np.zeros((1, ret.beams), bool)
+            if len(sel):
+                dx, dy = (ret.xy[sel] - (ox, oy)).T
+                hit[0, ret.beam[sel]] = seen_through(dx, dy, reach, 0, oth, a0, inc, movers.margin)
+            return in_runs(hit, movers.run)[0, ret.beam]
 
         return test
 
@@ -495,20 +534,24 @@ class SafetyFilter:
         frame."""
         r = np.asarray(ranges, np.float64)
         ang = np.asarray(angles, np.float64)
-        pts, ok = odom_points(r, ang, pose)
-        moved = self._moved_in(r, ang, pose)
-        tracks = self.tracker.update(pts, r, stamp, (pose[0], pose[1]), moved)
+        ret = scan_returns(r, ang, pose)
+        moved = self._moved_in(r, ang, ret, pose)
+        tracks = self.tracker.update(ret, stamp, (pose[0], pose[1]), moved)
         fast = np.hypot(tracks[:, 2], tracks[:, 3]) >= self.cfg.moving_speed
         if self.cfg.free_space_test:
             fast &= stamp - self.tracker.moved_at <= self.cfg.mover_hold_s
         moving = tracks[fast]
-        static = pts[ok]
+        static = ret.xy
         if len(moving) and len(static):
-            # returns on a moving object are its, not static: they are predicted with the track
-            dx = static[:, None, 0] - moving[None, :, 0]
-            dy = static[:, None, 1] - moving[None, :, 1]
+            # returns on a moving object are its, not static: they are predicted with the track;
+            # |p - m|^2 = |p|^2 + |m|^2 - 2 p.m, about the robot (one product for all pairs)
+            # (objects first: numpy reduces across rows far faster than along short ones)
+            p = (static - pose[:2]).T
+            m = moving[:, :2] - pose[:2]
+            m2 = m[:, 0] * m[:, 0] + m[:, 1] * m[:, 1]
+            d2 = ((-2.0 * m) @ p + m2[:, None]).min(axis=0) + (p[0] * p[0] + p[1] * p[1])
             keep = self.cfg.pedestrian_radius + self.cfg.cluster_gap
-            static = static[(dx * dx + dy * dy).min(axis=1) > keep * keep]
+            static = static[d2 > keep * keep]
         return static, moving
 
     def ttc(
@@ -652,22 +695,24 @@ class SafetyFilter:
         ``evade.time_s``; None to keep the verdict."""
         cfg, ev = self.cfg, self.cfg.evade
         near_pts = self._within_reach(near)
-        first = np.array([[verdict.v, verdict.w], [0.0, 0.0]])
-        ds, dm = self._distances(pose, twist, first, near_pts, moving)
+        cands = self._cands.copy()
+        cands[0] = verdict.v, verdict.w
+        xs, ys = self._ramp(pose, twist, cands)
+        first = [0, len(cands) - 1]  # the filtered command and stopping
+        ds, dm = self._distances(xs[first], ys[first], near_pts, moving)
         hits = self._margin_clearance(ds, dm) < 0.0
-        soon = hits.any(axis=1) & ((np.argmax(hits, axis=1) + 1) * cfg.dt_s < ev.time_s)
+        soon = np.asarray(hits[:, : self._evade_soon].any(axis=1))
         if not soon[0] or (ev.resting_hit and not soon[1]):
             return None
         hit = hits[0]
         kh = self._evade_steps
-        ds, dm = ds[:1, :kh], dm[:1, :kh]
-        ls, lm = self._distances(pose, twist, self._lattice, near_pts, moving, kh)
-        cands = np.vstack([[verdict.v, verdict.w], self._lattice])
-        true = self._lattice_clearance(np.vstack([ds, ls]), np.vstack([dm, lm]))
+        ls, lm = self._distances(xs[1:-1, :kh], ys[1:-1, :kh], near_pts, moving)
+        cands = cands[:-1]  # the filtered command, then the lattice
+        true = self._lattice_clearance(np.vstack([ds[:1, :kh], ls]), np.vstack([dm[:1, :kh], lm]))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
         rb = self.robot
-        near = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
-        best = int(np.lexsort((near, -score))[0])
+        off = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
+        best = int(np.lexsort((off, -score))[0])
         if best == 0 or score[best] <= score[0]:
             return None
         ev_v, ev_w = (float(c) for c in cands[best])
@@ -706,51 +751,41 @@ class SafetyFilter:
         return pts[d2 < reach * reach]
 
     def _distances(
-        self,
-        pose: tuple[float, float, float],
-        twist: tuple[float, float],
-        cands: np.ndarray,
-        static: np.ndarray,
-        moving: np.ndarray,
-        steps: int | None = None,
+        self, xs: np.ndarray, ys: np.ndarray, static: np.ndarray, moving: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """(The distance [m] from the robot's centre to the nearest of ``static`` float[n, 2],
-        and to the nearest tracked object's predicted centre) float[c, steps] each, along the
-        first ``steps`` (default: the horizon's) of the rollout of each of ``cands``
-        float[c, 2] (see :meth:`_ramp`); inf where none."""
-        steps = steps or self._steps
-        xs, ys = self._ramp(pose, twist, cands, steps)
+        and to the nearest tracked object's predicted centre) float[c, k] each, at the
+        positions float[c, k] of the first k steps of c rollouts (:meth:`_ramp`); inf where
+        none."""
         ds = np.full(xs.shape, np.inf)
         if len(static):
             d2 = (xs[..., None] - static[:, 0]) ** 2 + (ys[..., None] - static[:, 1]) ** 2
             ds = np.sqrt(d2.min(axis=-1))
-        t = self.cfg.dt_s * np.arange(1, steps + 1)[:, None]
-        mx, my = moving[:, 0] + moving[:, 2] * t, moving[:, 1] + moving[:, 3] * t  # [steps, m]
-        d2 = (xs[..., None] - mx) ** 2 + (ys[..., None] - my) ** 2
-        return ds, np.sqrt(d2.min(axis=-1))
+        t = self._times[: xs.shape[1]]
+        m = moving[:, :, None, None]
+        dx = m[:, 0] + m[:, 2] * t - xs  # [objects, c, k]: objects first, reduced across rows
+        dy = m[:, 1] + m[:, 3] * t - ys
+        return ds, np.sqrt((dx * dx + dy * dy).min(axis=0))
 
     def _ramp(
-        self,
-        pose: tuple[float, float, float],
-        twist: tuple[float, float],
-        cands: np.ndarray,
-        steps: int | None = None,
+        self, pose: tuple[float, float, float], twist: tuple[float, float], cands: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Positions float[c, steps] (default: the horizon's) of the robot driving each of
-        ``cands`` float[c, 2] from ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
+        """Positions float[c, steps] of the robot driving each of ``cands`` float[c, 2] from
+        ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
         limits, the twist moving toward it by at most an acceleration step per rollout step
         (after k steps v0 + clip(v - v0, -k dv, k dv)), each step the exact arc of its twist."""
-        rb, dt = self.robot, self.cfg.dt_s
-        k = np.arange(1, (steps or self._steps) + 1)[None, :]
-        tv = np.clip(cands[:, :1], rb.v_min, rb.v_max)
-        tw = np.clip(cands[:, 1:], -rb.w_max, rb.w_max)
-        v = twist[0] + np.clip(tv - twist[0], -k * rb.a_max * dt, k * rb.a_max * dt)
-        w = twist[1] + np.clip(tw - twist[1], -k * rb.alpha_max * dt, k * rb.alpha_max * dt)
-        th = pose[2] + np.cumsum(w * dt, axis=1)  # heading after each step
-        mid = th - 0.5 * w * dt
-        chord = v * dt * np.sinc(w * dt / (2.0 * math.pi))  # (2 v / w) sin(w dt / 2)
-        xs = pose[0] + np.cumsum(chord * np.cos(mid), axis=1)
-        return xs, pose[1] + np.cumsum(chord * np.sin(mid), axis=1)
+        lo, hi = self._limits
+        reach = self._twist_reach
+        now = np.array(twist, np.float64)[:, None, None] * self.cfg.dt_s
+        # each step's length [m] and turn [rad], (v dt, w dt) float[2, c, steps]
+        step = np.minimum(np.maximum(cands.T[..., None] * self.cfg.dt_s, lo), hi) - now
+        v, w = now + np.minimum(np.maximum(step, -reach), reach)
+        half = 0.5 * w
+        mid = (pose[2] + w.cumsum(axis=1)) - half  # heading halfway through each step
+        # the chord of each step's arc, (2 v / w) sin(w dt / 2), as v dt where w = 0
+        np.copyto(half, 1e-20, where=half == 0.0)
+        z = (v * (np.sin(half) / half) * np.exp(1j * mid)).cumsum(axis=1)
+        return pose[0] + z.real, pose[1] + z.imag
 
     def _approach_scale(self, rollouts: _Rollouts, t_min: float) -> float:
         """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales: the best of a coarse
@@ -859,25 +894,42 @@ class _Rollouts:
         self.r_moving = cfg.contact_moving
         self.intervals = self._intervals(self.r_static)
         self._known: dict[float, float] = {}
+        #: the tracked objects' predicted centres x, y float[objects, 1, steps], once needed
+        self._pred: tuple[np.ndarray, np.ndarray] | None = None
+        #: the full command's :meth:`_moving_d2` float[1, steps], once computed
+        self._full_d2: np.ndarray | None = None
 
     def _intervals(self, radius: float) -> tuple[np.ndarray, np.ndarray]:
         return contact_intervals(
             self.pose, self.v, self.w, self.static, radius, self.steps * self.dt
         )
 
+    def _moving_d2(self, scales: np.ndarray) -> np.ndarray:
+        """float[len(scales), steps]: the squared distance [m^2] from each scale's rollout
+        sample to the nearest tracked object's predicted centre (objects move with time, not
+        with the scale)."""
+        t = self.dt * np.arange(1, self.steps + 1)
+        if self._pred is None:
+            m = self.moving[:, :, None, None]
+            self._pred = (m[:, 0] + m[:, 2] * t, m[:, 1] + m[:, 3] * t)  # [objects, 1, steps]
+        xs, ys = arc_points(*self.pose, self.v, self.w, scales[:, None] * t)  # [scales, steps]
+        # objects first: numpy reduces across rows far faster than along short ones
+        dx, dy = self._pred[0] - xs, self._pred[1] - ys
+        return (dx * dx + dy * dy).min(axis=0)
+
     def _first(
-        self, scales: np.ndarray, intervals: tuple[np.ndarray, np.ndarray], r_moving: float
+        self,
+        scales: np.ndarray,
+        intervals: tuple[np.ndarray, np.ndarray],
+        r_moving: float,
+        d2: np.ndarray | None = None,
     ) -> np.ndarray:
         """The first step (1-based; steps + 1 if none) of each scale's rollout within the
-        static ``intervals`` or within ``r_moving`` of a tracked object's predicted centre."""
+        static ``intervals`` or within ``r_moving`` of a tracked object's predicted centre
+        (``d2``: the scales' :meth:`_moving_d2`, when known)."""
         k = first_steps(intervals, scales, self.steps, self.dt)
         if len(self.moving) and r_moving > 0.0:
-            t = self.dt * np.arange(1, self.steps + 1)
-            xs, ys = arc_points(*self.pose, self.v, self.w, scales[:, None] * t)  # [m, steps]
-            m = self.moving
-            dx = m[:, 0] + m[:, 2] * t[:, None] - xs[..., None]  # [m, steps, objects]
-            dy = m[:, 1] + m[:, 3] * t[:, None] - ys[..., None]
-            touch = (dx * dx + dy * dy).min(axis=-1) < r_moving * r_moving
+            touch = (self._moving_d2(scales) if d2 is None else d2) < r_moving * r_moving
             k = np.minimum(k, np.where(touch.any(axis=1), touch.argmax(axis=1) + 1, k))
         return k
 
@@ -886,7 +938,11 @@ class _Rollouts:
         want = [float(s) for s in scales]
         new = list(dict.fromkeys(s for s in want if s not in self._known))
         if new:
-            k = self._first(np.array(new), self.intervals, self.r_moving)
+            sc = np.array(new)
+            d2 = self._moving_d2(sc) if len(self.moving) else None
+            if d2 is not None and 1.0 in new:  # kept for closer()
+                self._full_d2 = d2[new.index(1.0)][None]
+            k = self._first(sc, self.intervals, self.r_moving, d2)
             got = np.where(k <= self.steps, self.dt * k, math.inf)
             self._known.update(zip(new, got.tolist(), strict=True))
         return np.array([self._known[s] for s in want])
@@ -897,7 +953,8 @@ class _Rollouts:
         if not math.isfinite(margin):
             return False  # nothing in sight at all
         iv = self._intervals(self.r_static + margin)
-        return bool(self._first(np.ones(1), iv, self.r_moving + margin)[0] <= self.steps)
+        k = self._first(np.ones(1), iv, self.r_moving + margin, self._full_d2)
+        return bool(k[0] <= self.steps)
 
     def largest_ok(self, t_min: float, grid: np.ndarray, default: float) -> float:
         """The largest of ``grid``'s scales with ttc >= t_min (``default`` if none)."""
