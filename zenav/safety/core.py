@@ -209,6 +209,27 @@ def arc_points(
     return x0 + chord * np.cos(th0 + half), y0 + chord * np.sin(th0 + half)
 
 
+def nearest_sq(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """float[a]: the squared distance [m^2] from each of the points ``p`` float[a, 2] to the
+    nearest of ``q`` float[b, 2] (b > 0). As |p - q|^2 = |p|^2 + |q|^2 - 2 p.q, one matrix
+    product for all pairs, about one of ``q`` (so nothing large cancels: the same as the
+    pairs' differences to about 1e-14 m^2), laid out shorter set first and reduced along its
+    rows' long axis (numpy reduces across a few rows, or along long ones, far faster than along
+    short ones)."""
+    o = q[0]
+    pr, qr = p - o, q - o
+    q2 = qr[:, 0] * qr[:, 0] + qr[:, 1] * qr[:, 1]
+    if len(q) <= len(p):
+        g = (-2.0 * qr) @ pr.T  # [b, a]
+        g += q2[:, None]
+        m = g.min(axis=0)
+    else:
+        g = pr @ (-2.0 * qr.T)  # [a, b]
+        g += q2
+        m = g.min(axis=1)
+    return np.maximum(m + (pr[:, 0] * pr[:, 0] + pr[:, 1] * pr[:, 1]), 0.0)
+
+
 def contact_intervals(
     pose: tuple[float, float, float],
     v: float,
@@ -543,15 +564,9 @@ class SafetyFilter:
         moving = tracks[fast]
         static = ret.xy
         if len(moving) and len(static):
-            # returns on a moving object are its, not static: they are predicted with the track;
-            # |p - m|^2 = |p|^2 + |m|^2 - 2 p.m, about the robot (one product for all pairs)
-            # (objects first: numpy reduces across rows far faster than along short ones)
-            p = (static - pose[:2]).T
-            m = moving[:, :2] - pose[:2]
-            m2 = m[:, 0] * m[:, 0] + m[:, 1] * m[:, 1]
-            d2 = ((-2.0 * m) @ p + m2[:, None]).min(axis=0) + (p[0] * p[0] + p[1] * p[1])
+            # returns on a moving object are its, not static: they are predicted with the track
             keep = self.cfg.pedestrian_radius + self.cfg.cluster_gap
-            static = static[d2 > keep * keep]
+            static = static[nearest_sq(static, moving[:, :2]) > keep * keep]
         return static, moving
 
     def ttc(
@@ -758,19 +773,10 @@ class SafetyFilter:
         positions float[c, k] of the first k steps of c rollouts (:meth:`_ramp`); inf where
         none."""
         ds = np.full(xs.shape, np.inf)
-        if len(static):
-            # |p - q|^2 = |p|^2 + |q|^2 - 2 p.q about one of the returns (one product for all
-            # pairs, reduced along the returns: among clutter some ten times faster than the
-            # pairs' differences; the same to about 1e-14 m)
-            o = static[0]
-            q = (static - o).T
+        if len(static):  # among clutter some ten times faster than the pairs' differences
             p = np.empty((xs.size, 2))
-            p[:, 0] = (xs - o[0]).ravel()
-            p[:, 1] = (ys - o[1]).ravel()
-            g = p @ (-2.0 * q)
-            g += q[0] * q[0] + q[1] * q[1]
-            d2 = g.min(axis=1) + (p[:, 0] * p[:, 0] + p[:, 1] * p[:, 1])
-            ds = np.sqrt(np.maximum(d2, 0.0)).reshape(xs.shape)
+            p[:, 0], p[:, 1] = xs.ravel(), ys.ravel()
+            ds = np.sqrt(nearest_sq(p, static)).reshape(xs.shape)
         t = self._times[: xs.shape[1]]
         m = moving[:, :, None, None]
         dx = m[:, 0] + m[:, 2] * t - xs  # [objects, c, k]: objects first, reduced across rows
