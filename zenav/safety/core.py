@@ -517,11 +517,11 @@ class SafetyFilter:
     def _moved_in(
         self, r: np.ndarray, angles: np.ndarray, ret: Returns, pose: tuple[float, float, float]
     ) -> MovedTest | None:
-        """Keep this scan (ranges ``r`` at bearings ``angles``, its returns ``ret``) for the free-space test; return the
-        test of its returns against the scan ``movers.lag`` ticks before: given the returns to
-        test bool[k], which of them moved into free space bool[k] (None until there is an
-        earlier scan, or with the test off). Only the candidate clusters' returns are ever asked
-        about: their flags are all the tracker reads."""
+        """Keep this scan (ranges ``r`` at bearings ``angles``, its returns ``ret``) for the
+        free-space test; return the test of its returns against the scan ``movers.lag`` ticks
+        before: given the returns to test bool[k], which of them moved into free space bool[k]
+        (None until there is an earlier scan, or with the test off). Only the candidate
+        clusters' returns are ever asked about: their flags are all the tracker reads."""
         if not self.cfg.free_space_test:
             return None
         lag = self.cfg.movers.lag
