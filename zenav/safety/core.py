@@ -714,14 +714,15 @@ class SafetyFilter:
         cands[0] = verdict.v, verdict.w
         xs, ys = self._ramp(pose, twist, cands)
         first = [0, len(cands) - 1]  # the filtered command and stopping
-        ds, dm = self._distances(xs[first], ys[first], near_pts, moving)
+        pred = self._predicted(moving)
+        ds, dm = self._distances(xs[first], ys[first], near_pts, pred)
         hits = self._margin_clearance(ds, dm) < 0.0
         soon = np.asarray(hits[:, : self._evade_soon].any(axis=1))
         if not soon[0] or (ev.resting_hit and not soon[1]):
             return None
         hit = hits[0]
         kh = self._evade_steps
-        ls, lm = self._distances(xs[1:-1, :kh], ys[1:-1, :kh], near_pts, moving)
+        ls, lm = self._distances(xs[1:-1, :kh], ys[1:-1, :kh], near_pts, pred)
         cands = cands[:-1]  # the filtered command, then the lattice
         true = self._lattice_clearance(np.vstack([ds[:1, :kh], ls]), np.vstack([dm[:1, :kh], lm]))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
@@ -746,8 +747,7 @@ class SafetyFilter:
         horizon, from the centre distances float[c, k] of :meth:`_distances`; a distance to a
         tracked object t seconds ahead counts ``evade.discount_mps`` x t larger."""
         cfg = self.cfg
-        t = cfg.dt_s * np.arange(1, ds.shape[1] + 1)
-        walker = dm - cfg.contact_walker + cfg.evade.discount_mps * t
+        walker = dm - cfg.contact_walker + cfg.evade.discount_mps * self._times[: ds.shape[1]]
         return np.minimum(ds - cfg.radius, walker).min(axis=1)
 
     def _margin_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
@@ -765,22 +765,31 @@ class SafetyFilter:
         reach += cfg.radius + max(cfg.static_margin, cfg.evade.enough_m)
         return pts[d2 < reach * reach]
 
+    def _predicted(self, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tracked objects' (float[m, 4]) predicted centres x, y float[m, 1, steps] at
+        each rollout step's time, at constant velocity (objects first: numpy reduces across
+        rows far faster than along short ones)."""
+        m = moving[:, :, None, None]
+        return m[:, 0] + m[:, 2] * self._times, m[:, 1] + m[:, 3] * self._times
+
     def _distances(
-        self, xs: np.ndarray, ys: np.ndarray, static: np.ndarray, moving: np.ndarray
+        self,
+        xs: np.ndarray,
+        ys: np.ndarray,
+        static: np.ndarray,
+        pred: tuple[np.ndarray, np.ndarray],
     ) -> tuple[np.ndarray, np.ndarray]:
         """(The distance [m] from the robot's centre to the nearest of ``static`` float[n, 2],
-        and to the nearest tracked object's predicted centre) float[c, k] each, at the
-        positions float[c, k] of the first k steps of c rollouts (:meth:`_ramp`); inf where
-        none."""
+        and to the nearest tracked object's :meth:`_predicted` centre ``pred``) float[c, k]
+        each, at the positions float[c, k] of the first k steps of c rollouts (:meth:`_ramp`);
+        inf where none."""
         ds = np.full(xs.shape, np.inf)
         if len(static):  # among clutter some ten times faster than the pairs' differences
             p = np.empty((xs.size, 2))
             p[:, 0], p[:, 1] = xs.ravel(), ys.ravel()
             ds = np.sqrt(nearest_sq(p, static)).reshape(xs.shape)
-        t = self._times[: xs.shape[1]]
-        m = moving[:, :, None, None]
-        dx = m[:, 0] + m[:, 2] * t - xs  # [objects, c, k]: objects first, reduced across rows
-        dy = m[:, 1] + m[:, 3] * t - ys
+        k = xs.shape[1]
+        dx, dy = pred[0][..., :k] - xs, pred[1][..., :k] - ys  # [objects, c, k]
         return ds, np.sqrt((dx * dx + dy * dy).min(axis=0))
 
     def _ramp(
@@ -904,6 +913,7 @@ class _Rollouts:
         cfg = flt.cfg
         self.pose, self.v, self.w = pose, v, w
         self.steps, self.dt = flt._steps, cfg.dt_s
+        self.times, self._predict = flt._times, flt._predicted
         self.static = np.asarray(static, np.float64).reshape(-1, 2)
         self.moving = np.asarray(moving, np.float64).reshape(-1, 4)
         self.r_static = cfg.contact_static
@@ -924,13 +934,10 @@ class _Rollouts:
         """float[len(scales), steps]: the squared distance [m^2] from each scale's rollout
         sample to the nearest tracked object's predicted centre (objects move with time, not
         with the scale)."""
-        t = self.dt * np.arange(1, self.steps + 1)
         if self._pred is None:
-            m = self.moving[:, :, None, None]
-            self._pred = (m[:, 0] + m[:, 2] * t, m[:, 1] + m[:, 3] * t)  # [objects, 1, steps]
-        xs, ys = arc_points(*self.pose, self.v, self.w, scales[:, None] * t)  # [scales, steps]
-        # objects first: numpy reduces across rows far faster than along short ones
-        dx, dy = self._pred[0] - xs, self._pred[1] - ys
+            self._pred = self._predict(self.moving)
+        xs, ys = arc_points(*self.pose, self.v, self.w, scales[:, None] * self.times)
+        dx, dy = self._pred[0] - xs, self._pred[1] - ys  # [objects, scales, steps]
         return (dx * dx + dy * dy).min(axis=0)
 
     def _first(
