@@ -141,8 +141,10 @@ def test_env_mover_flags_equal_what_the_controller_builds():
 
 def test_in_runs_marks_exactly_the_long_runs():
     rng = np.random.default_rng(0)
-    hit = rng.uniform(size=(6, 40)) < 0.6
-    for run in (1, 3, 4):
+    for hit, run in [(rng.uniform(size=(6, 40)) < 0.6, r) for r in (1, 3, 4)] + [
+        (np.ones((2, 3), bool), 4),  # rows shorter than a run hold none
+        (np.ones((2, 4), bool), 4),
+    ]:
         got = in_runs(hit, run)
         for row, want in zip(hit, got, strict=True):
             brute = np.zeros_like(row)

@@ -243,13 +243,18 @@ def seen_through(
 def in_runs(hit: np.ndarray, run: int) -> np.ndarray:
     """bool[N, n]: the entries of ``hit`` bool[N, n] that lie in a run of at least ``run``
     consecutive true entries along the last axis (not wrapping round)."""
+    hit = np.asarray(hit, bool)
     if run <= 1:
-        return np.asarray(hit, bool)
-    c = np.concatenate([np.zeros((hit.shape[0], 1), np.int64), np.cumsum(hit, 1)], 1)
-    full = (c[:, run:] - c[:, :-run]) == run  # full[i]: hit[i : i + run] all true
+        return hit
     out = np.zeros_like(hit)
+    windows = hit.shape[-1] - run + 1
+    if windows <= 0:
+        return out
+    full = hit[:, :windows].copy()  # full[i]: hit[i : i + run] all true
+    for k in range(1, run):
+        full &= hit[:, k : k + windows]
     for k in range(run):  # a beam is in a run when one of the windows covering it is full
-        out[:, k : k + full.shape[1]] |= full
+        out[:, k : k + windows] |= full
     return out
 
 

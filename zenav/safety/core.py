@@ -678,6 +678,8 @@ class SafetyFilter:
                 continue
             if f < best[0]:
                 best = (f, z.kind, f"{z.kind}: contact predicted in {ttc1:.2f} s")
+                if f == 0.0:
+                    break  # nothing is more restrictive, and the first of equals wins
         f, kind, reason = best
         if not kind:
             return Verdict(v, w, 1.0, "", ttc1, ""), False
