@@ -205,7 +205,9 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     """Filter latency per scan (tracking + zones) against the pure forward simulation of the
     same command in the same run. A crowd of ``pedestrians`` walks in straight lines (bouncing
     to stay within ``crowd_radius``) around a robot standing in the scenario, rendered by the
-    fast ray caster, so every one of them is in view and tracked."""
+    fast ray caster, so every one of them is in view and tracked. Each scan's two halves are
+    timed too, as the service runs them: the scan's (tracking, when scan and odometry arrive)
+    and the command's (zones, scale search, evade: on the command's way to the wheels)."""
     from zenav.perception.core import adapt_scan, load_perception_config
     from zenav.safety.core import SafetyFilter, load_safety_config
     from zenav.sim.robot import load_robot
@@ -229,7 +231,7 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     ang = pcfg.angles()
     v, om = cfg.command
     dt = 0.1
-    full, fwd, tracks = [], [], []
+    full, scan_half, cmd_half, fwd, tracks, evaded = [], [], [], [], [], []
     for k in range(cfg.steps + cfg.warmup):
         peds = peds + vel * dt
         rel = peds - robot[:2]
@@ -249,29 +251,39 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
         pose = (float(robot[0]), float(robot[1]), float(robot[2]))
         t0 = time.perf_counter()
         static, moving = f.observe(r, ang, pose, t)
-        f.filter(v, om, pose, static, moving)
+        tm = time.perf_counter()
+        verdict = f.filter(v, om, pose, static, moving)
         t1 = time.perf_counter()
         f.ttc(pose, v, om, static, moving)
         t2 = time.perf_counter()
         if k >= cfg.warmup:
             full.append((t1 - t0) * 1e3)
+            scan_half.append((tm - t0) * 1e3)
+            cmd_half.append((t1 - tm) * 1e3)
             fwd.append((t2 - t1) * 1e3)
             tracks.append(len(f.tracker.tracks))
+            evaded.append(verdict.kind == "evade")
     sf, sb = stats(full), stats(fwd)
+    s_scan, s_cmd = stats(scan_half), stats(cmd_half)
     res = {
-        "safety_ms": {"filter": sf, "forward_sim": sb},
+        "safety_ms": {"filter": sf, "scan_half": s_scan, "command_half": s_cmd, "forward_sim": sb},
         "safety_ratio": sf["median"] / sb["median"],
         "tracks_mean": float(np.mean(tracks)),
+        "evading_scans": int(np.sum(evaded)),
         "pedestrians": cfg.pedestrians,
     }
     md = "\n".join(
         [
             f"{cfg.pedestrians} pedestrians walking within {cfg.crowd_radius} m of a robot in `{cfg.scenario}`, 1080 beams, {cfg.steps} scans; "
-            f"{res['tracks_mean']:.1f} tracks on average (some pedestrians hide others). Command: `zenav bench safety`.",
+            f"{res['tracks_mean']:.1f} tracks on average (some pedestrians hide others); the filter evades on {res['evading_scans']} of the scans. "
+            "The service runs each scan's two halves at different times: the scan's when scan and odometry arrive (while the low level computes), "
+            "the command's when the command does (only it lies between the low level and the wheels). Command: `zenav bench safety`.",
             "",
             "| per scan | min | median | p99 |",
             "|---|---|---|---|",
             f"| whole filter (clustering, free-space test, tracking, zones, scale search, evade) [ms] | {sf['min']:.3f} | {sf['median']:.3f} | **{sf['p99']:.3f}** (target <= 1 ms) |",
+            f"| the scan's half (returns, free-space test, tracking) [ms] | {s_scan['min']:.3f} | {s_scan['median']:.3f} | {s_scan['p99']:.3f} |",
+            f"| the command's half (zones, scale search, evade) [ms] | {s_cmd['min']:.3f} | {s_cmd['median']:.3f} | {s_cmd['p99']:.3f} |",
             f"| forward simulation of the command alone [ms] | {sb['min']:.4f} | {sb['median']:.4f} | {sb['p99']:.4f} |",
             f"| ratio filter / forward simulation (median) | | {res['safety_ratio']:.0f}x | |",
         ]
