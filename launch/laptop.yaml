@@ -14,10 +14,12 @@ nodes:
     service: perception
     config: config/services/perception.yaml
     machine: laptop
+    args: [--set, mode=realtime]   # the control path has the cores first (realtime_defer_s)
   - id: highlevel
     service: highlevel
     config: config/services/highlevel.yaml
     machine: laptop
+    args: [--set, mode=realtime]   # the control path has the cores first (realtime_defer_s)
   - id: lowlevel
     service: lowlevel
     config: config/services/lowlevel.yaml

@@ -17,11 +17,11 @@ up when a later one arrives.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 from zenav import keys
 from zenav.msg import Congestion, Goal, LoMap, NavStatus, Odom, Subgoal
-from zenav.node import In, Out, SeqJoin, Service, main
+from zenav.node import In, Out, SeqJoin, Service, check_defer, main
 from zenav.perception.core import load_perception_config
 from zenav.planning.highlevel import HighLevel, load_highlevel_config, make_subgoal_policy
 
@@ -29,12 +29,22 @@ from zenav.planning.highlevel import HighLevel, load_highlevel_config, make_subg
 @dataclass(frozen=True)
 class HighLevelServiceConfig:
     """highlevel / perception: core config files. policy: overrides the core's sub-goal
-    policy when not empty. goal_topic: where goals come from."""
+    policy when not empty. goal_topic: where goals come from. mode: lockstep (evaluation,
+    tests: each tick's odometry at once, for the tick waits for its sub-goal) or realtime
+    (demo, robot). realtime_defer_s: in real time, take each tick's odometry this long after
+    it arrives, so that the control path (the lowlevel and the filter, woken by the same
+    odometry) has the cores first; a real-time lowlevel acts on the newest sub-goal, which
+    answered an earlier tick, and does not wait for this one."""
 
     highlevel: str = "config/highlevel.yaml"
     perception: str = "config/perception.yaml"
     policy: str = ""
     goal_topic: str = keys.GOAL
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    realtime_defer_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_defer(self.mode, self.realtime_defer_s)
 
 
 class HighLevelService(Service[HighLevelServiceConfig]):
@@ -102,6 +112,12 @@ class HighLevelService(Service[HighLevelServiceConfig]):
         self._tick(self.join.add(keys.CONGESTION, m))
 
     def on_odom(self, m: Odom) -> None:
+        if self.cfg.mode == "realtime" and self.cfg.realtime_defer_s > 0.0:
+            self.after(self.cfg.realtime_defer_s, lambda: self._odom(m))
+        else:
+            self._odom(m)
+
+    def _odom(self, m: Odom) -> None:
         got = self.join.add(keys.ODOM, m)
         if got is None and not self.core.needs_congestion(m.stamp, (m.x, m.y, m.yaw)):
             # the rule answers alike for every update distance: no need to wait for it

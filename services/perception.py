@@ -12,10 +12,11 @@ import os
 import queue
 import threading
 from dataclasses import dataclass
+from typing import Literal
 
 from zenav import keys
 from zenav.msg import Congestion, LoMap, Obstacles, Scan
-from zenav.node import In, Out, Service, main
+from zenav.node import In, Out, Service, check_defer, main
 from zenav.perception.core import Perception, PerceptionFront, load_perception_config
 
 
@@ -27,12 +28,22 @@ class PerceptionServiceConfig:
     (Linux SCHED_IDLE), so on a busy machine the tick's critical path (the planners and the
     filter, woken by the obstacles) gets the cores first; false: on the service loop once it
     is idle. A composed process always does the latter: a second thread there would contend
-    for the interpreter with the planners' handlers."""
+    for the interpreter with the planners' handlers. mode: lockstep (evaluation, tests: each
+    scan at once, for the tick waits for its sub-goal) or realtime (demo, robot).
+    realtime_defer_s: in real time, start on each scan this long after it arrives, so that the
+    control path (the lowlevel and the filter read the same scan) has the cores first on a
+    machine with few; what perception sends feeds only the high level, which a real-time
+    command does not wait for."""
 
     perception: str = "config/perception.yaml"
     scan_topic: str = keys.SCAN
     keep_last: bool = False
     maps_worker: bool = False
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    realtime_defer_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_defer(self.mode, self.realtime_defer_s)
 
 
 class PerceptionService(Service[PerceptionServiceConfig]):
@@ -77,6 +88,12 @@ class PerceptionService(Service[PerceptionServiceConfig]):
                 self._handler_failed("maps", e)
 
     def on_scan(self, scan: Scan) -> None:
+        if self.cfg.mode == "realtime" and self.cfg.realtime_defer_s > 0.0:
+            self.after(self.cfg.realtime_defer_s, lambda: self._front(scan))
+        else:
+            self._front(scan)
+
+    def _front(self, scan: Scan) -> None:
         f = self.core.front(
             scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max
         )

@@ -150,6 +150,21 @@ def test_idle_work_waits_for_waiting_events() -> None:
     assert order == ["odom 0", "odom 1", "odom 2", "idle"]
 
 
+def test_work_put_off_runs_once_from_the_loop_in_due_order() -> None:
+    """``after`` runs its work once, from the loop, the soonest due first; work not yet due
+    waits (an hour never comes in a test), and periodic timers go on beside it."""
+    bus = MemoryBus()
+    svc = Echo(EchoConfig(), bus)
+    order: list[str] = []
+    svc.after(3600.0, lambda: order.append("an hour on"))
+    svc.after(0.0, lambda: order.append("second"))
+    svc.after(-1.0, lambda: order.append("first"))
+    assert order == []  # nothing runs outside the loop
+    for _ in range(3):
+        svc.spin_once(0.0)
+    assert order == ["first", "second"]
+
+
 def test_traced_service_stamps_each_message_and_writes_its_trace_on_close(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

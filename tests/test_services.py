@@ -111,6 +111,35 @@ def test_perception_service(zbus: ZenohBus, start_service) -> None:  # type: ign
     assert lom.get().degraded and obs.get().degraded
 
 
+def test_perception_service_in_real_time_answers_each_scan_after_its_defer(  # type: ignore[no-untyped-def]
+    zbus: ZenohBus, start_service
+) -> None:
+    """In real time perception puts each scan off by ``realtime_defer_s`` (the control path
+    first), and still answers every one, in order, with what it answers at once in lockstep."""
+    lom, con = Inbox(zbus, K(keys.LOMAP), LoMap), Inbox(zbus, K(keys.CONGESTION), Congestion)
+    start_service("perception", sets=["mode=realtime", "realtime_defer_s=0.05"])
+    scans = [wall_scan(k, dist=1.0 + 0.5 * k, stamp=0.1 * k) for k in (1, 2, 3)]
+    for scan in scans:
+        zbus.put(K(keys.SCAN), encode(scan))
+    core = Perception(load_perception_config())
+    for scan in scans:
+        m, c = lom.get(), con.get()
+        ref = core.process(
+            scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max
+        )
+        assert m.seq == c.seq == scan.seq
+        assert np.array_equal(m.grids[0], ref.lomap) and c.congestion == ref.congestion
+
+
+def test_perception_service_refuses_a_defer_beyond_a_scan_period() -> None:
+    from services.perception import PerceptionServiceConfig
+
+    with pytest.raises(ValueError, match="realtime_defer_s"):
+        PerceptionServiceConfig(realtime_defer_s=0.2)
+    with pytest.raises(ValueError, match="mode"):
+        PerceptionServiceConfig(mode="fast")  # type: ignore[arg-type]
+
+
 def test_oracle_service(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
     start_service("oracle")
     req = OracleRequest(scenario="home1", start=np.array([1.0, 4.5]), goal=np.array([10.5, 4.5]))
@@ -151,13 +180,17 @@ def _hl_tick(
         zbus.put(K(keys.LOMAP), encode(lomap))
 
 
-def test_highlevel_service_update_rule(zbus: ZenohBus, start_service, tmp_path) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_highlevel_service_update_rule(zbus: ZenohBus, start_service, tmp_path, mode: str) -> None:  # type: ignore[no-untyped-def]
+    """The paper's update rule through the service; in real time, each tick's odometry taken
+    ``realtime_defer_s`` after it arrives, with the same answers."""
     sub, nav = Inbox(zbus, K(keys.SUBGOAL), Subgoal), Inbox(zbus, K(keys.NAV_STATUS), NavStatus)
     # the direct policy clipping goals to 6 m makes every sub-goal's place known in advance
     core = yaml.safe_load((ROOT / "config/highlevel.yaml").read_text())
     core["direct_range"] = 6.0
     (tmp_path / "highlevel.yaml").write_text(yaml.safe_dump(core))
-    start_service("highlevel", sets=["policy=direct", f"highlevel={tmp_path / 'highlevel.yaml'}"])
+    sets = ["policy=direct", f"highlevel={tmp_path / 'highlevel.yaml'}", f"mode={mode}"]
+    start_service("highlevel", sets=[*sets, "realtime_defer_s=0.05"])
     zbus.put(K(keys.GOAL), encode(Goal(x=20.0, y=0.0, id=3)))
     time.sleep(1.5)  # the goal is not part of the lockstep join: give it ample time to arrive
     _hl_tick(zbus, 0, 0.0, 0.0)

@@ -298,9 +298,10 @@ class LatencyBenchConfig:
     ticks; warmup: untimed ones; rate_hz: publishing rate (the lidar's); goal_ahead: the goal
     sits this far ahead of the start [m]; seed. split_robot, split_laptop: the two halves of
     ``zenav bench split``. composed: the same graph with nodes composed in one process, timed
-    after it in the same run (empty: not timed). mode: the lowlevel's and the filter's mode in
-    the timed graphs: realtime, as a robot runs them (the demo, launch/robot.yaml and
-    laptop.yaml: the command acts on the newest sub-goal and scan), or lockstep, as evaluation
+    after it in the same run (empty: not timed). mode: the four services' mode in the timed
+    graphs: realtime, as a robot runs them (the demo, launch/robot.yaml and laptop.yaml: the
+    command acts on the newest sub-goal and scan, perception and the high level start on a
+    tick once the control path has had the cores), or lockstep, as evaluation
     does (every tick waits for its own sub-goal). compare_lockstep: with realtime, also time
     the lockstep graph end to end in the same run."""
 
@@ -523,11 +524,11 @@ def bench_latency(
     # through the graph: every stage but the sim as processes; this process plays the sim
     def through(graph_file: str, split: bool, probes: bool, mode: str) -> dict[str, Any]:
         """Time the ticks through one launched graph (or the split halves, whose launch files
-        set the modes) with the lowlevel and the filter in ``mode``. ``probes``: also stamp
+        set the modes) with perception, the lowlevel and the filter in ``mode``. ``probes``: also stamp
         each stage's output, for the hops; without, this process subscribes to the safe
         command alone (each probe wakes it once more per tick, on the graph's cores)."""
         stages = ("perception", "highlevel", "lowlevel", "safety")
-        modes = {nid: ["--set", f"mode={mode}"] for nid in ("lowlevel", "safety")}
+        modes = {nid: ["--set", f"mode={mode}"] for nid in stages}
         realtime = mode == "realtime" or split  # the split halves' launch files: real time
         probed = (keys.CONGESTION, keys.LOMAP, keys.SUBGOAL, keys.CMD_RAW) if probes else ()
         arrivals: dict[str, dict[int, float]] = {t: {} for t in (*probed, keys.CMD_SAFE)}

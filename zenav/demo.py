@@ -81,7 +81,10 @@ def run_demo(
         f"speedup={cfg.speedup}",
     ]
     realtime = ["--set", "mode=realtime"]
-    extra = {"sim": sim_args, "safety": realtime, "lowlevel": realtime}
+    extra = {
+        "sim": sim_args,
+        **{n: realtime for n in ("perception", "highlevel", "lowlevel", "safety")},
+    }
     launcher = Launcher(
         graph,
         log_dir=out / "logs",

@@ -154,7 +154,7 @@ class Service(Generic[C]):
         self._latest: dict[int, Any] = {}
         self._latest_lock = threading.Lock()
         self._stop = threading.Event()
-        self._timers: list[tuple[float, int, float, Callable[[], None]]] = []
+        self._timers: list[tuple[float, int, float | None, Callable[[], None]]] = []
         self._idle: collections.deque[Callable[[], None]] = collections.deque()
         self._timer_id = 0
         self._seen_errors: set[tuple[str, str]] = set()
@@ -210,6 +210,11 @@ class Service(Generic[C]):
         """Call ``fn`` every ``period`` seconds of wall time from the service loop."""
         self._timer_id += 1
         heapq.heappush(self._timers, (time.monotonic() + period, self._timer_id, period, fn))
+
+    def after(self, delay: float, fn: Callable[[], None]) -> None:
+        """Call ``fn`` once from the loop, ``delay`` seconds of wall time from now."""
+        self._timer_id += 1
+        heapq.heappush(self._timers, (time.monotonic() + delay, self._timer_id, None, fn))
 
     def when_idle(self, fn: Callable[[], None]) -> None:
         """Call ``fn`` from the loop once no event is waiting (work the tick's critical path
@@ -319,8 +324,8 @@ class Service(Generic[C]):
                 fn()
             except Exception as e:
                 self._handler_failed(f"timer:{getattr(fn, '__name__', 'fn')}", e)
-            nxt = max(due + period, now)
-            heapq.heappush(self._timers, (nxt, tid, period, fn))
+            if period is not None:  # periodic (:meth:`every`); once (:meth:`after`) is done
+                heapq.heappush(self._timers, (max(due + period, now), tid, period, fn))
         return self._timers[0][0] - time.monotonic() if self._timers else 0.1
 
     def spin_once(self, timeout: float = 0.0) -> bool:
@@ -426,6 +431,17 @@ def run_services(
         s.log.info("%s running (ns=%s, composed with %d others)", s.name, s.ns, len(services) - 1)
     while not any(s.stopping for s in services):
         spin_once(services, events, 0.1)
+
+
+def check_defer(mode: str, defer_s: float) -> None:
+    """Validate a service's ``mode`` and ``realtime_defer_s``: a lidar period (0.1 s) or more
+    would put each tick's work off past the next tick's."""
+    if mode not in ("lockstep", "realtime"):
+        raise ValueError(f"mode must be lockstep or realtime, not {mode!r}")
+    if not 0.0 <= defer_s < 0.1:
+        raise ValueError(
+            f"realtime_defer_s must be in [0, 0.1) s (under a lidar period), not {defer_s}"
+        )
 
 
 class SeqJoin:

@@ -7,5 +7,5 @@ rate_hz: 10.0            # the lidar rate
 goal_ahead: 8.0          # [m] the goal sits ahead of the start
 seed: 0
 composed: launch/sim_composed.yaml  # the same graph, perception and both planners in one process; timed after it
-mode: realtime           # the lowlevel and the filter as a robot runs them (lockstep: as evaluation)
+mode: realtime           # the four services as a robot runs them (lockstep: as evaluation)
 compare_lockstep: true   # realtime: also time the lockstep graph end to end, in the same run
