@@ -762,9 +762,9 @@ def bench_latency(
             else ""
         )
         + (
-            "the lowlevel and the filter in real time, as a robot runs them (the command acts on the newest sub-goal, which the high level sends for the tick before, and the lowlevel's hop below starts with the scan); "
+            "all four in real time, as a robot runs them (the command acts on the newest sub-goal, which the high level sends for the tick before, and the lowlevel's hop below starts with the scan; perception and the high level take each tick `realtime_defer_s` after it arrives, once the control path has had the cores, so their hops below start that late); "
             if rt
-            else "the lowlevel and the filter in lockstep, as evaluation runs them; "
+            else "all four in lockstep, as evaluation runs them; "
         )
         + f"this process plays the sim. {len(graph_ms)} ticks timed ({lost} lost). The end-to-end figures come from a pass in which this process subscribes to the safe command alone; the hops from a second pass that also stamps each stage's output (every probe wakes one more process per message on the graph's two cores). Command: `zenav bench {'split' if split else 'latency'}`.",
         "",
