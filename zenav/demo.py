@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from zenav import keys
 from zenav.config import ROOT, load
 from zenav.errors import ServiceError
-from zenav.launch.graph import load_graph
+from zenav.launch.graph import Graph, load_graph
 from zenav.launch.runner import Launcher
 from zenav.msg import (
     EpisodeReply,
@@ -54,18 +55,18 @@ class DemoConfig:
     gif_frames: int = 120
     gif_fps: int = 10
 
+    def __post_init__(self) -> None:
+        if not self.speedup > 0.0:
+            raise ValueError(f"demo: speedup must be positive, not {self.speedup}")
+
 
 def load_demo_config(path: str = "config/demo.yaml") -> DemoConfig:
     return load(DemoConfig, ROOT / path)
 
 
-def run_demo(
-    cfg: DemoConfig, out: Path, headless: bool = True, console: Any = sys.stdout, gif: bool = False
-) -> dict[str, Any]:
-    """Run one demo episode through the launched graph; return the result dict."""
-    out.mkdir(parents=True, exist_ok=True)
-    graph = load_graph(ROOT / cfg.graph if not Path(cfg.graph).is_absolute() else cfg.graph)
-    ns = graph.namespace
+def node_args(graph: Graph, cfg: DemoConfig) -> dict[str, list[str]]:
+    """The demo's settings for the graph's nodes: the sim runs ``cfg``'s episode, and every
+    service runs in real time, the planners' put-off scaled to the sim's speed-up."""
     sim_args = [
         "--set",
         "mode=realtime",
@@ -85,6 +86,23 @@ def run_demo(
         "sim": sim_args,
         **{n: realtime for n in ("perception", "highlevel", "lowlevel", "safety")},
     }
+    for node in graph.nodes:
+        if node.id in ("perception", "highlevel") and node.config:
+            # the planners' put-off is wall time: a tick of a sped-up sim is that much shorter
+            own = yaml.safe_load((ROOT / node.config).read_text()) or {}
+            defer = float(own.get("realtime_defer_s", 0.0)) / cfg.speedup
+            extra[node.id] = [*realtime, "--set", f"realtime_defer_s={defer}"]
+    return extra
+
+
+def run_demo(
+    cfg: DemoConfig, out: Path, headless: bool = True, console: Any = sys.stdout, gif: bool = False
+) -> dict[str, Any]:
+    """Run one demo episode through the launched graph; return the result dict."""
+    out.mkdir(parents=True, exist_ok=True)
+    graph = load_graph(ROOT / cfg.graph if not Path(cfg.graph).is_absolute() else cfg.graph)
+    ns = graph.namespace
+    extra = node_args(graph, cfg)
     launcher = Launcher(
         graph,
         log_dir=out / "logs",
