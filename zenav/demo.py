@@ -16,12 +16,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from zenav import keys
 from zenav.config import ROOT, load
 from zenav.errors import ServiceError
-from zenav.launch.graph import Graph, load_graph
+from zenav.launch.graph import Graph, load_graph, node_config
 from zenav.launch.runner import Launcher
 from zenav.msg import (
     EpisodeReply,
@@ -87,10 +86,9 @@ def node_args(graph: Graph, cfg: DemoConfig) -> dict[str, list[str]]:
         **{n: realtime for n in ("perception", "highlevel", "lowlevel", "safety")},
     }
     for node in graph.nodes:
-        if node.id in ("perception", "highlevel") and node.config:
+        if node.id in ("perception", "highlevel"):
             # the planners' put-off is wall time: a tick of a sped-up sim is that much shorter
-            own = yaml.safe_load((ROOT / node.config).read_text()) or {}
-            defer = float(own.get("realtime_defer_s", 0.0)) / cfg.speedup
+            defer = node_config(node)[1].realtime_defer_s / cfg.speedup
             extra[node.id] = [*realtime, "--set", f"realtime_defer_s={defer}"]
     return extra
 

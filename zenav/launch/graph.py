@@ -151,8 +151,9 @@ class NodeIO:
     queryables: list[str]
 
 
-def node_io(node: Node, source: str = "") -> NodeIO:
-    """Resolve a node's ports by loading its config (raises GraphError/ConfigError)."""
+def node_config(node: Node, source: str = "") -> tuple[Any, Any]:
+    """(The node's Service class, its config as the node runs it: its file with its ``--set``
+    arguments); raises GraphError/ConfigError."""
     from zenav.node import load_service_config
 
     try:
@@ -164,8 +165,12 @@ def node_io(node: Node, source: str = "") -> NodeIO:
     cfg_path = node.config or f"config/services/{node.service}.yaml"
     if not project_path(cfg_path).exists():
         raise GraphError(source, f"nodes[{node.id}].config", f"file not found: {cfg_path}")
-    sets = _sets(node.args)
-    cfg = load_service_config(cls, project_path(cfg_path), sets)
+    return cls, load_service_config(cls, project_path(cfg_path), _sets(node.args))
+
+
+def node_io(node: Node, source: str = "") -> NodeIO:
+    """Resolve a node's ports by loading its config (raises GraphError/ConfigError)."""
+    cls, cfg = node_config(node, source)
     ins, outs = cls.ports(cfg)
     return NodeIO(
         inputs=[i.topic for i in ins if not i.query and not i.absolute],
