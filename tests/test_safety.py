@@ -467,3 +467,42 @@ def test_lattice_scores_nearer_predictions_surer() -> None:
     # walker contact at 0.45 m (radii 0.2 + 0.25): 0.45 + 0.05, 0.25 + 0.1, 0.15 + 0.15 -> 0.3
     # (undiscounted it would be 0.15); static contact at 0.2 m, never discounted: 0.3, 0.2, 1.8
     np.testing.assert_allclose(got, [0.3, 0.2])
+
+
+def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
+    """The zones roll out only the tracked objects that can come near the command's path; the
+    time to contact is that of every object, in crowds with most of them far off."""
+    rng = np.random.default_rng(2)
+    f = SafetyFilter(CFG)
+    hits = 0
+    for _ in range(200):
+        pts = rng.uniform(-5, 5, (int(rng.integers(0, 60)), 2))
+        movers = np.hstack([rng.uniform(-6, 6, (20, 2)), rng.uniform(-1.5, 1.5, (20, 2))])
+        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        v, w = float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
+        want = f.ttc(pose, v, w, pts, movers)[0]
+        got = f.filter(v, w, pose, pts, movers).ttc
+        assert got == want
+        hits += math.isfinite(want)
+    assert 20 < hits < 180
+
+
+def test_stopping_bound_never_skips_a_stop_that_touches() -> None:
+    """The evade stage's closed-form bound calls stopping clear only where the braking rollout
+    finds no contact before the trigger time; and it does call it so, often."""
+    rng = np.random.default_rng(3)
+    f = SafetyFilter(SHIPPED)
+    clear = 0
+    for _ in range(400):
+        pts = rng.uniform(-3, 3, (int(rng.integers(0, 40)), 2))
+        movers = np.hstack([rng.uniform(-4, 4, (5, 2)), rng.uniform(-1.5, 1.5, (5, 2))])
+        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        twist = (float(rng.uniform(-0.3, 1.2)), float(rng.uniform(-1.5, 1.5)))
+        near, pred = f._static_clearance(pose, pts), f._predicted(movers)
+        if not f._stopping_clear(pose, twist, near, pred):
+            continue
+        clear += 1
+        xs, ys = f._ramp(pose, twist, np.zeros((1, 2)))
+        ds, dm = f._distances(xs, ys, near[0], pred)
+        assert (f._margin_clearance(ds, dm)[0, : f._evade_soon] >= 0.0).all()
+    assert 40 < clear < 360

@@ -193,6 +193,9 @@ class Verdict:
         return self.kind != ""
 
 
+#: [m] the slack a bound keeps to rounding, where it must hold whenever the exact test would
+_SURE_M = 1e-9
+
 #: Below this turn rate [rad/s] a rollout is a straight line (the arc's radius would be beyond
 #: any return; over the horizon the two differ by less than a nanometre).
 STRAIGHT_W = 1e-9
@@ -273,6 +276,8 @@ def contact_intervals(
         q = big / (abs(R) * (1.0 + sq))  # d - |R|
         g = r2 - q * q
         ok = g > 0.0
+        if not ok.any():  # most often: the circle passes within reach of none
+            return np.zeros(0), np.zeros(0)
         g, sq, eh, en = g[ok], sq[ok], eh[ok], en[ok]
         # 1 - cos(alpha); a point at the very centre sees the whole circle or none of it
         omk = np.full(len(g), np.inf)
@@ -508,6 +513,8 @@ class SafetyFilter:
         self._times = dt * k  # each rollout step's time [s]
         #: the rollout steps before the evade stage's trigger time
         self._evade_soon = int((self._times < ev.time_s).sum())
+        #: how much speed [m/s] braking takes off by each of those steps
+        self._braked = k[: self._evade_soon] * rb.a_max * dt
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -631,11 +638,12 @@ class SafetyFilter:
         it anyway, from the current ``twist`` (v [m/s], w [rad/s]; see the module
         docstring)."""
         near = self._static_clearance(pose, static)  # both stages start from it
-        verdict, keeps_clear = self._suppress(v, w, pose, near, moving)
+        pred = self._predicted(moving)  # and from the tracked objects' predicted centres
+        verdict, keeps_clear = self._suppress(v, w, pose, near, moving, pred)
         if keeps_clear:
             return verdict
         if self.cfg.evade.enabled and len(moving):
-            evaded = self._evade(v, w, verdict, pose, near, moving, twist)
+            evaded = self._evade(v, w, verdict, pose, near, pred, twist)
             if evaded is not None:
                 if not verdict.intervened:
                     self.interventions += 1
@@ -649,10 +657,11 @@ class SafetyFilter:
         pose: tuple[float, float, float],
         near: tuple[np.ndarray, np.ndarray, float],
         moving: np.ndarray,
+        pred: tuple[np.ndarray, np.ndarray],
     ) -> tuple[Verdict, bool]:
-        """Stages 1-5, given the static returns' :meth:`_static_clearance` ``near``: (the
-        command scaled by the zones, whether it passed because it keeps clear: never trapped,
-        never replaced)."""
+        """Stages 1-5, given the static returns' :meth:`_static_clearance` ``near`` and the
+        tracked objects' :meth:`_predicted` centres ``pred``: (the command scaled by the zones,
+        whether it passed because it keeps clear: never trapped, never replaced)."""
         cfg = self.cfg
         r_static = cfg.contact_static
         moving_clear = self._moving_clearance(pose, moving)
@@ -661,8 +670,22 @@ class SafetyFilter:
         # clearance and whether resting here is free
         full, d2, static_clear = near
         clear0 = min(static_clear, moving_clear)
-        reach = abs(v) * self._steps * cfg.dt_s + r_static + max(0.0, clear0)
-        rollouts = _Rollouts(self, pose, v, w, full[d2 < reach * reach], moving)
+        path = abs(v) * self._steps * cfg.dt_s + max(0.0, clear0)
+        reach = path + r_static
+        # so too for tracked objects: none whose predicted centre stays beyond the command's
+        # path and the contact distance can come near enough to any of its rollouts
+        dx, dy = pred[0][:, 0] - pose[0], pred[1][:, 0] - pose[1]
+        sure = path + cfg.contact_moving + _SURE_M
+        keep = (dx * dx + dy * dy).min(axis=1) < sure * sure
+        rollouts = _Rollouts(
+            self,
+            pose,
+            v,
+            w,
+            full[d2 < reach * reach],
+            moving[keep],
+            (pred[0][keep], pred[1][keep]),
+        )
         ttc1 = float(rollouts.ttcs([1.0])[0])
         if not math.isfinite(ttc1) and not rollouts.closer(clear0 - cfg.trap_epsilon):
             return Verdict(v, w, 1.0, "", ttc1, ""), True  # never trap: moving away passes
@@ -704,19 +727,21 @@ class SafetyFilter:
         verdict: Verdict,
         pose: tuple[float, float, float],
         near: tuple[np.ndarray, np.ndarray, float],
-        moving: np.ndarray,
+        pred: tuple[np.ndarray, np.ndarray],
         twist: tuple[float, float],
     ) -> Verdict | None:
-        """Stage 6: the lattice command that keeps farthest from contact, when the filtered
-        command (and, with ``evade.resting_hit``, stopping too) is predicted into contact within
-        ``evade.time_s``; None to keep the verdict."""
+        """Stage 6: the lattice command that keeps farthest from contact (of the tracked
+        objects' :meth:`_predicted` centres ``pred``), when the filtered command (and, with
+        ``evade.resting_hit``, stopping too) is predicted into contact within ``evade.time_s``;
+        None to keep the verdict."""
         cfg, ev = self.cfg, self.cfg.evade
+        if ev.resting_hit and self._stopping_clear(pose, twist, near, pred):
+            return None  # most calls end here, before any rollout
         near_pts = self._within_reach(near)
         cands = self._cands.copy()
         cands[0] = verdict.v, verdict.w
         xs, ys = self._ramp(pose, twist, cands)
         first = [0, len(cands) - 1]  # the filtered command and stopping
-        pred = self._predicted(moving)
         ds, dm = self._distances(xs[first], ys[first], near_pts, pred)
         hits = self._margin_clearance(ds, dm) < 0.0
         soon = np.asarray(hits[:, : self._evade_soon].any(axis=1))
@@ -724,9 +749,8 @@ class SafetyFilter:
             return None
         hit = hits[0]
         kh = self._evade_steps
-        ls, lm = self._distances(xs[1:-1, :kh], ys[1:-1, :kh], near_pts, pred)
         cands = cands[:-1]  # the filtered command, then the lattice
-        true = self._lattice_clearance(np.vstack([ds[:1, :kh], ls]), np.vstack([dm[:1, :kh], lm]))
+        true = self._lattice_clearance(*self._distances(xs[:-1, :kh], ys[:-1, :kh], near_pts, pred))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
         rb = self.robot
         off = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
@@ -743,6 +767,31 @@ class SafetyFilter:
             f"evade: contact predicted in {(np.argmax(hit) + 1) * cfg.dt_s:.2f} s; "
             f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear (scored)",
         )
+
+    def _stopping_clear(
+        self,
+        pose: tuple[float, float, float],
+        twist: tuple[float, float],
+        near: tuple[np.ndarray, np.ndarray, float],
+        pred: tuple[np.ndarray, np.ndarray],
+    ) -> bool:
+        """Whether stopping from ``twist`` surely keeps clear of contact until the evade
+        stage's trigger time, without a rollout: braking at the robot's limit, the robot's
+        centre stays within the distance L it brakes over of ``pose``, so nothing whose
+        distance to contact (the static returns' from ``near``, each tracked object's predicted
+        centre's from ``pred``) stays above L can be touched. True only where the stopping
+        rollout would find no contact either."""
+        brake = abs(twist[0]) - self._braked
+        reach = float(brake[brake > 0.0].sum()) * self.cfg.dt_s + _SURE_M
+        if near[2] <= reach:
+            return False
+        k = self._evade_soon
+        dx, dy = pred[0][:, 0, :k] - pose[0], pred[1][:, 0, :k] - pose[1]
+        if not dx.size:
+            return True
+        near_sq = float((dx * dx + dy * dy).min())
+        sure = self.cfg.contact_moving + reach
+        return near_sq > sure * sure
 
     def _lattice_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
         """float[c]: the clearance [m] (no margins) each of c commands keeps over the lattice's
@@ -911,7 +960,10 @@ class _Rollouts:
         w: float,
         static: np.ndarray,
         moving: np.ndarray,
+        pred: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
+        """``pred``: the tracked objects' :meth:`SafetyFilter._predicted` centres, when the
+        caller has them already."""
         cfg = flt.cfg
         self.pose, self.v, self.w = pose, v, w
         self.steps, self.dt = flt._steps, cfg.dt_s
@@ -923,7 +975,7 @@ class _Rollouts:
         self.intervals = self._intervals(self.r_static)
         self._known: dict[float, float] = {}
         #: the tracked objects' predicted centres x, y float[objects, 1, steps], once needed
-        self._pred: tuple[np.ndarray, np.ndarray] | None = None
+        self._pred = pred
         #: the full command's :meth:`_moving_d2` float[1, steps], once computed
         self._full_d2: np.ndarray | None = None
 
