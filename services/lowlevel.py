@@ -7,7 +7,8 @@ does not wait a hop for perception). Lockstep: the tick's sensors and its own su
 by seq, as in-process evaluation runs them. Real time: each tick's sensors with the newest
 sub-goal, whatever tick it answered, so the command does not wait for the high level; a
 sub-goal older than ``subgoal_max_age_s`` (or none yet) gives a stop command, as does an
-inactive sub-goal or a degraded scan. A new goal, or ticks starting over (a new episode),
+inactive sub-goal or a degraded scan; and the crowd switch looks at each tick's scan once the
+tick's command is out, so that the command reads it a tick behind. A new goal, or ticks starting over (a new episode),
 resets the policy's frame history.
 """
 
@@ -91,6 +92,9 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         self.policy = make_motion_policy(lcfg, self.pcfg)
         self.sensors = self._sensors(lcfg)
         self.lockstep = self.cfg.mode == "lockstep"
+        # real time: the command first, then the crowd switch's look at the tick's scan (the
+        # free-space test, a third of the policy's work a tick): the switch runs a tick behind
+        self.policy.switch_behind = not self.lockstep
         self.join = SeqJoin([*self.sensors, keys.ODOM] + [keys.SUBGOAL] * self.lockstep)
         self.subgoal: Subgoal | None = None  # real time: the newest
         self._episode: tuple[int, int] = (-1, -1)  # (goal id, last seq)
@@ -119,7 +123,13 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         odom: Odom = got[keys.ODOM]
         ranges, invalid = adapt_scan_msg(scan, self.pcfg)
         self._ranges = (scan.seq, ranges, invalid)
-        # bad input: the tick itself reports it (act updates the switch then)
+        if self.policy.switch_behind:
+            self.when_idle(lambda: self._prepare(ranges, odom))  # after the tick's command
+        else:
+            self._prepare(ranges, odom)
+
+    def _prepare(self, ranges: np.ndarray, odom: Odom) -> None:
+        # bad input: the tick itself reports it (lockstep: act updates the switch then)
         with contextlib.suppress(ValueError):
             self.policy.prepare(ranges, (odom.x, odom.y, odom.yaw), odom.stamp)
 

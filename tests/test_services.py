@@ -414,6 +414,24 @@ def test_lowlevel_service_realtime_acts_on_the_newest_subgoal(  # type: ignore[n
     assert (d.seq, d.v, d.w) == (3, 0.0, 0.0)
 
 
+def test_lowlevel_service_realtime_runs_the_crowd_switch_after_the_command(  # type: ignore[no-untyped-def]
+    zbus: ZenohBus, start_service
+) -> None:
+    """Real time with the learned policy: each tick's command comes out, and the crowd
+    switch's look at the tick's scan, run after it from the loop, reports nothing wrong."""
+    cmd = Inbox(zbus, K(keys.CMD_RAW), Twist)
+    status = Inbox(zbus, keys.status(NS, "lowlevel"), ServiceStatus)
+    start_service("lowlevel", sets=["policy=cpo", "mode=realtime"])
+    _subgoal(zbus, 0, (3.0, 0.0))
+    status.wait_for(lambda s: s.received >= 1, timeout=15)
+    for seq in range(3):
+        _open_tick(zbus, seq)
+        a = cmd.get()
+        assert a.seq == seq and a.v > 0.2 and abs(a.w) < 0.5
+    st = status.wait_for(lambda s: s.received >= 7, timeout=15)
+    assert st.dropped == 0 and not st.last_error
+
+
 HIGHLEVEL = (
     "from services.highlevel import HighLevelService as S\n"
     "import dataclasses\n"

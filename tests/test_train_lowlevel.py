@@ -946,6 +946,35 @@ def test_crowd_switch_prepared_early_gives_the_ticks_act_alone_gives():
     assert on > 0, "a person crossing 2 m ahead and the crowd switch never on"
 
 
+def test_crowd_switch_behind_acts_on_the_earlier_scans_then_looks():
+    """Real time (``switch_behind``): ``act`` reads the switch as the scans before the tick
+    left it and ``prepare`` looks at the tick's scan after the command. Each tick's command is
+    the one ``act`` alone gives whenever the switch stands the same for both, and the walker
+    turns the crowd model on a tick later."""
+    lcfg = dataclasses.replace(load_lowlevel_config(), policy="cpo")
+    alone, behind = make_motion_policy(lcfg, PCFG), make_motion_policy(lcfg, PCFG)
+    assert isinstance(behind, LearnedPolicy) and behind.crowd is not None
+    assert isinstance(alone, LearnedPolicy) and alone.crowd is not None
+    behind.switch_behind = True
+    pose = (0.0, 0.0, 0.0)
+    on_alone, on_behind = [], []
+    for tick in range(16):
+        r = circles_scan([(2.0, -1.5 + 0.12 * tick, 0.25)], pose)
+        out = Perception(PCFG).process_lidar(r, load_robot("sim"))
+        obs = LowLevelObs(
+            out.ranges, out.pooled, out.points, 0.1, 0.0, (3.0, 0.0), pose, 0.1 * tick
+        )
+        on_behind.append(behind.crowd[1].held(obs.stamp))  # before this tick's scan
+        got = behind.act(obs)
+        behind.prepare(obs.ranges, pose, obs.stamp)
+        want = alone.act(obs)
+        on_alone.append(alone.crowd[1].active)
+        assert (got == want) == (on_behind[-1] == on_alone[-1])  # two models, two commands
+    first = on_alone.index(True)
+    assert not on_behind[first] and on_behind[first + 1]
+    assert on_behind[1:] == on_alone[:-1]  # a tick behind, the walker in view throughout
+
+
 @pytest.mark.parametrize("movers_is", ["model", "crowd model"])
 def test_a_model_with_mover_flags_runs_beside_one_without(movers_is: str):
     """The kept mover-flag model as the policy's model beside the crowd model, or as the crowd

@@ -882,11 +882,15 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
         label = f"low level ({name}): obstacles{tracks} + odom + sub-goal -> (v, w)"
         row(f"lowlevel_{name}", label, functools.partial(pol.act, obs))
         if isinstance(pol, LearnedPolicy) and pol.crowd is not None:
-            # as the service splits the tick: the crowd switch once scan and odometry are in
-            # (while the perception encodes the obstacles), the rest when the tick is
+            # as the service splits the tick: the crowd switch on its own (lockstep: once scan
+            # and odometry are in; real time: after the command), the rest when the tick is
             early = functools.partial(pol.prepare, obs.ranges, obs.pose, obs.stamp)
             split = f"low level ({name}) as the service splits it:"
-            row(f"lowlevel_{name}_prepare", f"{split} scan + odom -> crowd switch (early)", early)
+            row(
+                f"lowlevel_{name}_prepare",
+                f"{split} scan + odom -> crowd switch (lockstep: early; real time: after the command)",
+                early,
+            )
             row(
                 f"lowlevel_{name}_tick",
                 f"{split} obstacles + odom + sub-goal -> (v, w), switch prepared (the tick's path)",
@@ -927,7 +931,8 @@ def bench_policy(cfg: PolicyBenchConfig | None = None) -> tuple[dict[str, Any], 
     md = [
         f"Scenario {cfg.scenario}, one thread (as the services run); target p99 <= 1 ms "
         "for the low level's share of the tick's path, history assembly included (the "
-        "service runs the crowd switch before the tick, when scan and odometry are in). "
+        "service runs the crowd switch apart: in lockstep as soon as scan and odometry are in, "
+        "in real time after the tick's command, a tick behind). "
         "Each step timed back to back, and "
         f"once every {1.0 / cfg.rate_hz:.1f} s as the services call it ({cfg.paced_steps} "
         "calls; a call after 100 ms of sleep finds its caches cold). The deployed networks run "

@@ -125,6 +125,10 @@ class LowLevelObs:
 
 
 class MotionPolicy(Protocol):
+    #: act reads the crowd switch as the scans before this tick left it, unless :meth:`prepare`
+    #: ran for this tick (real time: the service updates it once the command is out)
+    switch_behind: bool
+
     def act(self, obs: LowLevelObs) -> tuple[float, float]: ...
     def reset(self) -> None: ...
     def prepare(
@@ -136,6 +140,7 @@ class DWAPolicy:
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         self.dwa = DWA(cfg.dwa, robot)
         self.angles = pcfg.angles()
+        self.switch_behind = False  # no crowd switch
 
     def reset(self) -> None:
         pass
@@ -206,8 +211,12 @@ class CrowdSwitch:
         )
         if moving:
             self.last_seen = stamp
-        self.active = stamp - self.last_seen <= self.cfg.hold_s
+        self.active = self.held(stamp)
         return self.active
+
+    def held(self, stamp: float) -> bool:
+        """Whether the switch is on at ``stamp`` by the scans it has seen so far."""
+        return stamp - self.last_seen <= self.cfg.hold_s
 
 
 class Patience:
@@ -291,6 +300,7 @@ class LearnedPolicy:
         self._fresh = True
         #: (stamp, crowd switch on) of the tick :meth:`prepare` ran for, until ``act`` reads it
         self._prepared: tuple[float, bool] | None = None
+        self.switch_behind = False
 
     def reset(self) -> None:
         self._fresh = True
@@ -338,11 +348,14 @@ class LearnedPolicy:
             self._prepared = (stamp, self.crowd[1].update(ranges, pose, stamp))
 
     def _crowd_seen(self, obs: LowLevelObs) -> bool:
-        """Whether the crowd switch is on this tick: as prepared for its stamp, else updated now."""
+        """Whether the crowd switch is on this tick: as prepared for its stamp, else as the
+        earlier scans left it (``switch_behind``), else updated now."""
         assert self.crowd is not None
         prepared, self._prepared = self._prepared, None
         if prepared is not None and prepared[0] == obs.stamp:
             return prepared[1]
+        if self.switch_behind:
+            return self.crowd[1].held(obs.stamp)
         return self.crowd[1].update(obs.ranges, obs.pose, obs.stamp)
 
     def act(self, obs: LowLevelObs) -> tuple[float, float]:
