@@ -188,6 +188,18 @@ def _rollout_by_definition(
     return math.inf, closer
 
 
+def random_scene(
+    rng: np.random.Generator, extent: float, max_pts: int, movers: int, speed: float
+) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]]:
+    """Static returns (up to ``max_pts``) and ``movers`` tracked objects (x, y, vx, vy) within
+    +-``extent`` m of a robot at the origin, facing anywhere."""
+    pts = rng.uniform(-extent, extent, (int(rng.integers(0, max_pts)), 2))
+    objs = np.hstack(
+        [rng.uniform(-extent, extent, (movers, 2)), rng.uniform(-speed, speed, (movers, 2))]
+    )
+    return pts, objs, (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+
+
 def test_rollout_equals_its_definition() -> None:
     """The rollout's contacts, read from the static returns' solved intervals, give the same
     time to contact and the same closer-than-now flag as stepping the unicycle and testing
@@ -196,9 +208,7 @@ def test_rollout_equals_its_definition() -> None:
     f = SafetyFilter(CFG)
     hits = 0
     for _ in range(300):
-        pts = rng.uniform(-4, 4, (int(rng.integers(0, 200)), 2))
-        movers = np.hstack([rng.uniform(-4, 4, (3, 2)), rng.uniform(-1.2, 1.2, (3, 2))])
-        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        pts, movers, pose = random_scene(rng, 4.0, 200, 3, 1.2)
         v, w = float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
         clear0 = f.clearance(pose, pts, movers)
         got = f.ttc(pose, v, w, pts, movers, clear0)
@@ -476,9 +486,7 @@ def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
     f = SafetyFilter(CFG)
     hits = 0
     for _ in range(200):
-        pts = rng.uniform(-5, 5, (int(rng.integers(0, 60)), 2))
-        movers = np.hstack([rng.uniform(-6, 6, (20, 2)), rng.uniform(-1.5, 1.5, (20, 2))])
-        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        pts, movers, pose = random_scene(rng, 6.0, 60, 20, 1.5)
         v, w = float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
         want = f.ttc(pose, v, w, pts, movers)[0]
         got = f.filter(v, w, pose, pts, movers).ttc
@@ -494,9 +502,7 @@ def test_stopping_bound_never_skips_a_stop_that_touches() -> None:
     f = SafetyFilter(SHIPPED)
     clear = 0
     for _ in range(400):
-        pts = rng.uniform(-3, 3, (int(rng.integers(0, 40)), 2))
-        movers = np.hstack([rng.uniform(-4, 4, (5, 2)), rng.uniform(-1.5, 1.5, (5, 2))])
-        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        pts, movers, pose = random_scene(rng, 3.5, 40, 5, 1.5)
         twist = (float(rng.uniform(-0.3, 1.2)), float(rng.uniform(-1.5, 1.5)))
         near, pred = f._static_clearance(pose, pts), f._predicted(movers)
         if not f._stopping_clear(pose, twist, near, pred):
