@@ -8,8 +8,8 @@ by seq, as in-process evaluation runs them. Real time: each tick's sensors with 
 sub-goal, whatever tick it answered, so the command does not wait for the high level; a
 sub-goal older than ``subgoal_max_age_s`` (or none yet) gives a stop command, as does an
 inactive sub-goal or a degraded scan; and the crowd switch looks at each tick's scan once the
-tick's command is out, so that the command reads it a tick behind. A new goal, or ticks starting over (a new episode),
-resets the policy's frame history.
+tick's command is out, so that the command reads it a tick behind. A new goal, or ticks
+starting over (a new episode), resets the policy's frame history.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ class LowLevelService(Service[LowLevelServiceConfig]):
         self.sensors = self._sensors(lcfg)
         self.lockstep = self.cfg.mode == "lockstep"
         # real time: the command first, then the crowd switch's look at the tick's scan (the
-        # free-space test, a third of the policy's work a tick): the switch runs a tick behind
+        # free-space test, half the policy's work a tick or more): the switch runs a tick behind
         self.policy.switch_behind = not self.lockstep
         self.join = SeqJoin([*self.sensors, keys.ODOM] + [keys.SUBGOAL] * self.lockstep)
         self.subgoal: Subgoal | None = None  # real time: the newest
