@@ -494,15 +494,22 @@ def test_bench_echo_service_returns_every_scan_through_the_runtime() -> None:
     assert cpu_ms >= 0.0  # the echo's CPU per round trip, from /proc (coarse: may read 0)
 
 
-def test_bench_latency_times_both_modes_through_the_launched_graph() -> None:
+def test_bench_latency_times_both_modes_through_the_launched_graph(  # type: ignore[no-untyped-def]
+    tmp_path: Path, monkeypatch
+) -> None:
     """``zenav bench latency`` on a few ticks: the real-time graph, lockstep beside it and the
     in-process baseline each time every tick they were sent (a tick can be lost only by coming
     later than the next one), the hops start where each mode's lowlevel starts, and every
-    service's memory is read; no timing is asserted."""
+    service's memory is read; no timing is asserted. The passes' log folders go once they are
+    done."""
+    import tempfile
+
     from zenav.bench import LatencyBenchConfig, bench_latency
 
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     cfg = LatencyBenchConfig(ticks=6, warmup=3, composed="", compare_lockstep=True)
     res, md = bench_latency(cfg)
+    assert not list(tmp_path.glob("zenav-bench-*"))
     lat = res["latency_ms"]
     assert res["mode"] == "realtime" and lat["inproc"]["n"] == cfg.ticks
     assert lat["graph"]["n"] + res["lost"] == cfg.ticks

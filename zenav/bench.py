@@ -16,7 +16,9 @@ import math
 import os
 import platform
 import re
+import shutil
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -523,6 +525,21 @@ def bench_latency(
 
     # through the graph: every stage but the sim as processes; this process plays the sim
     def through(graph_file: str, split: bool, probes: bool, mode: str) -> dict[str, Any]:
+        """:func:`one_pass` with the services' logs (and the split's throw-away keys) in a
+        folder of their own: removed after a pass that went through, kept and named when one
+        fails."""
+        log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
+        try:
+            out = one_pass(log_dir, graph_file, split, probes, mode)
+        except BaseException:
+            print(f"zenav bench latency: the services' logs are kept in {log_dir}", file=sys.stderr)
+            raise
+        shutil.rmtree(log_dir, ignore_errors=True)
+        return out
+
+    def one_pass(
+        log_dir: Path, graph_file: str, split: bool, probes: bool, mode: str
+    ) -> dict[str, Any]:
         """Time the ticks through one launched graph (or the split halves, whose launch files
         set the modes) with perception, the lowlevel and the filter in ``mode``. ``probes``: also stamp
         each stage's output, for the hops; without, this process subscribes to the safe
@@ -544,7 +561,6 @@ def bench_latency(
         sent: dict[int, float] = {}
         stats_before: dict[str, tuple[float, float]] = {}
         peak: dict[str, float] = {}
-        log_dir = Path(tempfile.mkdtemp(prefix="zenav-bench-"))
         trace_dir = log_dir / "trace"
         with contextlib.ExitStack() as halves:
             if probes:
