@@ -24,4 +24,4 @@ nodes:
     service: lowlevel
     config: config/services/lowlevel.yaml
     machine: laptop
-    args: [--set, mode=realtime]   # the newest sub-goal: the command never waits for the planner
+    args: [--set, mode=realtime]   # the newest sub-goal, the crowd switch after the command
