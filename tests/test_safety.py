@@ -505,7 +505,8 @@ def test_stopping_bound_never_skips_a_stop_that_touches() -> None:
         pts, movers, pose = random_scene(rng, 3.5, 40, 5, 1.5)
         twist = (float(rng.uniform(-0.3, 1.2)), float(rng.uniform(-1.5, 1.5)))
         near, pred = f._static_clearance(pose, pts), f._predicted(movers)
-        if not f._stopping_clear(pose, twist, near, pred):
+        apart = (pred[0][:, 0] - pose[0]) ** 2 + (pred[1][:, 0] - pose[1]) ** 2
+        if not f._stopping_clear(twist, near, apart):
             continue
         clear += 1
         xs, ys = f._ramp(pose, twist, np.zeros((1, 2)))

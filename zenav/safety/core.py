@@ -638,12 +638,16 @@ class SafetyFilter:
         it anyway, from the current ``twist`` (v [m/s], w [rad/s]; see the module
         docstring)."""
         near = self._static_clearance(pose, static)  # both stages start from it
-        pred = self._predicted(moving)  # and from the tracked objects' predicted centres
-        verdict, keeps_clear = self._suppress(v, w, pose, near, moving, pred)
+        # and from the tracked objects' predicted centres, with their squared distances from
+        # the pose float[m, steps] (the bounds that let both stages skip what cannot touch)
+        pred = self._predicted(moving)
+        dx, dy = pred[0][:, 0] - pose[0], pred[1][:, 0] - pose[1]
+        apart = dx * dx + dy * dy
+        verdict, keeps_clear = self._suppress(v, w, pose, near, moving, pred, apart)
         if keeps_clear:
             return verdict
         if self.cfg.evade.enabled and len(moving):
-            evaded = self._evade(v, w, verdict, pose, near, pred, twist)
+            evaded = self._evade(v, w, verdict, pose, near, pred, apart, twist)
             if evaded is not None:
                 if not verdict.intervened:
                     self.interventions += 1
@@ -658,10 +662,12 @@ class SafetyFilter:
         near: tuple[np.ndarray, np.ndarray, float],
         moving: np.ndarray,
         pred: tuple[np.ndarray, np.ndarray],
+        apart: np.ndarray,
     ) -> tuple[Verdict, bool]:
-        """Stages 1-5, given the static returns' :meth:`_static_clearance` ``near`` and the
-        tracked objects' :meth:`_predicted` centres ``pred``: (the command scaled by the zones,
-        whether it passed because it keeps clear: never trapped, never replaced)."""
+        """Stages 1-5, given the static returns' :meth:`_static_clearance` ``near``, the
+        tracked objects' :meth:`_predicted` centres ``pred`` and their squared distances from
+        ``pose`` ``apart``: (the command scaled by the zones, whether it passed because it
+        keeps clear: never trapped, never replaced)."""
         cfg = self.cfg
         r_static = cfg.contact_static
         moving_clear = self._moving_clearance(pose, moving)
@@ -674,9 +680,8 @@ class SafetyFilter:
         reach = path + r_static
         # so too for tracked objects: none whose predicted centre stays beyond the command's
         # path and the contact distance can come near enough to any of its rollouts
-        dx, dy = pred[0][:, 0] - pose[0], pred[1][:, 0] - pose[1]
         sure = path + cfg.contact_moving + _SURE_M
-        keep = (dx * dx + dy * dy).min(axis=1) < sure * sure
+        keep = apart.min(axis=1) < sure * sure
         rollouts = _Rollouts(
             self,
             pose,
@@ -728,14 +733,16 @@ class SafetyFilter:
         pose: tuple[float, float, float],
         near: tuple[np.ndarray, np.ndarray, float],
         pred: tuple[np.ndarray, np.ndarray],
+        apart: np.ndarray,
         twist: tuple[float, float],
     ) -> Verdict | None:
         """Stage 6: the lattice command that keeps farthest from contact (of the tracked
-        objects' :meth:`_predicted` centres ``pred``), when the filtered command (and, with
+        objects' :meth:`_predicted` centres ``pred``, ``apart`` from the pose as
+        :meth:`_suppress` has them), when the filtered command (and, with
         ``evade.resting_hit``, stopping too) is predicted into contact within ``evade.time_s``;
         None to keep the verdict."""
         cfg, ev = self.cfg, self.cfg.evade
-        if ev.resting_hit and self._stopping_clear(pose, twist, near, pred):
+        if ev.resting_hit and self._stopping_clear(twist, near, apart):
             return None  # most calls end here, before any rollout
         near_pts = self._within_reach(near)
         cands = self._cands.copy()
@@ -770,26 +777,25 @@ class SafetyFilter:
 
     def _stopping_clear(
         self,
-        pose: tuple[float, float, float],
         twist: tuple[float, float],
         near: tuple[np.ndarray, np.ndarray, float],
-        pred: tuple[np.ndarray, np.ndarray],
+        apart: np.ndarray,
     ) -> bool:
         """Whether stopping from ``twist`` surely keeps clear of contact until the evade
         stage's trigger time, without a rollout: braking at the robot's limit, the robot's
         centre stays within the distance L it brakes over of ``pose``, so nothing whose
         distance to contact (the static returns' from ``near``, each tracked object's predicted
-        centre's from ``pred``) stays above L can be touched. True only where the stopping
+        centre's from its squared distances to the pose ``apart`` float[m, steps]) stays above
+        L can be touched. True only where the stopping
         rollout would find no contact either."""
         brake = abs(twist[0]) - self._braked
         reach = float(brake[brake > 0.0].sum()) * self.cfg.dt_s + _SURE_M
         if near[2] <= reach:
             return False
-        k = self._evade_soon
-        dx, dy = pred[0][:, 0, :k] - pose[0], pred[1][:, 0, :k] - pose[1]
-        if not dx.size:
+        soon = apart[:, : self._evade_soon]
+        if not soon.size:
             return True
-        near_sq = float((dx * dx + dy * dy).min())
+        near_sq = float(soon.min())
         sure = self.cfg.contact_moving + reach
         return near_sq > sure * sure
 
