@@ -339,11 +339,11 @@ class LearnedPolicy:
         )
 
     def prepare(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> None:
-        """The crowd switch's update for the tick at ``stamp``, from its scan and odometry alone,
-        ahead of :meth:`act` (a service runs it as soon as those are in, while the obstacle
-        encoding is still on its way, so the free-space test is off the tick's critical path).
+        """The crowd switch's update for the tick at ``stamp``, from its scan and odometry alone:
+        in lockstep ahead of :meth:`act` (the service runs it as soon as those are in), and
         ``act`` with an observation of the same stamp then reads it instead of updating the
-        switch itself; a reset in between discards it. Without a crowd model: nothing."""
+        switch itself; with ``switch_behind`` (real time) after the tick's ``act``, for the
+        ticks after it. A reset in between discards it. Without a crowd model: nothing."""
         if self.crowd is not None:
             self._prepared = (stamp, self.crowd[1].update(ranges, pose, stamp))
 
