@@ -495,6 +495,34 @@ def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
     assert 20 < hits < 180
 
 
+def test_evade_leaves_out_only_objects_that_cannot_change_its_choice(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The evade stage scores the lattice against the tracked objects within its reach alone:
+    among crowds with most of them far off, it sends the same command, for the same reason
+    and clearance, as scoring every object; and it does evade, and does leave objects out."""
+    rng = np.random.default_rng(4)
+    f, every = SafetyFilter(SHIPPED), SafetyFilter(SHIPPED)
+    monkeypatch.setattr(every, "_within_lattice", lambda pose, xs, ys, pred, apart: pred)
+    evaded = left_out = 0
+    for _ in range(300):
+        pts, movers, pose = random_scene(rng, 5.0, 40, 20, 1.5)
+        # a few close by to evade from, the rest within a few metres: some just beyond reach
+        r, a = rng.uniform(0.5, 3.5, 20), rng.uniform(-math.pi, math.pi, 20)
+        movers[:, 0], movers[:, 1] = r * np.cos(a), r * np.sin(a)
+        v, w = float(rng.uniform(0, 0.8)), float(rng.uniform(-1.5, 1.5))
+        twist = (float(rng.uniform(0.0, 0.8)), float(rng.uniform(-1.0, 1.0)))
+        got = f.filter(v, w, pose, pts, movers, twist)
+        assert got == every.filter(v, w, pose, pts, movers, twist)
+        if got.kind == "evade":
+            evaded += 1
+            xs, ys = f._ramp(pose, twist, f._cands)
+            pred = f._predicted(movers)
+            apart = (pred[0][:, 0] - pose[0]) ** 2 + (pred[1][:, 0] - pose[1]) ** 2
+            left_out += len(f._within_lattice(pose, xs, ys, pred, apart)[0]) < len(movers)
+    assert evaded > 20 and left_out > 10
+
+
 def test_stopping_bound_never_skips_a_stop_that_touches() -> None:
     """The evade stage's closed-form bound calls stopping clear only where the braking rollout
     finds no contact before the trigger time; and it does call it so, often."""

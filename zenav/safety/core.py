@@ -548,7 +548,7 @@ class SafetyFilter:
             sel = np.flatnonzero(ask & within)
             hit = np.zeros((1, ret.beams), bool)
             if len(sel):
-                dx, dy = (ret.xy[sel] - (ox, oy)).T
+                dx, dy = ret.xy[sel, 0] - ox, ret.xy[sel, 1] - oy
                 hit[0, ret.beam[sel]] = seen_through(dx, dy, reach, 0, oth, a0, inc, movers.margin)
             return in_runs(hit, movers.run)[0, ret.beam]
 
@@ -748,8 +748,9 @@ class SafetyFilter:
         cands = self._cands.copy()
         cands[0] = verdict.v, verdict.w
         xs, ys = self._ramp(pose, twist, cands)
+        near_pred = self._within_lattice(pose, xs, ys, pred, apart)
         first = [0, len(cands) - 1]  # the filtered command and stopping
-        ds, dm = self._distances(xs[first], ys[first], near_pts, pred)
+        ds, dm = self._distances(xs[first], ys[first], near_pts, near_pred)
         hits = self._margin_clearance(ds, dm) < 0.0
         soon = np.asarray(hits[:, : self._evade_soon].any(axis=1))
         if not soon[0] or (ev.resting_hit and not soon[1]):
@@ -757,7 +758,8 @@ class SafetyFilter:
         hit = hits[0]
         kh = self._evade_steps
         cands = cands[:-1]  # the filtered command, then the lattice
-        true = self._lattice_clearance(*self._distances(xs[:-1, :kh], ys[:-1, :kh], near_pts, pred))
+        lx, ly = xs[:-1, :kh], ys[:-1, :kh]
+        true = self._lattice_clearance(*self._distances(lx, ly, near_pts, near_pred))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
         rb = self.robot
         off = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
@@ -765,6 +767,10 @@ class SafetyFilter:
         if best == 0 or score[best] <= score[0]:
             return None
         ev_v, ev_w = (float(c) for c in cands[best])
+        kept = float(true[best])
+        if len(near_pred[0]) < len(pred[0]):  # the clearance it keeps, of every object
+            b = slice(best, best + 1)
+            kept = float(self._lattice_clearance(*self._distances(lx[b], ly[b], near_pts, pred))[0])
         return Verdict(
             ev_v,
             ev_w,
@@ -772,7 +778,7 @@ class SafetyFilter:
             "evade",
             verdict.ttc,
             f"evade: contact predicted in {(np.argmax(hit) + 1) * cfg.dt_s:.2f} s; "
-            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear (scored)",
+            f"({ev_v:.2f}, {ev_w:.2f}) keeps {kept:.2f} m clear (scored)",
         )
 
     def _stopping_clear(
@@ -798,6 +804,29 @@ class SafetyFilter:
         near_sq = float(soon.min())
         sure = self.cfg.contact_moving + reach
         return near_sq > sure * sure
+
+    def _within_lattice(
+        self,
+        pose: tuple[float, float, float],
+        xs: np.ndarray,
+        ys: np.ndarray,
+        pred: tuple[np.ndarray, np.ndarray],
+        apart: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The tracked objects' :meth:`_predicted` centres ``pred`` that can matter to the
+        evade stage's rollouts (positions float[c, steps] of :meth:`_ramp`): an object whose
+        centre stays (``apart``: its squared distances from ``pose``) farther from the pose
+        than the farthest rollout reaches plus both the contact distance and the lattice's
+        ``enough_m`` beyond the walker's can touch no rollout and is clear enough of every
+        one, so neither the hits nor the scores change without it."""
+        cfg = self.cfg
+        ex, ey = xs - pose[0], ys - pose[1]
+        reach = math.sqrt(float((ex * ex + ey * ey).max()))
+        reach += max(cfg.contact_moving, cfg.contact_walker + cfg.evade.enough_m) + _SURE_M
+        keep = apart.min(axis=1) < reach * reach
+        if keep.all():
+            return pred
+        return pred[0][keep], pred[1][keep]
 
     def _lattice_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
         """float[c]: the clearance [m] (no margins) each of c commands keeps over the lattice's
@@ -845,6 +874,8 @@ class SafetyFilter:
             p = np.empty((xs.size, 2))
             p[:, 0], p[:, 1] = xs.ravel(), ys.ravel()
             ds = np.sqrt(nearest_sq(p, static)).reshape(xs.shape)
+        if not len(pred[0]):
+            return ds, np.full(xs.shape, np.inf)
         k = xs.shape[1]
         dx, dy = pred[0][..., :k] - xs, pred[1][..., :k] - ys  # [objects, c, k]
         return ds, np.sqrt((dx * dx + dy * dy).min(axis=0))
