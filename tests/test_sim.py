@@ -13,9 +13,16 @@ from zenav.bus.zenoh_bus import ZenohBus
 from zenav.msg import EpisodeReply, EpisodeRequest, Odom, SafeTwist, Scan, SimTruth
 from zenav.sim.batch import BatchWorld
 from zenav.sim.pybullet_world import PyBulletWorld
-from zenav.sim.world import FastWorld, _crossing, _free_points, load_sim_config, sample_task
+from zenav.sim.world import (
+    FastWorld,
+    _crossing,
+    _free_points,
+    in_sight,
+    load_sim_config,
+    sample_task,
+)
 from zenav.testing import Inbox, query_one
-from zenav.worlds.scenario import load_scenario
+from zenav.worlds.scenario import load_scenario, scenario_from_dict
 
 
 @pytest.fixture(scope="module")
@@ -130,6 +137,51 @@ def test_blocked_pedestrian_draws_are_the_one_at_a_time_search_exactly() -> None
             assert np.array_equal(route, want_route)
         assert ref.uniform() == got.uniform()
     assert found >= 10  # most tasks of the home fit a crossing: the test saw routes
+
+
+def test_in_sight_is_blocked_by_a_wall_between_and_a_pillar_in_the_way_only() -> None:
+    """A way is open unless it crosses a wall or passes a pillar nearer than the pedestrian's
+    radius; the wall's ends and a pillar passed wide leave it open."""
+    sc = scenario_from_dict(
+        {
+            "name": "sight",
+            "bounds": [0, 0, 10, 10],
+            "walls": [[[5.0, 0.0], [5.0, 6.0]]],
+            "cylinders": [{"center": [2.0, 8.0], "radius": 0.3}],
+            "tasks": [{"start": [1.0, 1.0, 0.0], "goal": [9.0, 1.0]}],
+        }
+    )
+    geo = sc.geometry()
+    a = np.array([[1.0, 3.0], [1.0, 7.0], [1.0, 8.0], [1.0, 8.7], [6.0, 2.0]])
+    b = np.array([[9.0, 3.0], [9.0, 7.0], [3.0, 8.0], [3.0, 8.7], [9.0, 5.0]])
+    # through the wall; past its end; into the pillar; past it by 0.4 m (> 0.25); beside it
+    assert in_sight(geo, a, b, 0.25).tolist() == [False, True, False, True, True]
+    assert not in_sight(geo, a[3:4], b[3:4], 0.5)[0]  # a wider pedestrian does not pass
+
+
+def test_random_routes_in_sight_run_every_leg_in_the_open() -> None:
+    """With random_in_sight every leg a pedestrian walks, from its start round its whole loop
+    and back to the first waypoint, is open; without it the restaurant's walls cut some."""
+    sc = load_scenario("restaurant")
+    geo = sc.geometry()
+    base = load_sim_config()
+    on = dataclasses.replace(
+        base, pedestrians=dataclasses.replace(base.pedestrians, random_in_sight=True)
+    )
+    blocked = {True: 0, False: 0}
+    for flag, cfg in ((True, on), (False, base)):
+        w = FastWorld(sc, cfg)
+        for seed in range(6):
+            w.reset(seed)
+            p = w.peds
+            for i in range(p.count):
+                route = p.routes[i, : p.route_len[i]]
+                legs_from = np.vstack([p.pos[i], route])
+                legs_to = np.vstack([route, route[:1]])
+                blocked[flag] += int((~in_sight(geo, legs_from, legs_to, p.radius)).sum())
+        w.close()
+    assert blocked[True] == 0
+    assert blocked[False] > 0
 
 
 def test_batched_backend_equals_single_worlds() -> None:

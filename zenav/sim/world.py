@@ -42,8 +42,11 @@ class PedestrianParams:
     pedestrian's; substeps: integration substeps per sim step;
     spawn_clearance: extra clearance of spawn points from obstacles [m];
     robot_keepout: no pedestrian spawns this close to the robot's start or goal [m];
-    random_waypoints: waypoints of a random-goal route; ped_cutoff, wall_cutoff: interactions
-    beyond these distances are ignored [m]; robot_wall_scale: pedestrians also keep away from the
+    random_waypoints: waypoints of a random-goal route; random_in_sight: every leg of a
+    random-goal route runs in the open, each waypoint drawn in sight of the one before and the
+    loop walked out and back (:func:`in_sight`; a social-force pedestrian walks straight at its
+    waypoint, and one behind a wall pins it there, docs/results.md); sight_draws: the
+    candidates drawn per waypoint for that; ped_cutoff, wall_cutoff: interactions beyond these distances are ignored [m]; robot_wall_scale: pedestrians also keep away from the
     robot as from an obstacle (exponential in the gap, U0 and R scaled by this; 0 = off); cross_half_length: half length of a
     crossing route [m] (min, max).
     """
@@ -63,6 +66,8 @@ class PedestrianParams:
     spawn_clearance: float = 0.1
     robot_keepout: float = 1.0
     random_waypoints: int = 16
+    random_in_sight: bool = False
+    sight_draws: int = 3
     ped_cutoff: float = 3.0
     wall_cutoff: float = 2.0
     robot_wall_scale: float = 1.0
@@ -112,6 +117,8 @@ class SimConfig:
     def validate(self) -> None:
         if self.dt <= 0 or self.lidar_noise_std < 0 or not 0 <= self.lidar_dropout < 1:
             raise ValueError("need dt > 0, lidar_noise_std >= 0 and 0 <= lidar_dropout < 1")
+        if self.pedestrians.sight_draws < 1:
+            raise ValueError("pedestrians.sight_draws must be >= 1")
 
 
 def load_sim_config(path: str = "config/sim/default.yaml") -> SimConfig:
@@ -196,6 +203,75 @@ def _free_points(
     return np.array(out)
 
 
+def in_sight(geo: Geometry, a: np.ndarray, b: np.ndarray, r: float) -> np.ndarray:
+    """bool[k]: whether the straight way from each of ``a`` float[k, 2] to the matching one of
+    ``b`` float[k, 2] is open: it crosses no wall or box outline and passes no cylinder nearer
+    than ``r`` [m] (a pedestrian's radius) from its surface."""
+    a = np.asarray(a, np.float64).reshape(-1, 2)
+    b = np.asarray(b, np.float64).reshape(-1, 2)
+    ok = np.ones(len(a), bool)
+    d = (b - a)[:, None, :]  # [k, 1, 2]
+    if len(geo.segments):
+        p, q = geo.segments[None, :, :2], geo.segments[None, :, 2:]  # [1, S, 2]
+        e = q - p
+
+        def cross(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+            return u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
+
+        aa = a[:, None, :]
+        s1, s2 = cross(d, p - aa), cross(d, q - aa)  # the outline's ends either side of the way
+        s3, s4 = cross(e, aa - p), cross(e, aa + d - p)  # the way's ends either side of it
+        ok &= ~((s1 * s2 <= 0.0) & (s3 * s4 <= 0.0)).any(axis=1)
+    if len(geo.circles):
+        c = geo.circles[None, :, :2] - a[:, None, :]  # [k, C, 2]
+        dd = np.maximum((d * d).sum(-1), 1e-12)
+        t = np.clip((c * d).sum(-1) / dd, 0.0, 1.0)
+        gap = np.hypot(*(c - t[..., None] * d).transpose(2, 0, 1))
+        ok &= (gap >= geo.circles[None, :, 2] + r).all(axis=1)
+    return ok
+
+
+def _sighted_loops(
+    rng: np.random.Generator,
+    geo: Geometry,
+    region: np.ndarray,
+    need: float,
+    r: float,
+    avoid: np.ndarray,
+    keepout: float,
+    count: int,
+    waypoints: int,
+    draws: int,
+) -> np.ndarray:
+    """float[count, 2 waypoints + 1, 2]: each pedestrian's start, then a loop of waypoints
+    whose every leg is open (:func:`in_sight`, for radius ``r``): a chain of free points,
+    each the first of the pedestrian's own ``draws`` x waypoints candidates (drawn as
+    :func:`_free_points` draws them) in sight of the one before, walked out and back. Where
+    none is left in sight, the chain steps back to the point before that."""
+    per = draws * waypoints
+    if not count:
+        return np.zeros((0, 2 * waypoints + 1, 2))
+    pts = _free_points(rng, geo, region, need, avoid, keepout, count * (per + 1))
+    starts, pool = pts[:count], pts[count:].reshape(count, per, 2)
+    chain = np.empty((count, waypoints + 1, 2))
+    chain[:, 0] = starts
+    at = np.zeros(count, np.int64)  # each pedestrian's next candidate
+    rows = np.arange(count)
+    for j in range(1, waypoints + 1):
+        chain[:, j] = chain[:, max(j - 2, 0)]
+        todo = rows.copy()
+        while len(todo):
+            todo = todo[at[todo] < per]
+            if not len(todo):
+                break
+            ok = in_sight(geo, chain[todo, j - 1], pool[todo, at[todo]], r)
+            chain[todo[ok], j] = pool[todo[ok], at[todo[ok]]]
+            at[todo] += 1
+            todo = todo[~ok]
+    # out along the chain and back: c0, c1 .. cW, cW-1 .. c0 (the route wraps from c0 to c1)
+    return np.concatenate([chain, chain[:, -2::-1]], axis=1)
+
+
 def _crossing(
     rng: np.random.Generator,
     start: np.ndarray,
@@ -268,7 +344,20 @@ def init_pedestrians(
     bounds = np.array(sc.bounds, dtype=np.float64)
     routes_l: list[np.ndarray] = []
     starts: list[np.ndarray] = []
-    if pc.mode == "random":  # random loops draw nothing else: every pedestrian's points at once
+    if pc.mode == "random" and params.random_in_sight:
+        loops = _sighted_loops(
+            rng,
+            geo,
+            bounds,
+            need,
+            r,
+            avoid,
+            params.robot_keepout,
+            count,
+            params.random_waypoints,
+            params.sight_draws,
+        )
+    elif pc.mode == "random":  # random loops draw nothing else: every pedestrian's points at once
         w = params.random_waypoints + 1
         loops = _free_points(rng, geo, bounds, need, avoid, params.robot_keepout, count * w)
         loops = loops.reshape(count, w, 2)
