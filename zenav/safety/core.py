@@ -515,6 +515,10 @@ class SafetyFilter:
         self._evade_soon = int((self._times < ev.time_s).sum())
         #: how much speed [m/s] braking takes off by each of those steps
         self._braked = k[: self._evade_soon] * rb.a_max * dt
+        #: how much speed [m/s] speeding up can add by each rollout step, and the fastest the
+        #: robot drives by command [m/s]
+        self._sped = k * rb.a_max * dt
+        self._v_top = max(rb.v_max, -rb.v_min)
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -748,7 +752,7 @@ class SafetyFilter:
         cands = self._cands.copy()
         cands[0] = verdict.v, verdict.w
         xs, ys = self._ramp(pose, twist, cands)
-        near_pred = self._within_lattice(pose, xs, ys, pred, apart)
+        near_pred = self._within_lattice(twist, pred, apart)
         first = [0, len(cands) - 1]  # the filtered command and stopping
         ds, dm = self._distances(xs[first], ys[first], near_pts, near_pred)
         hits = self._margin_clearance(ds, dm) < 0.0
@@ -807,21 +811,20 @@ class SafetyFilter:
 
     def _within_lattice(
         self,
-        pose: tuple[float, float, float],
-        xs: np.ndarray,
-        ys: np.ndarray,
+        twist: tuple[float, float],
         pred: tuple[np.ndarray, np.ndarray],
         apart: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """The tracked objects' :meth:`_predicted` centres ``pred`` that can matter to the
-        evade stage's rollouts (positions float[c, steps] of :meth:`_ramp`): an object whose
-        centre stays (``apart``: its squared distances from ``pose``) farther from the pose
-        than the farthest rollout reaches plus both the contact distance and the lattice's
-        ``enough_m`` beyond the walker's can touch no rollout and is clear enough of every
-        one, so neither the hits nor the scores change without it."""
+        evade stage's rollouts from ``twist``: each step of a rollout is at most as long as
+        its speed allows (the current speed, raised by the robot's acceleration limit up to
+        the fastest it is commanded), so an object whose centre stays farther from the pose
+        (``apart``: its squared distances from it) than that reach plus both the contact
+        distance and the lattice's ``enough_m`` beyond the walker's can touch no rollout and is
+        clear enough of every one: neither the hits nor the scores change without it."""
         cfg = self.cfg
-        ex, ey = xs - pose[0], ys - pose[1]
-        reach = math.sqrt(float((ex * ex + ey * ey).max()))
+        v0 = abs(twist[0])
+        reach = float(np.minimum(max(v0, self._v_top), v0 + self._sped).sum()) * cfg.dt_s
         reach += max(cfg.contact_moving, cfg.contact_walker + cfg.evade.enough_m) + _SURE_M
         keep = apart.min(axis=1) < reach * reach
         if keep.all():
