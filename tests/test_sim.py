@@ -139,9 +139,9 @@ def test_blocked_pedestrian_draws_are_the_one_at_a_time_search_exactly() -> None
     assert found >= 10  # most tasks of the home fit a crossing: the test saw routes
 
 
-def test_in_sight_is_blocked_by_a_wall_between_and_a_pillar_in_the_way_only() -> None:
-    """A way is open unless it crosses a wall or passes a pillar nearer than the pedestrian's
-    radius; the wall's ends and a pillar passed wide leave it open."""
+def test_in_sight_is_blocked_by_a_wall_between_and_what_it_passes_too_near() -> None:
+    """A way is open unless it crosses a wall or passes a wall's end or a pillar nearer than
+    the pedestrian's radius; passed wide, they leave it open."""
     sc = scenario_from_dict(
         {
             "name": "sight",
@@ -152,11 +152,13 @@ def test_in_sight_is_blocked_by_a_wall_between_and_a_pillar_in_the_way_only() ->
         }
     )
     geo = sc.geometry()
-    a = np.array([[1.0, 3.0], [1.0, 7.0], [1.0, 8.0], [1.0, 8.7], [6.0, 2.0]])
-    b = np.array([[9.0, 3.0], [9.0, 7.0], [3.0, 8.0], [3.0, 8.7], [9.0, 5.0]])
-    # through the wall; past its end; into the pillar; past it by 0.4 m (> 0.25); beside it
-    assert in_sight(geo, a, b, 0.25).tolist() == [False, True, False, True, True]
-    assert not in_sight(geo, a[3:4], b[3:4], 0.5)[0]  # a wider pedestrian does not pass
+    a = np.array([[1.0, 3.0], [1.0, 7.0], [1.0, 8.0], [1.0, 8.7], [6.0, 2.0], [1.0, 6.2]])
+    b = np.array([[9.0, 3.0], [9.0, 7.0], [3.0, 8.0], [3.0, 8.7], [9.0, 5.0], [9.0, 6.2]])
+    # through the wall; past its end; into the pillar; past it by 0.4 m (> 0.25); beside the
+    # wall; past its end by 0.15 m (its outline reaches y = 6.05): too near to pass
+    assert in_sight(geo, a, b, 0.25).tolist() == [False, True, False, True, True, False]
+    assert in_sight(geo, a[5:], b[5:], 0.1)[0]  # a narrower pedestrian does pass there
+    assert not in_sight(geo, a[3:4], b[3:4], 0.5)[0]  # a wider one does not pass the pillar
 
 
 def test_random_routes_in_sight_run_every_leg_in_the_open() -> None:

@@ -203,31 +203,48 @@ def _free_points(
     return np.array(out)
 
 
+def _point_to_segment(
+    px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray
+) -> np.ndarray:
+    """Distance [m] from the points (px, py) to the segments from (ax, ay) along (dx, dy), all
+    broadcast together (coordinates apart: numpy sums along a last axis of two slowly)."""
+    t = ((px - ax) * dx + (py - ay) * dy) / np.maximum(dx * dx + dy * dy, 1e-12)
+    np.clip(t, 0.0, 1.0, out=t)
+    ex, ey = px - ax - t * dx, py - ay - t * dy
+    return np.sqrt(ex * ex + ey * ey)
+
+
 def in_sight(geo: Geometry, a: np.ndarray, b: np.ndarray, r: float) -> np.ndarray:
     """bool[k]: whether the straight way from each of ``a`` float[k, 2] to the matching one of
-    ``b`` float[k, 2] is open: it crosses no wall or box outline and passes no cylinder nearer
-    than ``r`` [m] (a pedestrian's radius) from its surface."""
+    ``b`` float[k, 2] is open to a pedestrian of radius ``r`` [m]: it crosses no wall or box
+    outline and keeps ``r`` from every outline and cylinder."""
     a = np.asarray(a, np.float64).reshape(-1, 2)
     b = np.asarray(b, np.float64).reshape(-1, 2)
+    ax, ay = a[:, :1], a[:, 1:]  # [k, 1]
+    dx, dy = b[:, :1] - ax, b[:, 1:] - ay
     ok = np.ones(len(a), bool)
-    d = (b - a)[:, None, :]  # [k, 1, 2]
     if len(geo.segments):
-        p, q = geo.segments[None, :, :2], geo.segments[None, :, 2:]  # [1, S, 2]
-        e = q - p
-
-        def cross(u: np.ndarray, w: np.ndarray) -> np.ndarray:
-            return u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0]
-
-        aa = a[:, None, :]
-        s1, s2 = cross(d, p - aa), cross(d, q - aa)  # the outline's ends either side of the way
-        s3, s4 = cross(e, aa - p), cross(e, aa + d - p)  # the way's ends either side of it
-        ok &= ~((s1 * s2 <= 0.0) & (s3 * s4 <= 0.0)).any(axis=1)
+        px, py, qx, qy = geo.segments.T  # [S] each
+        ex, ey = qx - px, qy - py
+        # the outline's ends either side of the way, and the way's ends either side of it
+        s1 = dx * (py - ay) - dy * (px - ax)
+        s2 = dx * (qy - ay) - dy * (qx - ax)
+        s3 = ex * (ay - py) - ey * (ax - px)
+        s4 = ex * (ay + dy - py) - ey * (ax + dx - px)
+        cuts = (s1 * s2 <= 0.0) & (s3 * s4 <= 0.0)
+        near = np.minimum(  # between segments that do not cross, the nearest end to the other
+            np.minimum(
+                _point_to_segment(px, py, ax, ay, dx, dy), _point_to_segment(qx, qy, ax, ay, dx, dy)
+            ),
+            np.minimum(
+                _point_to_segment(ax, ay, px, py, ex, ey),
+                _point_to_segment(ax + dx, ay + dy, px, py, ex, ey),
+            ),
+        )
+        ok &= ~(cuts | (near < r)).any(axis=1)
     if len(geo.circles):
-        c = geo.circles[None, :, :2] - a[:, None, :]  # [k, C, 2]
-        dd = np.maximum((d * d).sum(-1), 1e-12)
-        t = np.clip((c * d).sum(-1) / dd, 0.0, 1.0)
-        gap = np.hypot(*(c - t[..., None] * d).transpose(2, 0, 1))
-        ok &= (gap >= geo.circles[None, :, 2] + r).all(axis=1)
+        cx, cy, cr = geo.circles.T
+        ok &= (_point_to_segment(cx, cy, ax, ay, dx, dy) >= cr + r).all(axis=1)
     return ok
 
 
@@ -257,6 +274,7 @@ def _sighted_loops(
     chain[:, 0] = starts
     at = np.zeros(count, np.int64)  # each pedestrian's next candidate
     rows = np.arange(count)
+    step = np.arange(draws)  # candidates tested at once (the first in sight is taken)
     for j in range(1, waypoints + 1):
         chain[:, j] = chain[:, max(j - 2, 0)]
         todo = rows.copy()
@@ -264,10 +282,16 @@ def _sighted_loops(
             todo = todo[at[todo] < per]
             if not len(todo):
                 break
-            ok = in_sight(geo, chain[todo, j - 1], pool[todo, at[todo]], r)
-            chain[todo[ok], j] = pool[todo[ok], at[todo[ok]]]
-            at[todo] += 1
-            todo = todo[~ok]
+            idx = np.minimum(at[todo, None] + step, per - 1)  # [todo, draws]
+            src = np.repeat(chain[todo, j - 1], draws, axis=0)
+            ok = in_sight(geo, src, pool[todo[:, None], idx].reshape(-1, 2), r)
+            ok = ok.reshape(len(todo), draws) & (at[todo, None] + step < per)
+            found = ok.any(axis=1)
+            first = ok.argmax(axis=1)
+            hit = todo[found]
+            chain[hit, j] = pool[hit, idx[found, first[found]]]
+            at[todo] += np.where(found, first + 1, draws)
+            todo = todo[~found]
     # out along the chain and back: c0, c1 .. cW, cW-1 .. c0 (the route wraps from c0 to c1)
     return np.concatenate([chain, chain[:, -2::-1]], axis=1)
 
