@@ -495,57 +495,6 @@ def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
     assert 20 < hits < 180
 
 
-def test_evade_leaves_out_only_objects_that_cannot_change_its_choice(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """The evade stage scores the lattice against the tracked objects within its reach alone:
-    among crowds with most of them far off, it sends the same command, for the same reason
-    and clearance, as scoring every object; and it does evade, and does leave objects out."""
-    rng = np.random.default_rng(4)
-    f, every = SafetyFilter(SHIPPED), SafetyFilter(SHIPPED)
-    monkeypatch.setattr(every, "_within_lattice", lambda twist, pred, apart: pred)
-    evaded = left_out = 0
-    for _ in range(300):
-        pts, movers, pose = random_scene(rng, 5.0, 40, 20, 1.5)
-        # a few close by to evade from, the rest within a few metres: some just beyond reach
-        r, a = rng.uniform(0.5, 3.5, 20), rng.uniform(-math.pi, math.pi, 20)
-        movers[:, 0], movers[:, 1] = r * np.cos(a), r * np.sin(a)
-        v, w = float(rng.uniform(0, 0.8)), float(rng.uniform(-1.5, 1.5))
-        twist = (float(rng.uniform(0.0, 0.8)), float(rng.uniform(-1.0, 1.0)))
-        got = f.filter(v, w, pose, pts, movers, twist)
-        assert got == every.filter(v, w, pose, pts, movers, twist)
-        if got.kind == "evade":
-            evaded += 1
-            pred = f._predicted(movers)
-            apart = (pred[0][:, 0] - pose[0]) ** 2 + (pred[1][:, 0] - pose[1]) ** 2
-            left_out += len(f._within_lattice(twist, pred, apart)[0]) < len(movers)
-    assert evaded > 20 and left_out > 10
-
-
-def test_evade_keeps_every_object_a_rollout_can_come_near() -> None:
-    """From any twist, the evade stage keeps every object that stands within the contact
-    distance and the lattice's ``enough_m`` of somewhere a rollout goes: the distance beyond
-    which it leaves a standing object out lies past the farthest rollout by at least those."""
-    f = SafetyFilter(SHIPPED)
-    cfg = f.cfg
-    rng = np.random.default_rng(5)
-    extra = max(cfg.contact_moving, cfg.contact_walker + cfg.evade.enough_m)
-
-    def kept(twist: tuple[float, float], d: float) -> bool:
-        pred = f._predicted(np.array([[d, 0.0, 0.0, 0.0]]))
-        apart = pred[0][:, 0] ** 2 + pred[1][:, 0] ** 2
-        return len(f._within_lattice(twist, pred, apart)[0]) == 1
-
-    for _ in range(200):
-        twist = (float(rng.uniform(-0.3, 1.0)), float(rng.uniform(-2.0, 2.0)))
-        cands = f._cands.copy()
-        cands[0] = rng.uniform(-0.5, 1.5), rng.uniform(-3.0, 3.0)
-        xs, ys = f._ramp((0.0, 0.0, float(rng.uniform(-math.pi, math.pi))), twist, cands)
-        far = float(np.sqrt(xs * xs + ys * ys).max())
-        assert kept(twist, far + extra)
-        assert not kept(twist, 20.0)  # and it does leave far objects out
-
-
 def test_stopping_bound_never_skips_a_stop_that_touches() -> None:
     """The evade stage's closed-form bound calls stopping clear only where the braking rollout
     finds no contact before the trigger time; and it does call it so, often."""

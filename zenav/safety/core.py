@@ -515,10 +515,6 @@ class SafetyFilter:
         self._evade_soon = int((self._times < ev.time_s).sum())
         #: how much speed [m/s] braking takes off by each of those steps
         self._braked = k[: self._evade_soon] * rb.a_max * dt
-        #: how much speed [m/s] speeding up can add by each rollout step, and the fastest the
-        #: robot drives by command [m/s]
-        self._sped = k * rb.a_max * dt
-        self._v_top = max(rb.v_max, -rb.v_min)
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -752,9 +748,8 @@ class SafetyFilter:
         cands = self._cands.copy()
         cands[0] = verdict.v, verdict.w
         xs, ys = self._ramp(pose, twist, cands)
-        near_pred = self._within_lattice(twist, pred, apart)
         first = [0, len(cands) - 1]  # the filtered command and stopping
-        ds, dm = self._distances(xs[first], ys[first], near_pts, near_pred)
+        ds, dm = self._distances(xs[first], ys[first], near_pts, pred)
         hits = self._margin_clearance(ds, dm) < 0.0
         soon = np.asarray(hits[:, : self._evade_soon].any(axis=1))
         if not soon[0] or (ev.resting_hit and not soon[1]):
@@ -762,8 +757,7 @@ class SafetyFilter:
         hit = hits[0]
         kh = self._evade_steps
         cands = cands[:-1]  # the filtered command, then the lattice
-        lx, ly = xs[:-1, :kh], ys[:-1, :kh]
-        true = self._lattice_clearance(*self._distances(lx, ly, near_pts, near_pred))
+        true = self._lattice_clearance(*self._distances(xs[:-1, :kh], ys[:-1, :kh], near_pts, pred))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
         rb = self.robot
         off = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
@@ -771,10 +765,6 @@ class SafetyFilter:
         if best == 0 or score[best] <= score[0]:
             return None
         ev_v, ev_w = (float(c) for c in cands[best])
-        kept = float(true[best])
-        if len(near_pred[0]) < len(pred[0]):  # the clearance it keeps, of every object
-            b = slice(best, best + 1)
-            kept = float(self._lattice_clearance(*self._distances(lx[b], ly[b], near_pts, pred))[0])
         return Verdict(
             ev_v,
             ev_w,
@@ -782,7 +772,7 @@ class SafetyFilter:
             "evade",
             verdict.ttc,
             f"evade: contact predicted in {(np.argmax(hit) + 1) * cfg.dt_s:.2f} s; "
-            f"({ev_v:.2f}, {ev_w:.2f}) keeps {kept:.2f} m clear (scored)",
+            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear (scored)",
         )
 
     def _stopping_clear(
@@ -808,28 +798,6 @@ class SafetyFilter:
         near_sq = float(soon.min())
         sure = self.cfg.contact_moving + reach
         return near_sq > sure * sure
-
-    def _within_lattice(
-        self,
-        twist: tuple[float, float],
-        pred: tuple[np.ndarray, np.ndarray],
-        apart: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The tracked objects' :meth:`_predicted` centres ``pred`` that can matter to the
-        evade stage's rollouts from ``twist``: each step of a rollout is at most as long as
-        its speed allows (the current speed, raised by the robot's acceleration limit up to
-        the fastest it is commanded), so an object whose centre stays farther from the pose
-        (``apart``: its squared distances from it) than that reach plus both the contact
-        distance and the lattice's ``enough_m`` beyond the walker's can touch no rollout and is
-        clear enough of every one: neither the hits nor the scores change without it."""
-        cfg = self.cfg
-        v0 = abs(twist[0])
-        reach = float(np.minimum(max(v0, self._v_top), v0 + self._sped).sum()) * cfg.dt_s
-        reach += max(cfg.contact_moving, cfg.contact_walker + cfg.evade.enough_m) + _SURE_M
-        keep = apart.min(axis=1) < reach * reach
-        if keep.all():
-            return pred
-        return pred[0][keep], pred[1][keep]
 
     def _lattice_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
         """float[c]: the clearance [m] (no margins) each of c commands keeps over the lattice's
@@ -877,8 +845,6 @@ class SafetyFilter:
             p = np.empty((xs.size, 2))
             p[:, 0], p[:, 1] = xs.ravel(), ys.ravel()
             ds = np.sqrt(nearest_sq(p, static)).reshape(xs.shape)
-        if not len(pred[0]):
-            return ds, np.full(xs.shape, np.inf)
         k = xs.shape[1]
         dx, dy = pred[0][..., :k] - xs, pred[1][..., :k] - ys  # [objects, c, k]
         return ds, np.sqrt((dx * dx + dy * dy).min(axis=0))
