@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from zenav.config import ROOT, load
+from zenav.sim.kernels import segment_clear
 from zenav.worlds.scenario import Scenario
 
 SQRT2 = math.sqrt(2.0)
@@ -101,35 +102,6 @@ def _dijkstra(free: np.ndarray, gi: int, gj: int, res: float) -> np.ndarray:
     return geodesic(free, np.ones(free.shape), seeds, res)
 
 
-@njit(cache=True)
-def _segment_clear(
-    ax: float,
-    ay: float,
-    bx: float,
-    by: float,
-    step: float,
-    radius: float,
-    segs: np.ndarray,
-    circles: np.ndarray,
-) -> bool:
-    n = int(math.hypot(bx - ax, by - ay) / step) + 2
-    for k in range(n):
-        t = k / (n - 1)
-        px, py = ax + t * (bx - ax), ay + t * (by - ay)
-        for s in range(segs.shape[0]):
-            x1, y1, x2, y2 = segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3]
-            ex, ey = x2 - x1, y2 - y1
-            ll = ex * ex + ey * ey
-            u = 0.0 if ll <= 0 else min(1.0, max(0.0, ((px - x1) * ex + (py - y1) * ey) / ll))
-            dx, dy = px - (x1 + u * ex), py - (y1 + u * ey)
-            if dx * dx + dy * dy < radius * radius:
-                return False
-        for c in range(circles.shape[0]):
-            if math.hypot(px - circles[c, 0], py - circles[c, 1]) - circles[c, 2] < radius:
-                return False
-    return True
-
-
 class Grid:
     """Inflated occupancy grid of a scenario (see the module docstring)."""
 
@@ -199,7 +171,7 @@ class Grid:
             if not (x0 <= x <= x1 and y0 <= y <= y1):
                 return False
         g = self._geo
-        return _segment_clear(
+        return segment_clear(
             float(a[0]),
             float(a[1]),
             float(b[0]),

@@ -502,3 +502,47 @@ def robot_step_batch(
         pose[e, 0], pose[e, 1], pose[e, 2] = x, y, yaw
         twist[e, 0], twist[e, 1] = v, w
         blocked[e] = b
+
+
+@njit(cache=True)
+def segment_clear(
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    step: float,
+    radius: float,
+    segs: np.ndarray,
+    circles: np.ndarray,
+) -> bool:
+    """Whether a disc of ``radius`` [m] moves straight from (ax, ay) to (bx, by) touching no
+    segment and no circle: its centre sampled at most ``step`` [m] apart (with step <= 2
+    radius, a way into a solid crosses one of its outline's edges within half a step of a
+    sample, so no inside test is needed)."""
+    n = int(math.hypot(bx - ax, by - ay) / step) + 2
+    for k in range(n):
+        t = k / (n - 1)
+        px, py = ax + t * (bx - ax), ay + t * (by - ay)
+        for s in range(segs.shape[0]):
+            x1, y1, x2, y2 = segs[s, 0], segs[s, 1], segs[s, 2], segs[s, 3]
+            ex, ey = x2 - x1, y2 - y1
+            ll = ex * ex + ey * ey
+            u = 0.0 if ll <= 0 else min(1.0, max(0.0, ((px - x1) * ex + (py - y1) * ey) / ll))
+            dx, dy = px - (x1 + u * ex), py - (y1 + u * ey)
+            if dx * dx + dy * dy < radius * radius:
+                return False
+        for c in range(circles.shape[0]):
+            if math.hypot(px - circles[c, 0], py - circles[c, 1]) - circles[c, 2] < radius:
+                return False
+    return True
+
+
+@njit(cache=True)
+def segments_clear(
+    a: np.ndarray, b: np.ndarray, step: float, radius: float, segs: np.ndarray, circles: np.ndarray
+) -> np.ndarray:
+    """bool[k]: :func:`segment_clear` for each way from ``a`` float[k, 2] to ``b`` float[k, 2]."""
+    out = np.empty(a.shape[0], np.bool_)
+    for i in range(a.shape[0]):
+        out[i] = segment_clear(a[i, 0], a[i, 1], b[i, 0], b[i, 1], step, radius, segs, circles)
+    return out

@@ -203,49 +203,14 @@ def _free_points(
     return np.array(out)
 
 
-def _point_to_segment(
-    px: np.ndarray, py: np.ndarray, ax: np.ndarray, ay: np.ndarray, dx: np.ndarray, dy: np.ndarray
-) -> np.ndarray:
-    """Distance [m] from the points (px, py) to the segments from (ax, ay) along (dx, dy), all
-    broadcast together (coordinates apart: numpy sums along a last axis of two slowly)."""
-    t = ((px - ax) * dx + (py - ay) * dy) / np.maximum(dx * dx + dy * dy, 1e-12)
-    np.clip(t, 0.0, 1.0, out=t)
-    ex, ey = px - ax - t * dx, py - ay - t * dy
-    return np.sqrt(ex * ex + ey * ey)
-
-
 def in_sight(geo: Geometry, a: np.ndarray, b: np.ndarray, r: float) -> np.ndarray:
-    """bool[k]: whether the straight way from each of ``a`` float[k, 2] to the matching one of
-    ``b`` float[k, 2] is open to a pedestrian of radius ``r`` [m]: it crosses no wall or box
-    outline and keeps ``r`` from every outline and cylinder."""
-    a = np.asarray(a, np.float64).reshape(-1, 2)
-    b = np.asarray(b, np.float64).reshape(-1, 2)
-    ax, ay = a[:, :1], a[:, 1:]  # [k, 1]
-    dx, dy = b[:, :1] - ax, b[:, 1:] - ay
-    ok = np.ones(len(a), bool)
-    if len(geo.segments):
-        px, py, qx, qy = geo.segments.T  # [S] each
-        ex, ey = qx - px, qy - py
-        # the outline's ends either side of the way, and the way's ends either side of it
-        s1 = dx * (py - ay) - dy * (px - ax)
-        s2 = dx * (qy - ay) - dy * (qx - ax)
-        s3 = ex * (ay - py) - ey * (ax - px)
-        s4 = ex * (ay + dy - py) - ey * (ax + dx - px)
-        cuts = (s1 * s2 <= 0.0) & (s3 * s4 <= 0.0)
-        near = np.minimum(  # between segments that do not cross, the nearest end to the other
-            np.minimum(
-                _point_to_segment(px, py, ax, ay, dx, dy), _point_to_segment(qx, qy, ax, ay, dx, dy)
-            ),
-            np.minimum(
-                _point_to_segment(ax, ay, px, py, ex, ey),
-                _point_to_segment(ax + dx, ay + dy, px, py, ex, ey),
-            ),
-        )
-        ok &= ~(cuts | (near < r)).any(axis=1)
-    if len(geo.circles):
-        cx, cy, cr = geo.circles.T
-        ok &= (_point_to_segment(cx, cy, ax, ay, dx, dy) >= cr + r).all(axis=1)
-    return ok
+    """bool[k]: whether a pedestrian of radius ``r`` [m] walks straight from each of ``a``
+    float[k, 2] to the matching one of ``b`` float[k, 2] touching no wall, box or cylinder
+    (:func:`~zenav.sim.kernels.segment_clear`, sampled every ``r``, the oracle's line of
+    sight)."""
+    a = np.ascontiguousarray(a, np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(b, np.float64).reshape(-1, 2)
+    return kernels.segments_clear(a, b, r, r, geo.segments, geo.circles)
 
 
 def _sighted_loops(
