@@ -46,9 +46,10 @@ class PedestrianParams:
     random-goal route runs in the open, each waypoint drawn in sight of the one before and the
     loop walked out and back (:func:`in_sight`; a social-force pedestrian walks straight at its
     waypoint, and one behind a wall pins it there, docs/results.md); sight_draws: the
-    candidates drawn per waypoint for that; ped_cutoff, wall_cutoff: interactions beyond these distances are ignored [m]; robot_wall_scale: pedestrians also keep away from the
-    robot as from an obstacle (exponential in the gap, U0 and R scaled by this; 0 = off); cross_half_length: half length of a
-    crossing route [m] (min, max).
+    candidates drawn per waypoint for that; ped_cutoff, wall_cutoff: interactions beyond these
+    distances are ignored [m]; robot_wall_scale: pedestrians also keep away from the robot as
+    from an obstacle (exponential in the gap, U0 and R scaled by this; 0 = off);
+    cross_half_length: half length of a crossing route [m] (min, max).
     """
 
     tau: float = 0.5
