@@ -200,6 +200,11 @@ def random_scene(
     return pts, objs, (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
 
 
+def random_command(rng: np.random.Generator) -> tuple[float, float]:
+    """A command (v [m/s], w [rad/s]) forward at up to 1.2 m/s, turning at up to 1.5 rad/s."""
+    return float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
+
+
 def test_rollout_equals_its_definition() -> None:
     """The rollout's contacts, read from the static returns' solved intervals, give the same
     time to contact and the same closer-than-now flag as stepping the unicycle and testing
@@ -209,7 +214,7 @@ def test_rollout_equals_its_definition() -> None:
     hits = 0
     for _ in range(300):
         pts, movers, pose = random_scene(rng, 4.0, 200, 3, 1.2)
-        v, w = float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
+        v, w = random_command(rng)
         clear0 = f.clearance(pose, pts, movers)
         got = f.ttc(pose, v, w, pts, movers, clear0)
         want = _rollout_by_definition(pose, v, w, pts, movers, clear0)
@@ -487,7 +492,7 @@ def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
     hits = 0
     for _ in range(200):
         pts, movers, pose = random_scene(rng, 6.0, 60, 20, 1.5)
-        v, w = float(rng.uniform(0, 1.2)), float(rng.uniform(-1.5, 1.5))
+        v, w = random_command(rng)
         want = f.ttc(pose, v, w, pts, movers)[0]
         got = f.filter(v, w, pose, pts, movers).ttc
         assert got == want
