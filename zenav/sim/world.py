@@ -243,9 +243,9 @@ def _sighted_loops(
     step = np.arange(draws)  # candidates tested at once (the first in sight is taken)
     for j in range(1, waypoints + 1):
         chain[:, j] = chain[:, max(j - 2, 0)]
-        todo = rows.copy()
-        while len(todo):
-            todo = todo[at[todo] < per]
+        todo = rows
+        while True:
+            todo = todo[at[todo] < per]  # those with candidates left
             if not len(todo):
                 break
             idx = np.minimum(at[todo, None] + step, per - 1)  # [todo, draws]
