@@ -786,8 +786,7 @@ class SafetyFilter:
         centre stays within the distance L it brakes over of ``pose``, so nothing whose
         distance to contact (the static returns' from ``near``, each tracked object's predicted
         centre's from its squared distances to the pose ``apart`` float[m, steps]) stays above
-        L can be touched. True only where the stopping
-        rollout would find no contact either."""
+        L can be touched. True only where the stopping rollout would find no contact either."""
         brake = abs(twist[0]) - self._braked
         reach = float(brake[brake > 0.0].sum()) * self.cfg.dt_s + _SURE_M
         if near[2] <= reach:
