@@ -106,32 +106,6 @@ def test_records_key_follows_the_safety_filter_settings(monkeypatch) -> None:  #
     assert on.key() != k_on and off.key() == k_off
 
 
-def test_records_key_follows_how_pedestrians_are_drawn(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    """Pedestrian loops drawn in sight are other episodes: their records are a new run; the
-    default draw keeps the key older records have, and runs without random-loop pedestrians
-    (crossing ones, none at all) keep theirs either way."""
-    import dataclasses
-
-    import zenav.eval.runner as runner
-
-    spec = EvalSpec("restaurant", "direct", "dwa", 1, 5)
-    others = [
-        EvalSpec("site30", "direct", "dwa", 1, 5, peds=15),
-        EvalSpec("home1", "direct", "dwa", 1, 5),
-        EvalSpec("restaurant", "direct", "dwa", 1, 5, peds=0),
-    ]
-    k, ko = spec.key(), [o.key() for o in others]
-    sim = runner.load_sim_config()
-    sighted = dataclasses.replace(
-        sim, pedestrians=dataclasses.replace(sim.pedestrians, random_in_sight=True)
-    )
-    monkeypatch.setattr(runner, "load_sim_config", lambda *a: sighted)
-    assert spec.key() != k
-    assert [o.key() for o in others] == ko
-    monkeypatch.setattr(runner, "load_sim_config", lambda *a: sim)
-    assert spec.key() == k
-
-
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     r = subprocess.run(

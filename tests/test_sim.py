@@ -59,18 +59,30 @@ def test_scans_agree_between_backends(restaurant_worlds) -> None:  # type: ignor
     assert (d <= 0.05).mean() >= 0.99
 
 
-def test_same_commands_give_the_same_trajectories(restaurant_worlds) -> None:  # type: ignore[no-untyped-def]
-    fast, pb = restaurant_worlds
+def test_same_commands_give_the_same_trajectories() -> None:
+    """The robot's path within 1 cm, and the pedestrians' the same, in both backends. The
+    pedestrians here do not see the robot: where they do, the two robots' sub-millimetre
+    difference (PyBullet integrates the motion its own way) reaches them through the social
+    force, and a crowd walking its loops amplifies it to metres within some 15 s."""
+    sc = load_scenario("restaurant")
+    base = load_sim_config()
+    cfg = dataclasses.replace(
+        base,
+        pedestrians=dataclasses.replace(base.pedestrians, robot_scale=0.0, robot_wall_scale=0.0),
+    )
+    fast, pb = FastWorld(sc, cfg), PyBulletWorld(sc, cfg)
     rng = np.random.default_rng(2)
     cmds = rng.uniform([0.0, -1.5], [0.8, 1.5], size=(200, 2))
-    for w in (fast, pb):
-        w.reset(11, task=0)
-    for v, om in cmds:
+    for seed in (11, 12):
         for w in (fast, pb):
-            w.step(v, om)
-        assert np.abs(fast.pose[:2] - pb.pose[:2]).max() <= 0.01
-        assert np.abs(fast.peds.pos - pb.peds.pos).max() <= 0.01
-    assert fast.collisions == pb.collisions
+            w.reset(seed, task=0)
+        for v, om in cmds:
+            for w in (fast, pb):
+                w.step(v, om)
+            assert np.abs(fast.pose[:2] - pb.pose[:2]).max() <= 0.01
+            assert np.abs(fast.peds.pos - pb.peds.pos).max() <= 1e-9
+        assert fast.collisions == pb.collisions > 0
+    pb.close()
 
 
 def test_same_seed_same_episode_other_seed_other_pedestrians() -> None:
@@ -162,17 +174,16 @@ def test_in_sight_is_blocked_by_a_wall_between_and_what_it_passes_too_near() -> 
 
 
 def test_random_routes_in_sight_run_every_leg_in_the_open() -> None:
-    """With random_in_sight every leg a pedestrian walks, from its start round its whole loop
-    and back to the first waypoint, is open; without it the restaurant's walls cut some."""
-    sc = load_scenario("restaurant")
-    geo = sc.geometry()
-    base = load_sim_config()
-    on = dataclasses.replace(
-        base, pedestrians=dataclasses.replace(base.pedestrians, random_in_sight=True)
-    )
+    """With its loops in sight (the restaurant's ``in_sight``) every leg a pedestrian walks,
+    from its start round its whole loop and back to the first waypoint, is open; with free
+    points drawn independently the restaurant's walls cut some."""
+    on = load_scenario("restaurant")
+    assert on.pedestrians.in_sight
+    off = dataclasses.replace(on, pedestrians=dataclasses.replace(on.pedestrians, in_sight=False))
+    geo = on.geometry()
     blocked = {True: 0, False: 0}
-    for flag, cfg in ((True, on), (False, base)):
-        w = FastWorld(sc, cfg)
+    for flag, sc in ((True, on), (False, off)):
+        w = FastWorld(sc, load_sim_config())
         for seed in range(6):
             w.reset(seed)
             p = w.peds

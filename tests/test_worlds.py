@@ -60,6 +60,11 @@ BASE = "name: t\nbounds: [0, 0, 10, 10]\nwalls:\n  - [[0, 0], [10, 0], [10, 10],
         ("tasks:\n  - {goal: [8, 8]}\n", "tasks[0]", "exactly one of start"),
         ("pedestrians: {count: 2, mode: routes}\n", "pedestrians", "needs at least one route"),
         ("pedestrians: {count: 2, mode: sideways}\n", "pedestrians.mode", "one of"),
+        (
+            "pedestrians: {count: 2, mode: cross, in_sight: true}\n",
+            "pedestrians",
+            "in_sight applies to mode 'random' only",
+        ),
     ],
 )
 def test_bad_scenarios_are_refused_with_file_field_reason(

@@ -1,8 +1,8 @@
 # Generated layout, kept as data; edit freely.
 name: restaurant
 description: 'Restaurant (paper''s restaurant scene): a 16 x 12 m hall with square and round tables, a
-  bar with stools, and 23 pedestrians walking between random points. The pedestrians'' speed is set per
-  run (0.5 / 0.8 / 1.2 m/s).'
+  bar with stools, and 23 pedestrians walking between random points, each in sight of the one before.
+  The pedestrians'' speed is set per run (0.5 / 0.8 / 1.2 m/s).'
 bounds: [0, 0, 16, 12]
 wall_thickness: 0.1
 walls:
@@ -51,7 +51,7 @@ cylinders:
   radius: 0.2
 - center: [13.2, 7.6]
   radius: 0.2
-pedestrians: {count: 23, speed: 0.8, radius: 0.25, mode: random}
+pedestrians: {count: 23, speed: 0.8, radius: 0.25, mode: random, in_sight: true}
 tasks:
 - start: [1.0, 1.0, 0.785]
   goal: [11.5, 11.0]

@@ -21,10 +21,7 @@ pedestrians:            # social force model, Helbing & Molnar (1995)
   spawn_clearance: 0.1  # [m]
   robot_keepout: 1.0    # [m] no spawn this close to the robot's start or goal
   random_waypoints: 16  # waypoints of a random-goal loop
-  random_in_sight: false  # true: each leg of a random loop in sight of the last (the loop walked out
-                        # and back); false: 16 free points in a row, as every table was made with
-                        # (a waypoint behind a wall pins a pedestrian against it: docs/results.md)
-  sight_draws: 3        # candidates drawn per waypoint for random_in_sight
+  sight_draws: 3        # candidates drawn per waypoint of a scenario's loops in sight (in_sight)
   ped_cutoff: 3.0       # [m] pedestrian interactions ignored beyond (force < 1e-3 m/s^2)
   wall_cutoff: 2.0      # [m] wall interactions ignored beyond (force < 0.01 m/s^2)
   robot_wall_scale: 0.05 # pedestrians also keep off the robot like off an obstacle (0: off)

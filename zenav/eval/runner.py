@@ -274,9 +274,9 @@ class EvalSpec:
         """Identifies the run's records (a resumed run must match it): the spec, the content
         of its scenario file, the weights it runs (``weights``: :meth:`weights`, computed
         when not given) and, with the filter, config/safety.yaml's settings, so records of a
-        model since retrained, of a scenario since edited under the same name, or of a filter
-        since changed, or of random-loop pedestrians drawn otherwise (``random_in_sight``), are
-        never reused. (Unset options added later are left out, so older records still match.)"""
+        model since retrained, of a scenario since edited under the same name (its pedestrians
+        drawn otherwise, say), or of a filter since changed, are never reused. (Unset options
+        added later are left out, so older records still match.)"""
         import hashlib
 
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
@@ -292,16 +292,7 @@ class EvalSpec:
         d["weights"] = self.weights() if weights is None else weights
         if self.safety:  # a filter since retuned or changed is a new run too
             d["safety_config"] = config_hash(load_safety_config())
-        if load_sim_config().pedestrians.random_in_sight and self._walks_at_random():
-            d["random_in_sight"] = True  # other pedestrians, other episodes
         return config_hash(d)
-
-    def _walks_at_random(self) -> bool:
-        """Whether pedestrians on random loops walk in this run's episodes (the only ones
-        ``random_in_sight`` draws otherwise)."""
-        sc = load_scenario(episode_scenario(self.scenario, 0))
-        count = sc.pedestrians.count if self.peds is None else self.peds
-        return sc.pedestrians.mode == "random" and count > 0
 
 
 def model_fingerprints(

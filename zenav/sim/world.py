@@ -42,11 +42,9 @@ class PedestrianParams:
     pedestrian's; substeps: integration substeps per sim step;
     spawn_clearance: extra clearance of spawn points from obstacles [m];
     robot_keepout: no pedestrian spawns this close to the robot's start or goal [m];
-    random_waypoints: waypoints of a random-goal route; random_in_sight: every leg of a
-    random-goal route runs in the open, each waypoint drawn in sight of the one before and the
-    loop walked out and back (:func:`in_sight`; a social-force pedestrian walks straight at its
-    waypoint, and one behind a wall pins it there, docs/results.md); sight_draws: the
-    candidates drawn per waypoint for that; ped_cutoff, wall_cutoff: interactions beyond these
+    random_waypoints: waypoints of a random-goal route; sight_draws: the candidates drawn per
+    waypoint for a scenario whose random loops run in sight (``Pedestrians.in_sight``,
+    :func:`in_sight`); ped_cutoff, wall_cutoff: interactions beyond these
     distances are ignored [m]; robot_wall_scale: pedestrians also keep away from the robot as
     from an obstacle (exponential in the gap, U0 and R scaled by this; 0 = off);
     cross_half_length: half length of a crossing route [m] (min, max).
@@ -67,7 +65,6 @@ class PedestrianParams:
     spawn_clearance: float = 0.1
     robot_keepout: float = 1.0
     random_waypoints: int = 16
-    random_in_sight: bool = False
     sight_draws: int = 3
     ped_cutoff: float = 3.0
     wall_cutoff: float = 2.0
@@ -334,7 +331,7 @@ def init_pedestrians(
     bounds = np.array(sc.bounds, dtype=np.float64)
     routes_l: list[np.ndarray] = []
     starts: list[np.ndarray] = []
-    if pc.mode == "random" and params.random_in_sight:
+    if pc.mode == "random" and pc.in_sight:
         loops = _sighted_loops(
             rng,
             geo,

@@ -76,6 +76,10 @@ class Pedestrians:
     mode: "random" (walk to random free points), "routes" (follow ``routes`` back and forth),
     "cross" (walk back and forth across the robot's start-goal line).
     routes: waypoint lists [[x, y], ...] for mode "routes", assigned round robin.
+    in_sight: mode "random" only: each waypoint is drawn in sight of the one before, so every
+    leg runs in the open, and the loop is walked out and back (a social-force pedestrian walks
+    straight at its waypoint, and one behind a wall pins it there: docs/results.md); false:
+    the waypoints are free points drawn independently.
     """
 
     count: int = 0
@@ -83,6 +87,7 @@ class Pedestrians:
     radius: float = 0.25
     mode: Literal["random", "routes", "cross"] = "random"
     routes: list[list[Vec2]] = field(default_factory=list)
+    in_sight: bool = False
 
     def validate(self) -> None:
         if self.count < 0:
@@ -91,6 +96,8 @@ class Pedestrians:
             raise ValueError("speed must be >= 0 and radius > 0")
         if self.mode == "routes" and self.count > 0 and not self.routes:
             raise ValueError("mode 'routes' needs at least one route")
+        if self.in_sight and self.mode != "random":
+            raise ValueError(f"in_sight applies to mode 'random' only, not {self.mode!r}")
         for r in self.routes:
             if len(r) < 2:
                 raise ValueError("a route needs at least two waypoints")
