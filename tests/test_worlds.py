@@ -78,6 +78,20 @@ def test_bad_scenarios_are_refused_with_file_field_reason(
     assert reason in e.value.reason
 
 
+def test_pedestrians_say_how_they_walk(tmp_path: Path) -> None:
+    assert load_scenario("restaurant").pedestrians.describe() == (
+        "23 pedestrians on random loops in sight"
+    )
+    assert load_scenario("site30").pedestrians.describe() == (
+        "15 pedestrians crossing the robot's path"
+    )
+    assert load_scenario("home1").pedestrians.describe() == "no pedestrians"
+    p = _write(
+        tmp_path, BASE + "pedestrians: {count: 2, mode: routes, routes: [[[1, 1], [3, 1]]]}\n"
+    )
+    assert load_scenario(p).pedestrians.describe() == "2 pedestrians on given routes"
+
+
 def test_malformed_bounds_refused(tmp_path: Path) -> None:
     p = _write(tmp_path, "name: bad\nbounds: [0, 0, 5]\nwalls: []\n")
     with pytest.raises(ScenarioError, match="bounds"):

@@ -60,7 +60,7 @@ def _cmd_scenario(a: argparse.Namespace) -> int:
         for n in shipped():
             sc = load_scenario(n)
             print(
-                f"{n:<12} {sc.bounds[2] - sc.bounds[0]:.0f} x {sc.bounds[3] - sc.bounds[1]:.0f} m, {len(sc.tasks)} tasks, {sc.pedestrians.count} pedestrians"
+                f"{n:<12} {sc.bounds[2] - sc.bounds[0]:.0f} x {sc.bounds[3] - sc.bounds[1]:.0f} m, {len(sc.tasks)} tasks, {sc.pedestrians.describe()}"
             )
         return 0
     if not a.target:
@@ -69,7 +69,7 @@ def _cmd_scenario(a: argparse.Namespace) -> int:
     if a.action == "check":
         g = sc.geometry()
         print(
-            f"{sc.source}: ok ({len(g.segments)} segments, {len(g.circles)} cylinders, {len(sc.tasks)} tasks, {sc.pedestrians.count} pedestrians)"
+            f"{sc.source}: ok ({len(g.segments)} segments, {len(g.circles)} cylinders, {len(sc.tasks)} tasks, {sc.pedestrians.describe()})"
         )
         return 0
     from zenav.worlds.draw import save_scenario_png
