@@ -119,6 +119,35 @@ def test_path_figure(tmp_path: Path):
     assert out.stat().st_size > 10_000
 
 
+def test_path_figure_draws_each_stack_without_and_with_the_filter(tmp_path: Path, monkeypatch):
+    """The restaurant's figure: the same seeded episode without the filter, then with it, the
+    pedestrians at the speed asked for."""
+    import zenav.eval.runner as runner
+    import zenav.sim.world as world
+
+    stacks, speeds = [], []
+    make_stack, reset = runner.make_stack, world.FastWorld.reset
+
+    def spy_stack(hl, ll, safety=False, **k):  # type: ignore[no-untyped-def]
+        stacks.append((ll, safety))
+        return make_stack(hl, ll, safety, **k)
+
+    def spy_reset(self, *a, **k):  # type: ignore[no-untyped-def]
+        speeds.append(k.get("ped_speed"))
+        return reset(self, *a, **k)
+
+    monkeypatch.setattr(runner, "make_stack", spy_stack)
+    monkeypatch.setattr(world.FastWorld, "reset", spy_reset)
+    scen = tmp_path / "myroom.yaml"
+    scen.write_text(yaml.safe_dump({**ROOM, "pedestrians": {"count": 3, "mode": "random"}}))
+    out = path_figure(
+        str(scen), ["dwa"], 3, tmp_path / "p.png", ped_speed=0.5, safety=(False, True)
+    )
+    assert stacks == [("dwa", False), ("dwa", True)]
+    assert speeds == [0.5, 0.5]
+    assert out.stat().st_size > 10_000
+
+
 def test_report_on_generated_maps_names_its_files_safely(tmp_path: Path):
     """A generated scene (GENERATOR:SEED, a new map per episode) runs like a file; its records
     and path figure get file-name-safe names."""

@@ -388,9 +388,12 @@ def path_figure(
     out: Path,
     peds: int | None = None,
     lidar_noise: float | None = None,
+    ped_speed: float | None = None,
+    safety: tuple[bool, ...] = (False,),
 ) -> Path:
-    """All policies' paths of one seeded episode on one map (the paper's path figures);
-    pedestrians' tracks coloured by time when there are any."""
+    """All policies' paths of one seeded episode on one map (the paper's path figures), each
+    without and/or with the safety filter (``safety``; dashed with it); pedestrians' tracks
+    (of the first run) coloured by time when there are any."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -407,18 +410,23 @@ def path_figure(
     oracle = Oracle(load_oracle_config())
     cfg = load_eval_config()
     ped_trace: np.ndarray | None = None
-    for p in policies:
+    for p, filtered in ((p, f) for p in policies for f in safety):
         hl, ll = PRESETS[p]
         world = make_world("fast", sc, with_lidar_noise(load_sim_config(), lidar_noise))
         tr = Trace()
-        ep = run_episode(world, make_stack(hl, ll), oracle, cfg, 0, seed, peds=peds, trace=tr)
+        stack = make_stack(hl, ll, filtered)
+        ep = run_episode(
+            world, stack, oracle, cfg, 0, seed, peds=peds, ped_speed=ped_speed, trace=tr
+        )
         xy = np.array(tr.poses)[:, :2]
         ax.plot(
             xy[:, 0],
             xy[:, 1],
+            "--" if filtered else "-",
             color=COLORS.get(p, "k"),
             lw=2,
-            label=f"{p}: {'reached' if ep.success else ep.reason}, {ep.collisions} coll.",
+            label=f"{p}{' +safety' if filtered else ''}: "
+            f"{'reached' if ep.success else ep.reason}, {ep.collisions} coll.",
         )
         if ped_trace is None and tr.pedestrians and len(tr.pedestrians[0]):
             ped_trace = np.array(tr.pedestrians)
@@ -436,9 +444,12 @@ def path_figure(
                 alpha=0.5,
             )
     ax.legend(loc="upper right", fontsize=8)
+    walkers = peds if peds is not None else sc.pedestrians.count
     ax.set_title(
-        f"{scenario}, seed {seed}"
-        + (f", {peds} pedestrians (tracks coloured by time)" if peds else "")
+        f"{Path(scenario).stem}, seed {seed}"
+        + (f", {walkers} pedestrians" if walkers else "")
+        + (f" at {ped_speed} m/s" if walkers and ped_speed is not None else "")
+        + (" (tracks coloured by time)" if walkers else "")
     )
     out.parent.mkdir(parents=True, exist_ok=True)
     ax.figure.savefig(out, dpi=100, bbox_inches="tight")
@@ -480,5 +491,13 @@ def report(
                 cfg.dynamic_seed,
                 fig_dir / f"paths_{cfg.dynamic_scenario}.png",
                 peds=max(cfg.dynamic_peds),
+            )
+            path_figure(  # the paper's dynamic-experiment figure: the hierarchy among the diners
+                cfg.restaurant_scenario,
+                [cfg.restaurant_policy],
+                cfg.restaurant_seed,
+                fig_dir / f"paths_{slug(Path(cfg.restaurant_scenario).stem)}.png",
+                ped_speed=max(cfg.restaurant_speeds),
+                safety=(False, True),
             )
     return res
