@@ -61,6 +61,11 @@ BASE = "name: t\nbounds: [0, 0, 10, 10]\nwalls:\n  - [[0, 0], [10, 0], [10, 10],
         ("pedestrians: {count: 2, mode: routes}\n", "pedestrians", "needs at least one route"),
         ("pedestrians: {count: 2, mode: sideways}\n", "pedestrians.mode", "one of"),
         (
+            "pedestrians: {count: 2, mode: routes, routes: [[[1, 1]]]}\n",
+            "pedestrians",
+            "a route needs at least two waypoints",
+        ),
+        (
             "pedestrians: {count: 2, mode: cross, in_sight: true}\n",
             "pedestrians",
             "in_sight applies to mode 'random' only",

@@ -98,6 +98,9 @@ class Pedestrians:
             raise ValueError("mode 'routes' needs at least one route")
         if self.in_sight and self.mode != "random":
             raise ValueError(f"in_sight applies to mode 'random' only, not {self.mode!r}")
+        for r in self.routes:
+            if len(r) < 2:
+                raise ValueError("a route needs at least two waypoints")
 
     def describe(self) -> str:
         """How many walk and how, in words: "23 pedestrians on random loops in sight"."""
@@ -107,9 +110,6 @@ class Pedestrians:
             "cross": "crossing the robot's path",
         }[self.mode]
         return f"{self.count} pedestrians {how}" if self.count else "no pedestrians"
-        for r in self.routes:
-            if len(r) < 2:
-                raise ValueError("a route needs at least two waypoints")
 
 
 @dataclass(frozen=True)
