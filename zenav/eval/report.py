@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import datetime as dt
+import itertools
 import multiprocessing as mp
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -409,10 +410,11 @@ def path_figure(
     ax = draw_scenario(sc, tasks=False, routes=False)
     oracle = Oracle(load_oracle_config())
     cfg = load_eval_config()
+    sim = with_lidar_noise(load_sim_config(), lidar_noise)
     ped_trace: np.ndarray | None = None
-    for p, filtered in ((p, f) for p in policies for f in safety):
+    for p, filtered in itertools.product(policies, safety):
         hl, ll = PRESETS[p]
-        world = make_world("fast", sc, with_lidar_noise(load_sim_config(), lidar_noise))
+        world = make_world("fast", sc, sim)
         tr = Trace()
         stack = make_stack(hl, ll, filtered)
         ep = run_episode(
@@ -438,7 +440,7 @@ def path_figure(
             ax.scatter(
                 ped_trace[:, k, 0],
                 ped_trace[:, k, 1],
-                c=np.arange(T) * 0.1,
+                c=np.arange(T) * sim.dt,
                 cmap="viridis",
                 s=2,
                 alpha=0.5,
