@@ -9,19 +9,22 @@ import numpy as np
 import pytest
 from scans import circle_ranges
 
+from zenav.config import ConfigError
 from zenav.safety.core import (
     Evade,
     SafetyConfig,
     SafetyFilter,
+    Slide,
     Zone,
     arc_points,
     contact_intervals,
+    load_safety_config,
 )
 
 N = 1080
 ANG = -math.pi + np.arange(N) * 2 * math.pi / N
-#: The speed scaler alone (stages 1-5, 7): the hand-computed zone cases.
-CFG = SafetyConfig(evade=Evade(enabled=False))
+#: The speed scaler alone (stages 1-5, 8): the hand-computed zone cases.
+CFG = SafetyConfig(evade=Evade(enabled=False), slide=Slide(enabled=False))
 #: As shipped: with the evade stage.
 SHIPPED = SafetyConfig()
 
@@ -117,9 +120,7 @@ def test_robot_next_to_a_wall_can_turn_and_drive_away() -> None:
 
 
 def test_zone_order_most_restrictive_wins() -> None:
-    cfg = SafetyConfig(
-        zones=[Zone("approach", 0.5), Zone("slowdown", 3.0, 0.3)], evade=Evade(enabled=False)
-    )
+    cfg = dataclasses.replace(CFG, zones=[Zone("approach", 0.5), Zone("slowdown", 3.0, 0.3)])
     f = SafetyFilter(cfg)
     v = run(f, [(0.0, [], 1.5)], 0.8, 0.0)  # contact in (1.5 - 0.25) / 0.8 = 1.56 s
     assert v.kind == "slowdown" and math.isclose(v.factor, 0.3)
@@ -518,3 +519,53 @@ def test_stopping_bound_never_skips_a_stop_that_touches() -> None:
         ds, dm = f._distances(xs, ys, near[0], pred)
         assert (f._margin_clearance(ds, dm)[0, : f._evade_soon] >= 0.0).all()
     assert 40 < clear < 360
+
+
+def test_slide_turns_along_a_wall_instead_of_stopping() -> None:
+    # heading 1.2 rad, 0.4 m from the wall x = 0.4 (so it lies to the right front), turning
+    # toward it: the zones hold the robot to a crawl; sliding turns it away at speed
+    pose = (0.0, 0.0, 1.2)
+    frames = [(0.0, [], 0.4)]
+    held = run(SafetyFilter(CFG), frames, 0.6, -1.0, pose)
+    assert held.kind == "approach" and held.v < 0.25
+    cfg = dataclasses.replace(CFG, slide=dataclasses.replace(CFG.slide, enabled=True))
+    f = SafetyFilter(cfg)
+    slid = run(f, frames, 0.6, -1.0, pose)
+    assert slid.kind == "slide" and slid.v == 0.6 and slid.w > 0.0
+    assert f.interventions == 1
+    # what it sends keeps clear of the wall over the slide's time, driven from rest within
+    # the robot's accelerations (as the simulator steps it)
+    k = round(cfg.slide.time_s / cfg.dt_s)
+    cands = np.vstack([[slid.v, slid.w], f._slide_cands * np.array([0.6, 1.0])])
+    xs, _ = f._ramp(pose, (0.0, 0.0), cands)
+    assert (0.4 - xs[0, :k]).min() >= cfg.contact_static
+    # and of the candidates that do, it is the nearest to the command asked for
+    rb = f.robot
+    off = abs(slid.v - 0.6) / rb.v_max + abs(slid.w + 1.0) / rb.w_max
+    for (cv, cw), x in zip(cands[1:], xs[1:], strict=True):
+        if (0.4 - x[:k]).min() >= cfg.contact_static:
+            assert abs(cv - 0.6) / rb.v_max + abs(cw + 1.0) / rb.w_max >= off - 1e-12
+
+
+def test_slide_leaves_pedestrians_to_the_zones() -> None:
+    # the head-on pedestrian of the zone test: what cuts the command moves, so no slide
+    cfg = dataclasses.replace(CFG, slide=dataclasses.replace(CFG.slide, enabled=True))
+    frames = [(0.5 + 0.1 * k, [(1.2 + 1.2 * 0.1 * (4 - k), 0.0, 0.25)], None) for k in range(5)]
+    v = run(SafetyFilter(cfg), frames, 0.8, 0.0)
+    assert v.kind == "stop" and v.v == 0.0
+
+
+@pytest.mark.parametrize(
+    ("block", "words"),
+    [
+        ("slide: {scales: [0.0, 1.0]}", "slide scales"),
+        ("slide: {w_steps: 1}", "w_steps"),
+        ("slide: {enabled: true, speed: 1}", "slide.speed"),
+    ],
+)
+def test_a_bad_slide_block_is_refused_by_name(tmp_path, block: str, words: str) -> None:  # type: ignore[no-untyped-def]
+    bad = tmp_path / "safety.yaml"
+    bad.write_text(block + "\n")
+    with pytest.raises(ConfigError) as e:
+        load_safety_config(str(bad))
+    assert words in str(e.value) and "safety.yaml" in str(e.value)

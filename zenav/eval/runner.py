@@ -291,7 +291,10 @@ class EvalSpec:
                 del d[k]
         d["weights"] = self.weights() if weights is None else weights
         if self.safety:  # a filter since retuned or changed is a new run too
-            d["safety_config"] = config_hash(load_safety_config())
+            sc = to_dict(load_safety_config())
+            if not sc["slide"]["enabled"]:  # off: the filter as before the stage existed
+                del sc["slide"]
+            d["safety_config"] = config_hash(sc)
         return config_hash(d)
 
 

@@ -32,7 +32,14 @@ Pipeline for each command (all geometry in the odom frame, SI units):
    ``evade.discount_mps`` x t more: the nearer a prediction, the surer; clearances beyond
    ``evade.enough_m`` count alike; ties go to the command nearest the one asked for). A
    command that ``never trap`` lets through is never replaced.
-7. ``stale``: a scan or odometry older than ``max_age_s`` relative to the command stops the
+7. ``slide`` (off unless ``slide.enabled``): among walls and furniture. Where the zones cut a
+   forward command because a static return lies ahead (its first predicted contact is a static
+   one), the command nearest the one asked for, of forward speeds ``slide.scales`` x v and
+   ``slide.w_steps`` turn rates over the robot's limits, that keeps clear of everything for
+   ``slide.time_s`` (rolled out from the current twist, as the evade stage's candidates) is
+   sent instead, when it is nearer the one asked for than the zones' verdict: the robot turns
+   along a desk rather than stopping in front of it.
+8. ``stale``: a scan or odometry older than ``max_age_s`` relative to the command stops the
    robot with the reason.
 """
 
@@ -109,6 +116,26 @@ class Evade:
 
 
 @dataclass(frozen=True)
+class Slide:
+    """The slide stage (see the module docstring). enabled: off leaves the zones' verdict
+    among walls and furniture. scales: forward
+    speed shares of the command tried, each with w_steps turn rates from -w_max to w_max.
+    time_s [s]: a candidate must be predicted clear of contact (margins included) this long
+    (at most the filter's horizon)."""
+
+    enabled: bool = False
+    scales: list[float] = field(default_factory=lambda: [1.0, 0.75, 0.5, 0.25])
+    w_steps: int = 9
+    time_s: float = 1.5
+
+    def validate(self) -> None:
+        if not self.scales or any(not 0.0 < s <= 1.0 for s in self.scales):
+            raise ValueError("slide scales must be a non-empty list of shares in (0, 1]")
+        if self.w_steps < 2 or self.time_s <= 0:
+            raise ValueError("slide needs at least 2 w_steps and time_s > 0")
+
+
+@dataclass(frozen=True)
 class SafetyConfig:
     """radius: footprint [m]. static_margin, moving_margin: extra clearance to static returns
     and to tracked objects [m]. pedestrian_radius: assumed radius of a tracked object [m].
@@ -152,6 +179,7 @@ class SafetyConfig:
     )
     robot: str = "sim"
     evade: Evade = field(default_factory=Evade)
+    slide: Slide = field(default_factory=Slide)
     free_space_test: bool = True
     movers: MoverTest = field(default_factory=lambda: MoverTest(distance=6.0))
     mover_hold_s: float = 1.0
@@ -515,6 +543,14 @@ class SafetyFilter:
         self._evade_soon = int((self._times < ev.time_s).sum())
         #: how much speed [m/s] braking takes off by each of those steps
         self._braked = k[: self._evade_soon] * rb.a_max * dt
+        sl = cfg.slide
+        #: the slide stage's candidates (share of v, turn rate) and the steps they must keep
+        #: clear (a contact first at step k + 1 or later)
+        self._slide_cands = np.stack(
+            np.meshgrid(sl.scales, np.linspace(-rb.w_max, rb.w_max, sl.w_steps), indexing="ij"),
+            axis=-1,
+        ).reshape(-1, 2)
+        self._slide_clear = min(self._steps, round(sl.time_s / dt))
 
     def reset(self) -> None:
         self.tracker.reset()
@@ -652,7 +688,52 @@ class SafetyFilter:
                 if not verdict.intervened:
                     self.interventions += 1
                 return evaded
+        if self.cfg.slide.enabled and verdict.intervened and v > 0.0:
+            slid = self._slide(v, w, verdict, pose, near, pred, twist)
+            if slid is not None:
+                return slid
         return verdict
+
+    def _slide(
+        self,
+        v: float,
+        w: float,
+        verdict: Verdict,
+        pose: tuple[float, float, float],
+        near: tuple[np.ndarray, np.ndarray, float],
+        pred: tuple[np.ndarray, np.ndarray],
+        twist: tuple[float, float],
+    ) -> Verdict | None:
+        """Stage 7: the candidate command nearest (v, w) that keeps clear for ``slide.time_s``,
+        where the zones cut (v, w) for a static return (the :meth:`_static_clearance` ``near``,
+        the tracked objects' :meth:`_predicted` centres ``pred``), each rolled out from the
+        current ``twist`` as the simulator steps it (:meth:`_ramp`: a turn away takes time to
+        build up); None to keep the verdict."""
+        cfg, rb = self.cfg, self.robot
+        cands = np.vstack([[v, w], self._slide_cands * np.array([v, 1.0])])
+        xs, ys = self._ramp(pose, twist, cands)  # [c, steps]
+        ds, dm = self._distances(xs, ys, self._within_reach(near), pred)
+        static_hit = np.asarray((ds < cfg.contact_static).any(axis=1))
+        touch = np.minimum(ds - cfg.contact_static, dm - cfg.contact_moving) < 0.0
+        first = np.where(touch.any(axis=1), touch.argmax(axis=1), touch.shape[1])
+        if not static_hit[0] or np.asarray(dm[0, : first[0] + 1] < cfg.contact_moving).any():
+            return None  # what cuts the command is not (only) a static return
+        ok = np.flatnonzero(first[1:] >= self._slide_clear) + 1
+        if not len(ok):
+            return None
+        off = np.abs(cands[ok, 0] - v) / rb.v_max + np.abs(cands[ok, 1] - w) / rb.w_max
+        best = int(ok[np.argmin(off)])
+        if off.min() >= abs(verdict.v - v) / rb.v_max + abs(verdict.w - w) / rb.w_max:
+            return None
+        sv, sw = (float(c) for c in cands[best])
+        return Verdict(
+            sv,
+            sw,
+            sv / v,
+            "slide",
+            verdict.ttc,
+            f"slide: {verdict.reason}; ({sv:.2f}, {sw:.2f}) keeps clear {cfg.slide.time_s:.1f} s",
+        )
 
     def _suppress(
         self,
@@ -845,6 +926,8 @@ class SafetyFilter:
             p[:, 0], p[:, 1] = xs.ravel(), ys.ravel()
             ds = np.sqrt(nearest_sq(p, static)).reshape(xs.shape)
         k = xs.shape[1]
+        if not len(pred[0]):
+            return ds, np.full(xs.shape, np.inf)
         dx, dy = pred[0][..., :k] - xs, pred[1][..., :k] - ys  # [objects, c, k]
         return ds, np.sqrt((dx * dx + dy * dy).min(axis=0))
 
