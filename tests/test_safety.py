@@ -547,6 +547,17 @@ def test_slide_turns_along_a_wall_instead_of_stopping() -> None:
             assert abs(cv - 0.6) / rb.v_max + abs(cw + 1.0) / rb.w_max >= off - 1e-12
 
 
+def test_slide_stands_down_where_the_lidar_reads_its_minimum_range() -> None:
+    # the wall 0.32 m from the centre: its returns lie within blind_m of the lidar's 0.3 m
+    # minimum range, which nearer surfaces read too, so the zones' verdict stands
+    cfg = dataclasses.replace(CFG, slide=dataclasses.replace(CFG.slide, enabled=True))
+    f = SafetyFilter(cfg)
+    pose = (0.0, 0.0, 1.2)
+    assert f.robot.lidar_range_min + cfg.slide.blind_m > 0.32
+    v = run(f, [(0.0, [], 0.32)], 0.6, -1.0, pose)
+    assert v.kind == "stop" and v.v == 0.0
+
+
 def test_slide_leaves_pedestrians_to_the_zones() -> None:
     # the head-on pedestrian of the zone test: what cuts the command moves, so no slide
     cfg = dataclasses.replace(CFG, slide=dataclasses.replace(CFG.slide, enabled=True))
@@ -560,6 +571,7 @@ def test_slide_leaves_pedestrians_to_the_zones() -> None:
     [
         ("slide: {scales: [0.0, 1.0]}", "slide scales"),
         ("slide: {w_steps: 1}", "w_steps"),
+        ("slide: {blind_m: -0.1}", "blind_m"),
         ("slide: {enabled: true, speed: 1}", "slide.speed"),
     ],
 )

@@ -121,18 +121,21 @@ class Slide:
     among walls and furniture. scales: forward
     speed shares of the command tried, each with w_steps turn rates from -w_max to w_max.
     time_s [s]: a candidate must be predicted clear of contact (margins included) this long
-    (at most the filter's horizon)."""
+    (at most the filter's horizon). blind_m [m]: with a return read within this of the
+    lidar's minimum range the stage stands down (nearer surfaces read that range: the
+    distance to them is unknown)."""
 
     enabled: bool = False
     scales: list[float] = field(default_factory=lambda: [1.0, 0.75, 0.5, 0.25])
     w_steps: int = 9
     time_s: float = 1.5
+    blind_m: float = 0.05
 
     def validate(self) -> None:
         if not self.scales or any(not 0.0 < s <= 1.0 for s in self.scales):
             raise ValueError("slide scales must be a non-empty list of shares in (0, 1]")
-        if self.w_steps < 2 or self.time_s <= 0:
-            raise ValueError("slide needs at least 2 w_steps and time_s > 0")
+        if self.w_steps < 2 or self.time_s <= 0 or self.blind_m < 0:
+            raise ValueError("slide needs at least 2 w_steps, time_s > 0 and blind_m >= 0")
 
 
 @dataclass(frozen=True)
@@ -710,6 +713,10 @@ class SafetyFilter:
         current ``twist`` as the simulator steps it (:meth:`_ramp`: a turn away takes time to
         build up); None to keep the verdict."""
         cfg, rb = self.cfg, self.robot
+        if near[2] <= rb.lidar_range_min + cfg.slide.blind_m - cfg.contact_static:
+            # a return read at about the lidar's minimum range may lie nearer: how near is
+            # unknown, and a turn at speed could run into it
+            return None
         cands = np.vstack([[v, w], self._slide_cands * np.array([v, 1.0])])
         xs, ys = self._ramp(pose, twist, cands)  # [c, steps]
         ds, dm = self._distances(xs, ys, self._within_reach(near), pred)
