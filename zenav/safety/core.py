@@ -720,11 +720,11 @@ class SafetyFilter:
         cands = np.vstack([[v, w], self._slide_cands * np.array([v, 1.0])])
         xs, ys = self._ramp(pose, twist, cands)  # [c, steps]
         ds, dm = self._distances(xs, ys, self._within_reach(near), pred)
-        static_hit = np.asarray((ds < cfg.contact_static).any(axis=1))
-        touch = np.minimum(ds - cfg.contact_static, dm - cfg.contact_moving) < 0.0
+        touch = self._margin_clearance(ds, dm) < 0.0
         first = np.where(touch.any(axis=1), touch.argmax(axis=1), touch.shape[1])
-        if not static_hit[0] or np.asarray(dm[0, : first[0] + 1] < cfg.contact_moving).any():
-            return None  # what cuts the command is not (only) a static return
+        # the command's own first contact must be a static return's, no tracked object's
+        if first[0] == touch.shape[1] or (dm[0, : first[0] + 1] < cfg.contact_moving).any():
+            return None
         ok = np.flatnonzero(first[1:] >= self._slide_clear) + 1
         if not len(ok):
             return None
