@@ -119,6 +119,36 @@ def test_robot_next_to_a_wall_can_turn_and_drive_away() -> None:
     assert fwd.v == 0.0 and fwd.w == 1.0  # forward is stopped, the turn is kept
 
 
+@pytest.mark.parametrize("gap", [0.21, 0.23])
+def test_a_robot_deep_in_the_margin_can_still_back_away(gap: float) -> None:
+    """Nearer a wall than one rollout step gets it out of the margin (0.25 m), every rollout
+    is in contact at its first step; backing off still never comes closer, so it passes, as
+    does holding still. Driving on along the wall passes too (it never comes closer), and
+    turning toward it is stopped."""
+    f = SafetyFilter(CFG)
+    back = run(f, [(0.0, [], gap)], -0.2, 0.0)
+    assert (back.v, back.w, back.factor, back.kind) == (-0.2, 0.0, 1.0, "")
+    still = run(f, [(0.1, [], gap)], 0.0, 0.0)
+    assert (still.v, still.w, still.kind) == (0.0, 0.0, "")
+    along = run(f, [(0.2, [], gap)], 0.3, 0.0, pose=(0.0, 0.0, math.pi / 2))
+    assert (along.v, along.kind) == (0.3, "")
+    toward = run(f, [(0.3, [], gap)], 0.3, -1.0, pose=(0.0, 0.0, math.pi / 2))
+    assert toward.v == 0.0 and toward.kind == "stop"
+
+
+def test_a_robot_inside_a_pedestrians_margin_steps_away() -> None:
+    """A tracked walker 0.5 m off, standing (contact with the margin: 0.6 m): every rollout
+    touches at once, so the zones read nothing; the evade stage backs the robot off, and a
+    command that backs off already passes unchanged."""
+    f = SafetyFilter(SHIPPED)
+    moving = np.array([[0.5, 0.0, 0.0, 0.0]])
+    away = f.filter(-0.2, 0.0, (0.0, 0.0, 0.0), np.zeros((0, 2)), moving)
+    assert (away.v, away.w, away.kind) == (-0.2, 0.0, "")
+    for v in (0.3, 0.0):
+        at = f.filter(v, 0.0, (0.0, 0.0, 0.0), np.zeros((0, 2)), moving)
+        assert at.kind == "evade" and at.v < 0.0
+
+
 def test_zone_order_most_restrictive_wins() -> None:
     cfg = dataclasses.replace(CFG, zones=[Zone("approach", 0.5), Zone("slowdown", 3.0, 0.3)])
     f = SafetyFilter(cfg)

@@ -226,6 +226,8 @@ class Verdict:
 
 #: [m] the slack a bound keeps to rounding, where it must hold whenever the exact test would
 _SURE_M = 1e-9
+#: an empty set of contact intervals (lo, hi)
+_NONE = np.zeros(0)
 
 #: Below this turn rate [rad/s] a rollout is a straight line (the arc's radius would be beyond
 #: any return; over the horizon the two differ by less than a nanometre).
@@ -780,8 +782,19 @@ class SafetyFilter:
             (pred[0][keep], pred[1][keep]),
         )
         ttc1 = float(rollouts.ttcs([1.0])[0])
-        if not math.isfinite(ttc1) and not rollouts.closer(clear0 - cfg.trap_epsilon):
+        eps = cfg.trap_epsilon
+        # already within the static margin (a lidar that reads nearer than it), every rollout
+        # touches at its first step: the command passes if it goes no deeper into that margin
+        # and into no other. (A tracked walker within its margin is the evade stage's.)
+        inside = static_clear < 0.0
+        if inside:
+            away = not rollouts.closer(static_clear - eps, min(moving_clear, 0.0) - eps)
+        else:
+            away = not math.isfinite(ttc1) and not rollouts.closer(clear0 - eps)
+        if away:
             return Verdict(v, w, 1.0, "", ttc1, ""), True  # never trap: moving away passes
+        if inside and v == 0.0:
+            return Verdict(v, w, 1.0, "", ttc1, ""), False  # no speed to take
         best = (1.0, "", "")
         for z in self._zones:
             if z.kind == "stop" and ttc1 < z.time_s:
@@ -1119,13 +1132,18 @@ class _Rollouts:
             self._known.update(zip(new, got.tolist(), strict=True))
         return np.array([self._known[s] for s in want])
 
-    def closer(self, margin: float) -> bool:
+    def closer(self, margin: float, moving_margin: float | None = None) -> bool:
         """Whether the full command's rollout ever comes nearer than ``margin`` [m] (the
-        current clearance, less the trap epsilon) to contact with anything."""
-        if not math.isfinite(margin):
+        current clearance, less the trap epsilon) to contact with anything; with
+        ``moving_margin``, ``margin`` is the static returns' and that the tracked objects'
+        (inf: none of that kind in sight)."""
+        mm = margin if moving_margin is None else moving_margin
+        if not math.isfinite(margin) and not math.isfinite(mm):
             return False  # nothing in sight at all
-        iv = self._intervals(self.r_static + margin)
-        k = self._first(np.ones(1), iv, self.r_moving + margin, self._full_d2)
+        iv = self._intervals(self.r_static + margin) if math.isfinite(margin) else (_NONE, _NONE)
+        k = self._first(
+            np.ones(1), iv, self.r_moving + mm if math.isfinite(mm) else 0.0, self._full_d2
+        )
         return bool(k[0] <= self.steps)
 
     def largest_ok(self, t_min: float, grid: np.ndarray, default: float) -> float:
