@@ -18,4 +18,4 @@ nodes:
     service: safety
     config: config/services/safety.yaml
     machine: robot
-    args: [--set, mode=realtime]
+    args: [--set, mode=realtime, --set, robot=turtlebot3_burger]  # its limits, footprint, lidar

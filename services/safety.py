@@ -21,17 +21,21 @@ from zenav import keys
 from zenav.msg import Odom, SafeTwist, SafetyEvent, Scan, Twist
 from zenav.node import In, Out, SeqJoin, Service, main
 from zenav.perception.core import adapt_scan_msg, load_perception_config
-from zenav.safety.core import SafetyFilter, Verdict, load_safety_config
+from zenav.safety.core import SafetyFilter, Verdict, guarding, load_safety_config
+from zenav.sim.robot import load_robot
 
 
 @dataclass(frozen=True)
 class SafetyServiceConfig:
-    """safety / perception: core config files. mode: lockstep or realtime. cmd_in / cmd_out:
-    topics. cmd_timeout_s: real-time dead-man: no command for this long (wall) -> stop [s].
-    poll_s: timer period [s]."""
+    """safety / perception: core config files. robot: the robot the filter guards
+    (config/robots/<robot>.yaml: its limits, footprint and lidar's minimum range in place of
+    the safety config's; empty: the safety config's robot). mode: lockstep or realtime.
+    cmd_in / cmd_out: topics. cmd_timeout_s: real-time dead-man: no command for this long
+    (wall) -> stop [s]. poll_s: timer period [s]."""
 
     safety: str = "config/safety.yaml"
     perception: str = "config/perception.yaml"
+    robot: str = ""
     mode: Literal["lockstep", "realtime"] = "lockstep"
     cmd_in: str = keys.CMD_RAW
     cmd_out: str = keys.CMD_SAFE
@@ -75,8 +79,11 @@ class SafetyService(Service[SafetyServiceConfig]):
         )
 
     def setup(self) -> None:
-        self.core = SafetyFilter(load_safety_config(self.cfg.safety))
+        cfg = load_safety_config(self.cfg.safety)
         self.pcfg = load_perception_config(self.cfg.perception)
+        if self.cfg.robot:
+            cfg, self.pcfg = guarding(cfg, self.pcfg, load_robot(self.cfg.robot))
+        self.core = SafetyFilter(cfg)
         self.angles = self.pcfg.angles()
         self.inputs = SeqJoin([keys.SCAN, keys.ODOM])
         self.join = SeqJoin([self.cfg.cmd_in, _OBSERVED])

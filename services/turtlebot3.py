@@ -23,7 +23,6 @@ from zenav.ros2 import (
     LASER_SCAN,
     ODOMETRY,
     TWIST,
-    clamp_command,
     odom_from_cdr,
     rmw_attachment,
     ros_key,
@@ -127,7 +126,7 @@ class TurtleBot3Driver(Service[TurtleBot3Config]):
         self._stopped = m.v == 0.0 and m.w == 0.0
 
     def _send(self, v: float, w: float) -> None:
-        v, w = clamp_command(self.profile, v, w)
+        v, w = self.profile.clamp(v, w)
         self.sent += 1
         att = None
         if self.cfg.mode == "rmw_zenoh":

@@ -20,7 +20,6 @@ from zenav.ros2 import (
     LASER_SCAN,
     ODOMETRY,
     TWIST,
-    clamp_command,
     odom_from_cdr,
     rmw_attachment,
     ros_key,
@@ -119,11 +118,11 @@ def test_twist_bytes_are_rosbags_cdr_and_profile_keeps_curvature() -> None:
     b = twist_to_cdr(0.2, -1.0)
     m = TS.deserialize_cdr(b, TWIST)
     assert (m.linear.x, m.angular.z) == pytest.approx((0.2, -1.0))
-    v, w = clamp_command(BURGER, 0.5, 1.0)
+    v, w = BURGER.clamp(0.5, 1.0)
     assert v == pytest.approx(BURGER.v_max) and w / v == pytest.approx(2.0)
-    assert clamp_command(BURGER, 0.0, -9.0) == pytest.approx((0.0, -BURGER.w_max))
-    assert clamp_command(BURGER, -1.0, 0.0) == pytest.approx((BURGER.v_min, 0.0))
-    assert clamp_command(BURGER, math.nan, 0.3) == (0.0, 0.0)
+    assert BURGER.clamp(0.0, -9.0) == pytest.approx((0.0, -BURGER.w_max))
+    assert BURGER.clamp(-1.0, 0.0) == pytest.approx((BURGER.v_min, 0.0))
+    assert BURGER.clamp(math.nan, 0.3) == (0.0, 0.0)
     att = rmw_attachment(5, 1_000, bytes(range(16)))
     assert len(att) == 32 and att[:8] == (5).to_bytes(8, "little")
 

@@ -10,6 +10,7 @@ import pytest
 from scans import circle_ranges
 
 from zenav.config import ConfigError
+from zenav.perception.core import adapt_scan, load_perception_config
 from zenav.safety.core import (
     Evade,
     SafetyConfig,
@@ -18,8 +19,10 @@ from zenav.safety.core import (
     Zone,
     arc_points,
     contact_intervals,
+    guarding,
     load_safety_config,
 )
+from zenav.sim.robot import load_robot
 
 N = 1080
 ANG = -math.pi + np.arange(N) * 2 * math.pi / N
@@ -147,6 +150,29 @@ def test_a_robot_inside_a_pedestrians_margin_steps_away() -> None:
     for v in (0.3, 0.0):
         at = f.filter(v, 0.0, (0.0, 0.0, 0.0), np.zeros((0, 2)), moving)
         assert at.kind == "evade" and at.v < 0.0
+
+
+def test_commands_are_held_to_the_guarded_robots_limits() -> None:
+    """Guarding the TurtleBot3 Burger (``guarding``): a command beyond its limits is rolled
+    out, and passed, as its driver will drive it (curvature kept); its own footprint, and its
+    lidar's returns from 0.12 m on, which the policies' geometry would read at 0.3 m."""
+    burger = load_robot("turtlebot3_burger")
+    cfg, pcfg = guarding(CFG, load_perception_config(), burger)
+    assert (cfg.robot, cfg.radius, pcfg.range_min) == ("turtlebot3_burger", 0.105, 0.12)
+    f = SafetyFilter(cfg)
+    open_v = f.filter(0.8, 1.0, (0.0, 0.0, 0.0), np.zeros((0, 2)), np.zeros((0, 4)))
+    assert (open_v.v, open_v.w) == pytest.approx((burger.v_max, 0.275)) and open_v.kind == ""
+    same = SafetyFilter(CFG).filter(0.5, 1.0, (0.0, 0.0, 0.0), np.zeros((0, 2)), np.zeros((0, 4)))
+    assert (same.v, same.w) == (0.5, 1.0)  # within the sim robot's limits: untouched
+    src = np.full(360, np.inf, np.float32)
+    src[0] = 0.14  # dead ahead of a 360-beam lidar starting at 0 rad
+    r, _ = adapt_scan(src, 0.0, 2 * math.pi / 360, burger.lidar_range_min, 3.5, pcfg)
+    assert float(np.nanmin(r)) == pytest.approx(0.14)  # inside the Burger's 0.155 m margin
+    wall = np.array([[0.14, y] for y in np.linspace(-0.5, 0.5, 41)])
+    back = f.filter(-0.1, 0.0, (0.0, 0.0, 0.0), wall, np.zeros((0, 4)))
+    assert (back.v, back.kind) == (-0.1, "")  # backing off such a wall is never refused
+    on = f.filter(0.1, 0.0, (0.0, 0.0, 0.0), wall, np.zeros((0, 4)))
+    assert on.v == 0.0 and on.kind == "stop"
 
 
 def test_zone_order_most_restrictive_wins() -> None:
@@ -524,7 +550,7 @@ def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
     for _ in range(200):
         pts, movers, pose = random_scene(rng, 6.0, 60, 20, 1.5)
         v, w = random_command(rng)
-        want = f.ttc(pose, v, w, pts, movers)[0]
+        want = f.ttc(pose, *f.robot.clamp(v, w), pts, movers)[0]  # as the wheels drive it
         got = f.filter(v, w, pose, pts, movers).ttc
         assert got == want
         hits += math.isfinite(want)

@@ -304,6 +304,25 @@ def test_safety_service_lockstep(zbus: ZenohBus, start_service) -> None:  # type
     assert (c.v, c.w) == (0.0, 0.0) and "odom" in c.reason and ev.get().kind == "stale"
 
 
+def test_safety_service_guards_the_robot_it_is_told(zbus: ZenohBus, start_service) -> None:  # type: ignore[no-untyped-def]
+    """``robot=turtlebot3_burger``: the filter holds the command to the Burger's limits (as
+    its driver would, curvature kept) and predicts that: a wall 0.35 m ahead, at 0.22 m/s and
+    the Burger's 0.105 m radius, is contact in 0.89 s, so the slowdown zone halves the speed.
+    For the sim robot the same command stops (contact in 0.12 s at 0.8 m/s)."""
+    from zenav.msg import SafeTwist
+    from zenav.sim.robot import load_robot
+
+    burger = load_robot("turtlebot3_burger")
+    out = Inbox(zbus, K(keys.CMD_SAFE), SafeTwist)
+    start_service("safety", sets=["robot=turtlebot3_burger"])
+    zbus.put(K(keys.SCAN), encode(wall_scan(0, dist=0.35)))
+    zbus.put(K(keys.ODOM), encode(Odom(x=0.0, y=0.0, yaw=0.0, v=0.0, w=0.0, stamp=0.0, seq=0)))
+    zbus.put(K(keys.CMD_RAW), encode(Twist(v=0.8, w=0.4, stamp=0.0, seq=0)))
+    a = out.get()
+    assert a.v == pytest.approx(0.5 * burger.v_max) and a.w == pytest.approx(0.5 * 0.11)
+    assert a.factor == 0.5 and "slowdown" in a.reason
+
+
 def _open_tick(
     zbus: ZenohBus,
     seq: int,

@@ -22,7 +22,6 @@ import numpy as np
 
 from zenav.errors import DecodeError
 from zenav.msg import Odom, Scan
-from zenav.sim.robot import RobotProfile
 
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
 ODOMETRY = "nav_msgs/msg/Odometry"
@@ -144,17 +143,3 @@ def rmw_attachment(seq: int, stamp_ns: int, gid: bytes) -> bytes:
     return bytes(
         z_serialize((Int64(seq), Int64(stamp_ns), tuple(UInt8(b) for b in gid))).to_bytes()
     )
-
-
-def clamp_command(profile: RobotProfile, v: float, w: float) -> tuple[float, float]:
-    """A command within a robot profile's velocity limits, curvature kept (v and w scaled by
-    one factor); a non-finite command becomes a stop."""
-    if not (math.isfinite(v) and math.isfinite(w)):
-        return 0.0, 0.0
-    v_lim = profile.v_max if v > 0 else -profile.v_min
-    k = min(
-        1.0,
-        v_lim / abs(v) if v and v_lim > 0 else (0.0 if v else 1.0),
-        profile.w_max / abs(w) if w else 1.0,
-    )
-    return v * k, w * k

@@ -1,6 +1,8 @@
 # safety service (services/safety.py)
 safety: config/safety.yaml
 perception: config/perception.yaml
+robot: ""              # config/robots/<robot>: guard this robot (limits, footprint, lidar minimum
+                       # range) instead of config/safety.yaml's; launch/turtlebot3.yaml sets it
 mode: lockstep          # lockstep | realtime (the demo sets realtime)
 cmd_in: cmd/raw
 cmd_out: cmd/safe

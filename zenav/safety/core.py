@@ -47,14 +47,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import lap
 import numpy as np
 
 from zenav.config import ROOT, load
+from zenav.perception.core import PerceptionConfig
 from zenav.policy.features import MoverTest, in_runs, ray_reach, seen_through
-from zenav.sim.robot import load_robot
+from zenav.sim.robot import RobotProfile, load_robot
 
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
@@ -149,7 +150,9 @@ class SafetyConfig:
     moving_speed [m/s]: slower tracks count as static. track_timeout_s: a track not seen for
     this long is dropped. max_age_s: stale inputs [s]. trap_epsilon [m]: a rollout that never
     gets closer than the current clearance minus this passes. zones: see ``Zone``. robot: the
-    profile (config/robots/<robot>.yaml) whose limits the evade stage keeps to. evade: see
+    profile (config/robots/<robot>.yaml) whose limits commands are held to (as its driver
+    holds them, curvature kept) and the evade stage keeps to (:func:`guarding` puts another
+    robot's profile and footprint in place). evade: see
     ``Evade``. free_space_test: a fast track is moving only if its returns moved into space an
     earlier scan saw free (``movers``, :func:`zenav.policy.features.moved_in`) within the last
     ``mover_hold_s`` [s]; among furniture the view of a corner or a leg slides as the robot
@@ -205,6 +208,18 @@ class SafetyConfig:
 
 def load_safety_config(path: str = "config/safety.yaml") -> SafetyConfig:
     return load(SafetyConfig, ROOT / path)
+
+
+def guarding(
+    cfg: SafetyConfig, pcfg: PerceptionConfig, robot: RobotProfile
+) -> tuple[SafetyConfig, PerceptionConfig]:
+    """The filter's config and the scan adapter's for guarding ``robot``: its profile's limits
+    and footprint, and returns read from its lidar's minimum range on (the policies' geometry
+    reads every nearer return at its own minimum, which may lie beyond this robot's margin)."""
+    return (
+        replace(cfg, robot=robot.name, radius=robot.radius),
+        replace(pcfg, range_min=min(pcfg.range_min, robot.lidar_range_min)),
+    )
 
 
 @dataclass(frozen=True)
@@ -677,7 +692,9 @@ class SafetyFilter:
     ) -> Verdict:
         """Scale the command (v, w) so no contact is predicted, and evade what would walk into
         it anyway, from the current ``twist`` (v [m/s], w [rad/s]; see the module
-        docstring)."""
+        docstring). A command beyond the robot's limits is first brought within them as its
+        driver does, curvature kept: the rollouts predict what the wheels will drive."""
+        v, w = self.robot.clamp(v, w)
         near = self._static_clearance(pose, static)  # both stages start from it
         # and from the tracked objects' predicted centres, with their squared distances from
         # the pose float[m, steps] (the bounds that let both stages skip what cannot touch)

@@ -64,6 +64,20 @@ class RobotProfile:
             seq=seq,
         )
 
+    def clamp(self, v: float, w: float) -> tuple[float, float]:
+        """The command (v [m/s], w [rad/s]) within the velocity limits, curvature kept (v and w
+        scaled by one factor, so the robot drives the same arc slower); a non-finite command
+        becomes a stop."""
+        if not (math.isfinite(v) and math.isfinite(w)):
+            return 0.0, 0.0
+        v_lim = self.v_max if v > 0 else -self.v_min
+        k = min(
+            1.0,
+            v_lim / abs(v) if v and v_lim > 0 else (0.0 if v else 1.0),
+            self.w_max / abs(w) if w else 1.0,
+        )
+        return v * k, w * k
+
     def beam_angles(self) -> np.ndarray:
         """float64[n] beam bearings in the robot frame [rad]."""
         return self.lidar_angle_min + np.arange(self.lidar_beams) * self.lidar_increment
