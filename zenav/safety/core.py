@@ -101,7 +101,7 @@ class Evade:
     time_s: float = 2.0
     v_steps: int = 5
     w_steps: int = 5
-    enough_m: float = 0.5
+    enough_m: float = 0.3
     resolution_m: float = 0.01
     resting_hit: bool = True
     horizon_s: float = 1.5
