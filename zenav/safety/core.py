@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import lap
 import numpy as np
@@ -241,8 +242,6 @@ class Verdict:
 
 #: [m] the slack a bound keeps to rounding, where it must hold whenever the exact test would
 _SURE_M = 1e-9
-#: an empty set of contact intervals (lo, hi)
-_NONE = np.zeros(0)
 
 #: Below this turn rate [rad/s] a rollout is a straight line (the arc's radius would be beyond
 #: any return; over the horizon the two differ by less than a nanometre).
@@ -747,9 +746,9 @@ class SafetyFilter:
         ok = np.flatnonzero(first[1:] >= self._slide_clear) + 1
         if not len(ok):
             return None
-        off = np.abs(cands[ok, 0] - v) / rb.v_max + np.abs(cands[ok, 1] - w) / rb.w_max
+        off = self._offset(cands[ok, 0], cands[ok, 1], v, w)
         best = int(ok[np.argmin(off)])
-        if off.min() >= abs(verdict.v - v) / rb.v_max + abs(verdict.w - w) / rb.w_max:
+        if off.min() >= self._offset(verdict.v, verdict.w, v, w):
             return None
         sv, sw = (float(c) for c in cands[best])
         return Verdict(
@@ -877,8 +876,7 @@ class SafetyFilter:
         cands = cands[:-1]  # the filtered command, then the lattice
         true = self._lattice_clearance(*self._distances(xs[:-1, :kh], ys[:-1, :kh], near_pts, pred))
         score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
-        rb = self.robot
-        off = np.abs(cands[:, 0] - v) / rb.v_max + np.abs(cands[:, 1] - w) / rb.w_max
+        off = self._offset(cands[:, 0], cands[:, 1], v, w)
         best = int(np.lexsort((off, -score))[0])
         if best == 0 or score[best] <= score[0]:
             return None
@@ -915,6 +913,12 @@ class SafetyFilter:
         near_sq = float(soon.min())
         sure = self.cfg.contact_moving + reach
         return near_sq > sure * sure
+
+    def _offset(self, cv: Any, cw: Any, v: float, w: float) -> Any:
+        """How far the command(s) (cv, cw) lie from the one asked for, (v, w): |dv| / v_max +
+        |dw| / w_max (scalars or arrays alike)."""
+        rb = self.robot
+        return np.abs(cv - v) / rb.v_max + np.abs(cw - w) / rb.w_max
 
     def _lattice_clearance(self, ds: np.ndarray, dm: np.ndarray) -> np.ndarray:
         """float[c]: the clearance [m] (no margins) each of c commands keeps over the lattice's
@@ -1152,15 +1156,12 @@ class _Rollouts:
     def closer(self, margin: float, moving_margin: float | None = None) -> bool:
         """Whether the full command's rollout ever comes nearer than ``margin`` [m] (the
         current clearance, less the trap epsilon) to contact with anything; with
-        ``moving_margin``, ``margin`` is the static returns' and that the tracked objects'
-        (inf: none of that kind in sight)."""
-        mm = margin if moving_margin is None else moving_margin
-        if not math.isfinite(margin) and not math.isfinite(mm):
+        ``moving_margin``, ``margin`` is the static returns' and that the tracked objects'."""
+        if not math.isfinite(margin):
             return False  # nothing in sight at all
-        iv = self._intervals(self.r_static + margin) if math.isfinite(margin) else (_NONE, _NONE)
-        k = self._first(
-            np.ones(1), iv, self.r_moving + mm if math.isfinite(mm) else 0.0, self._full_d2
-        )
+        mm = margin if moving_margin is None else moving_margin
+        iv = self._intervals(self.r_static + margin)
+        k = self._first(np.ones(1), iv, self.r_moving + mm, self._full_d2)
         return bool(k[0] <= self.steps)
 
     def largest_ok(self, t_min: float, grid: np.ndarray, default: float) -> float:
