@@ -3,6 +3,7 @@ radius: 0.2                 # [m] the robot's footprint (config/robots/sim.yaml)
 static_margin: 0.05         # [m] extra clearance to static returns
 moving_margin: 0.15         # [m] extra clearance to tracked moving objects
 pedestrian_radius: 0.25     # [m] assumed radius of a tracked object
+centre_fit_iters: 3         # Gauss-Newton steps fitting that circle to a cluster's returns (0: a radius behind its nearest)
 horizon_s: 2.0              # [s] rollout of the commanded (v, w)
 dt_s: 0.1                   # [s] rollout step
 scales: 8                   # approach zone's speed scale to 2^-8 (two batched grids, 16 x 16)
@@ -11,8 +12,8 @@ max_object_width: 1.0       # [m] wider clusters are walls, never tracked
 min_cluster_points: 2
 gate: 2.0                   # [m/s] association gate grows with the prediction time ...
 gate_min: 0.5               # [m] ... from this
-alpha: 0.5                  # tracker position gain
-beta: 0.3                   # tracker velocity gain
+alpha: 0.7                  # tracker position gain (0.5 until stop 50, docs/results.md)
+beta: 0.4                   # tracker velocity gain (0.3 until stop 50)
 moving_speed: 0.2           # [m/s] slower tracks are treated as static returns
 track_timeout_s: 0.5        # [s] drop a track not seen for this long
 max_age_s: 0.35             # [s] a scan or odometry older than this (vs the command) stops the robot

@@ -19,6 +19,7 @@ from zenav.safety.core import (
     Zone,
     arc_points,
     contact_intervals,
+    fit_circles,
     guarding,
     load_safety_config,
 )
@@ -314,7 +315,7 @@ def test_clusters_are_runs_of_close_returns() -> None:
     r[300:320] = 3.0
     r[321] = 1.0  # one beam: below min_cluster_points
     r[500:900] = 4.0  # a wall: far wider than max_object_width
-    f = SafetyFilter(CFG)
+    f = SafetyFilter(dataclasses.replace(CFG, centre_fit_iters=0))  # the fit's starting point
     f.observe(r, ANG, (0.0, 0.0, 0.0), 0.0)
     tr = f.tracker.tracks
     assert len(tr) == 2
@@ -324,6 +325,46 @@ def test_clusters_are_runs_of_close_returns() -> None:
         d = rng_m + CFG.pedestrian_radius
         c = (d * math.cos(bearing), d * math.sin(bearing))
         assert np.min(np.hypot(tr[:, 0] - c[0], tr[:, 1] - c[1])) < 1e-9
+
+
+@pytest.mark.parametrize("occluder", [(1.0, 0.12, 0.1), (1.0, -0.1, 0.08)])
+def test_a_partly_hidden_pedestrians_centre_is_fitted(occluder: tuple[float, float, float]) -> None:
+    """A pedestrian 2 m ahead, half of its near side hidden behind a post 1 m away: the
+    visible arc's centroid lies off the centre's bearing, and a radius behind the nearest
+    return on it misses the centre by about 0.1 m; the circle fitted to the arc finds it."""
+    r = scan_with([(2.0, 0.0, 0.25), occluder])
+    miss = {}
+    for iters in (0, CFG.centre_fit_iters):
+        f = SafetyFilter(dataclasses.replace(CFG, centre_fit_iters=iters))
+        f.observe(r, ANG, (0.0, 0.0, 0.0), 0.0)
+        tr = f.tracker.tracks
+        assert len(tr) == 2  # the pedestrian and the post
+        miss[iters] = float(np.min(np.hypot(tr[:, 0] - 2.0, tr[:, 1])))
+    assert CFG.centre_fit_iters > 0
+    assert miss[0] > 0.05
+    assert miss[CFG.centre_fit_iters] < 1e-3
+
+
+def test_circle_fit_recovers_centres_from_noisy_arcs_and_leaves_a_lone_point() -> None:
+    """Arcs of 40-120 degrees of circles of radius 0.25 with 1 cm of noise, fitted from 0.15 m
+    off: within 2 cm. A cluster of one point cannot fix a centre: it stays where it started."""
+    rng = np.random.default_rng(0)
+    k = 50
+    centres = rng.uniform(-3.0, 3.0, (k, 2))
+    pts, of = [], []
+    for i, c in enumerate(centres):
+        mid, span = rng.uniform(-math.pi, math.pi), math.radians(rng.uniform(40.0, 120.0))
+        a = mid + np.linspace(-span / 2, span / 2, 25)
+        arc = c + 0.25 * np.c_[np.cos(a), np.sin(a)] + rng.normal(0.0, 0.01, (25, 2))
+        pts.append(arc)
+        of += [i] * 25
+    pts.append(np.array([[9.0, 9.0]]))
+    of.append(k)
+    start = np.vstack([centres + rng.normal(0.0, 0.15 / math.sqrt(2), (k, 2)), [[9.5, 9.0]]])
+    fitted = fit_circles(np.vstack(pts), np.array(of), start, 0.25, 3)
+    err = np.hypot(*(fitted[:k] - centres).T)
+    assert err.max() < 0.02, err.max()
+    assert np.array_equal(fitted[k], start[k])
 
 
 @pytest.mark.parametrize("pose", [(0.0, 0.0, 0.0), (1.0, -2.0, 2.5)])
@@ -354,7 +395,8 @@ def test_association_matches_as_many_tracks_as_the_gate_allows(monkeypatch) -> N
     # gate 0.5 + 2.0 * 0.1 = 0.7 m
     out = tr.update(core.scan_returns(np.full(N, np.inf), ANG, (0.0, 0.0, 0.0)), 0.1, (0.0, 0.0))
     assert len(out) == 2  # no track dropped, no new track started
-    np.testing.assert_allclose(out[:, 0], [0.3, 1.275])  # each moved halfway (alpha 0.5)
+    # each moved alpha of the way to its own cluster
+    np.testing.assert_allclose(out[:, 0], [0.6 * CFG.alpha, 1.0 + 0.55 * CFG.alpha])
 
 
 def test_prepare_then_decide_is_step() -> None:

@@ -61,6 +61,10 @@ from zenav.sim.robot import RobotProfile, load_robot
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
 GATED_COST = 1e6
+_TINY = 1e-12  # guards divisions by a length [m] or its square
+_WELL_POSED = (
+    1e-6  # a fit's 2 x 2 normal matrix: determinant over squared trace below this is singular
+)
 
 #: Which of a scan's returns asked about (bool[k], of :class:`Returns`) moved into free space
 #: (bool[k]).
@@ -144,6 +148,8 @@ class Slide:
 class SafetyConfig:
     """radius: footprint [m]. static_margin, moving_margin: extra clearance to static returns
     and to tracked objects [m]. pedestrian_radius: assumed radius of a tracked object [m].
+    centre_fit_iters: Gauss-Newton steps fitting that circle to a cluster's returns (0: its
+    centre a radius behind the nearest return, on the centroid's bearing).
     horizon_s, dt_s: rollout [s]. scales: the approach zone's speed scale is found to 2^-scales
     (two batched grids); the no-sitting-duck search tries scales + 1 evenly spaced scales.
     cluster_gap [m], max_object_width [m], min_cluster_points: clustering. gate [m]: association
@@ -163,6 +169,7 @@ class SafetyConfig:
     static_margin: float = 0.05
     moving_margin: float = 0.15
     pedestrian_radius: float = 0.25
+    centre_fit_iters: int = 3
     horizon_s: float = 2.0
     dt_s: float = 0.1
     scales: int = 8
@@ -171,8 +178,8 @@ class SafetyConfig:
     min_cluster_points: int = 2
     gate: float = 2.0
     gate_min: float = 0.5
-    alpha: float = 0.5
-    beta: float = 0.3
+    alpha: float = 0.7
+    beta: float = 0.4
     moving_speed: float = 0.2
     track_timeout_s: float = 0.5
     max_age_s: float = 0.35
@@ -397,6 +404,7 @@ def _clusters(
     at: tuple[float, float],
     radius: float,
     moved: MovedTest | None = None,
+    fit_iters: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(Centres float[k, 2] (odom frame), whether any of its returns moved in bool[k]: those
     ``moved`` flags, asked about the returns of these clusters alone (none without it)) of small
@@ -405,7 +413,10 @@ def _clusters(
     to end. The scan sees only the near side of an object, so its centre is put ``radius``
     behind the nearest return, on the bearing of the returns' centroid from the sensor at
     ``at`` (the centroid itself lies about a radius short of a pedestrian's centre, toward the
-    robot)."""
+    robot). With ``fit_iters`` > 0 that centre then starts as many Gauss-Newton steps fitting
+    a circle of ``radius`` to the cluster's returns (:func:`fit_circles`): where part of the
+    object is hidden, or its cluster's edge is another's, the centroid's bearing is off, and
+    the arc still lies on the circle."""
     none = np.zeros((0, 2)), np.zeros(0, bool)
     r, xs, ys = ret.r, ret.xy[:, 0], ret.xy[:, 1]
     if not len(r):
@@ -437,7 +448,48 @@ def _clusters(
     cents = np.empty((len(ck), 2))
     cents[:, 0] = at[0] + cx * scale
     cents[:, 1] = at[1] + cy * scale
+    if fit_iters > 0:
+        # each return's cluster (-1: its run was not kept)
+        ids = np.full(len(first), -1)
+        ids[keep] = np.arange(len(ck))
+        of = ids[np.cumsum(start) - 1]
+        mine = of >= 0
+        cents = fit_circles(ret.xy[mine], of[mine], cents, radius, fit_iters)
     return cents, flagged
+
+
+def fit_circles(
+    pts: np.ndarray, of: np.ndarray, cents: np.ndarray, radius: float, iters: int
+) -> np.ndarray:
+    """The centres float[k, 2] of circles of ``radius`` fitted (least squares on the points'
+    distances from the circle) to the points float[n, 2] of k clusters (``of`` int[n]: each
+    point's cluster), from ``cents`` float[k, 2], in ``iters`` Gauss-Newton steps. A cluster
+    steps only where its normal equations are well posed (points that do not all pull along
+    one line), and at most ``radius`` a step: a fit starts a radius behind the near surface,
+    and a good one stays near."""
+    px, py = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
+    cx, cy = np.array(cents[:, 0], np.float64), np.array(cents[:, 1], np.float64)
+    k = len(cx)
+    for _ in range(iters):
+        # d(residual)/d(centre) = (centre - point) / distance, and the residual itself
+        jx, jy = cx[of] - px, cy[of] - py
+        n = np.hypot(jx, jy)
+        np.maximum(n, _TINY, out=n)
+        res = n - radius
+        jx /= n
+        jy /= n
+        a, b, e = (np.bincount(of, q, k) for q in (jx * jx, jx * jy, jy * jy))
+        gx, gy = np.bincount(of, jx * res, k), np.bincount(of, jy * res, k)
+        det = a * e - b * b
+        bad = det <= _WELL_POSED * (a + e) ** 2
+        det[bad] = 1.0
+        sx, sy = (b * gy - e * gx) / det, (b * gx - a * gy) / det
+        sx[bad] = 0.0
+        sy[bad] = 0.0
+        lim = np.minimum(1.0, radius / np.maximum(np.hypot(sx, sy), _TINY))
+        cx += sx * lim
+        cy += sy * lim
+    return np.column_stack([cx, cy])
 
 
 class Tracker:
@@ -475,6 +527,7 @@ class Tracker:
             at,
             cfg.pedestrian_radius,
             moved,
+            cfg.centre_fit_iters,
         )
         dt = 0.0 if self.stamp is None else max(0.0, stamp - self.stamp)
         self.stamp = stamp
