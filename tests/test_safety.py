@@ -332,6 +332,7 @@ def test_a_partly_hidden_pedestrians_centre_is_fitted(occluder: tuple[float, flo
     """A pedestrian 2 m ahead, half of its near side hidden behind a post 1 m away: the
     visible arc's centroid lies off the centre's bearing, and a radius behind the nearest
     return on it misses the centre by about 0.1 m; the circle fitted to the arc finds it."""
+    assert CFG.centre_fit_iters > 0
     r = scan_with([(2.0, 0.0, 0.25), occluder])
     miss = {}
     for iters in (0, CFG.centre_fit_iters):
@@ -340,7 +341,6 @@ def test_a_partly_hidden_pedestrians_centre_is_fitted(occluder: tuple[float, flo
         tr = f.tracker.tracks
         assert len(tr) == 2  # the pedestrian and the post
         miss[iters] = float(np.min(np.hypot(tr[:, 0] - 2.0, tr[:, 1])))
-    assert CFG.centre_fit_iters > 0
     assert miss[0] > 0.05
     assert miss[CFG.centre_fit_iters] < 1e-3
 

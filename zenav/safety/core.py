@@ -61,10 +61,11 @@ from zenav.sim.robot import RobotProfile, load_robot
 #: Association cost of a track-cluster pair beyond the gate: more than any sum of pairs within
 #: it [m], so the assignment first matches as many gated pairs as it can.
 GATED_COST = 1e6
-_TINY = 1e-12  # guards divisions by a length [m] or its square
-_WELL_POSED = (
-    1e-6  # a fit's 2 x 2 normal matrix: determinant over squared trace below this is singular
-)
+#: Guards divisions by a length [m] or its square.
+_TINY = 1e-12
+#: A circle fit's 2 x 2 normal matrix with determinant over squared trace at or below this is
+#: singular (its points all pull along one line): that cluster takes no step.
+_WELL_POSED = 1e-6
 
 #: Which of a scan's returns asked about (bool[k], of :class:`Returns`) moved into free space
 #: (bool[k]).
