@@ -23,6 +23,14 @@ dwa:                    # zenav/policy/dwa.py: DWAConfig
   point_stride: 2       # every 2nd beam
   stuck_turn_speed: 1.0 # [rad/s] when nothing is admissible
   stall_speed: 0.05     # [m/s] below this short of the goal, keep moving if that is safe
+  detour:               # out of a local minimum (zenav/policy/dwa.py: Detour)
+    enabled: true
+    window_s: 6.0       # [s] the goal no nearer by progress_m for this long ...
+    progress_m: 0.3     # [m] ... (a sub-goal that moves this far in the world starts afresh)
+    angle: 1.5708       # [rad] ... steer for the goal turned this far toward the freer side ...
+    clear_m: 1.5        # [m] ... until a lane toward the goal is free this far (or to the goal) ...
+    margin_m: 0.07      # [m] ... the lane: the robot's width plus this each side (safety_margin)
+    max_s: 8.0          # [s] ... or this long at most
 recovery:               # learned policies pinned against an obstacle (zenav/policy/recovery.py)
   enabled: true
   stall_ticks: 5        # ticks of commanded motion with the wheels stalled in contact ...

@@ -106,6 +106,23 @@ def test_records_key_follows_the_safety_filter_settings(monkeypatch) -> None:  #
     assert on.key() != k_on and off.key() == k_off
 
 
+def test_records_key_follows_the_dwa_settings(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """DWA retuned (its detour here) is a new run of a DWA stack, and of no other."""
+    import dataclasses
+
+    import zenav.eval.runner as runner
+
+    dwa, learned = (
+        EvalSpec("home1", "direct", "dwa", 1, 5),
+        EvalSpec("home1", "direct", "cpo", 1, 5),
+    )
+    k_dwa, k_learned = dwa.key(), learned.key()
+    base = runner.load_lowlevel_config()
+    off = dataclasses.replace(base.dwa, detour=dataclasses.replace(base.dwa.detour, enabled=False))
+    monkeypatch.setattr(runner, "load_lowlevel_config", lambda: dataclasses.replace(base, dwa=off))
+    assert dwa.key() != k_dwa and learned.key() == k_learned
+
+
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     r = subprocess.run(

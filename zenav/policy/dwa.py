@@ -9,11 +9,34 @@ All geometry in the robot frame: x forward, y left [m]; the sub-goal as (x, y).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from zenav.sim.robot import RobotProfile
+
+
+@dataclass(frozen=True)
+class DetourConfig:
+    """When DWA has brought the goal no nearer by ``progress_m`` [m] for ``window_s`` [s], it
+    steers for a detour goal: the goal turned by ``angle`` [rad] toward the side with more room,
+    until a lane of the robot's width plus ``margin_m`` [m] toward the goal is free for
+    ``clear_m`` [m] (or up to the goal), or for ``max_s`` [s] at most. enabled: off, the plain
+    DWA."""
+
+    enabled: bool = True
+    window_s: float = 6.0
+    progress_m: float = 0.3
+    angle: float = 1.5708
+    clear_m: float = 1.5
+    margin_m: float = 0.07
+    max_s: float = 8.0
+
+    def validate(self) -> None:
+        if self.window_s <= 0 or self.max_s <= 0 or self.progress_m <= 0 or self.clear_m <= 0:
+            raise ValueError("window_s, max_s, progress_m and clear_m must be positive")
+        if not 0.0 < self.angle < math.pi:
+            raise ValueError(f"angle must lie in (0, pi) rad, not {self.angle}")
 
 
 @dataclass(frozen=True)
@@ -27,7 +50,8 @@ class DWAConfig:
     beam. stuck_turn_speed: yaw rate when no trajectory is admissible [rad/s]. stall_speed: when
     the best trajectory would leave the robot standing short of its goal (slower than this
     [m/s]), the best admissible trajectory at least this fast is taken instead: DWA's cost
-    otherwise often freezes in front of obstacles."""
+    otherwise often freezes in front of obstacles. detour: leaving a local minimum
+    (:class:`Detour`)."""
 
     v_samples: int = 9
     w_samples: int = 21
@@ -43,6 +67,7 @@ class DWAConfig:
     point_stride: int = 2
     stuck_turn_speed: float = 1.0
     stall_speed: float = 0.05
+    detour: DetourConfig = field(default_factory=DetourConfig)
 
 
 def calc_dynamic_window(
@@ -116,3 +141,81 @@ class DWA:
         if not found:  # nothing admissible: stop and turn toward the goal
             return 0.0, math.copysign(cfg.stuck_turn_speed, math.atan2(goal[1], goal[0]) or 1.0)
         return float(bv), float(bw)
+
+
+class Detour:
+    """Out of DWA's local minimum, a goal straight behind an obstacle that fills the window
+    (Fox et al. name it: DWA alone has no memory of where it has been). DWA's cost there holds
+    the robot still facing the obstacle, each turning trajectory costing more heading than it
+    gains in speed. Like the boundary-following phase of a bug algorithm (Lumelsky & Stepanov),
+    the robot then goes round: DWA steers for the goal turned toward the freer side, so the goal
+    stays abeam while the obstacle passes, and takes the goal back once the lane toward it is
+    free. The goal distance and its progress come from the odometry pose, so a sub-goal that moves
+    in the world (by more than progress_m) starts afresh. ``goal(pose, stamp, subgoal, ranges, angles) -> subgoal`` to steer
+    for (the robot frame)."""
+
+    def __init__(self, cfg: DetourConfig, radius: float) -> None:
+        self.cfg = cfg
+        self.radius = radius
+        self.reset()
+
+    def reset(self) -> None:
+        self.world_goal: tuple[float, float] | None = None
+        self.best = math.inf
+        self.since = 0.0  # when the goal last came progress_m nearer [s]
+        self.side = 0.0  # +1: round by the left, -1: by the right, 0: no detour
+        self.started = 0.0
+        self.count = 0
+
+    def _free(self, pts: np.ndarray, bearing: float, length: float) -> bool:
+        """No return in the lane of the robot's width plus the margin toward ``bearing``."""
+        c, s = math.cos(bearing), math.sin(bearing)
+        along = pts[:, 0] * c + pts[:, 1] * s
+        across = -pts[:, 0] * s + pts[:, 1] * c
+        hit = (along > 0.0) & (along < length) & (np.abs(across) < self.radius + self.cfg.margin_m)
+        return not bool(hit.any())
+
+    def goal(
+        self,
+        pose: tuple[float, float, float],
+        stamp: float,
+        subgoal: tuple[float, float],
+        ranges: np.ndarray,
+        angles: np.ndarray,
+    ) -> tuple[float, float]:
+        c = self.cfg
+        if not c.enabled:
+            return subgoal
+        x, y, yaw = pose
+        gx = x + subgoal[0] * math.cos(yaw) - subgoal[1] * math.sin(yaw)
+        gy = y + subgoal[0] * math.sin(yaw) + subgoal[1] * math.cos(yaw)
+        d = math.hypot(*subgoal)
+        wg = self.world_goal
+        if wg is None or math.hypot(gx - wg[0], gy - wg[1]) > c.progress_m:
+            self.reset()
+            self.world_goal, self.best, self.since = (gx, gy), d, stamp
+        elif d < self.best - c.progress_m:
+            self.best, self.since = d, stamp
+        if not self.side and stamp - self.since < c.window_s:
+            return subgoal
+        r = np.asarray(ranges, np.float64)
+        a = np.asarray(angles, np.float64)
+        ok = np.isfinite(r)
+        pts = np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1).reshape(-1, 2)
+        bearing = math.atan2(subgoal[1], subgoal[0])
+        if self.side:
+            if stamp - self.started >= c.max_s or self._free(pts, bearing, min(d, c.clear_m)):
+                self.side = 0.0  # round it (or long enough): the goal again, a fresh window
+                self.best, self.since = d, stamp
+                return subgoal
+        else:
+            # the side of the goal's bearing with more room within clear_m
+            rel = np.angle(np.exp(1j * (a - bearing)))
+            room = np.minimum(np.where(np.isfinite(r), r, c.clear_m), c.clear_m)
+            left = room[(rel > 0) & (rel < math.pi)].mean() if (rel > 0).any() else 0.0
+            right = room[(rel < 0) & (rel > -math.pi)].mean() if (rel < 0).any() else 0.0
+            self.side = 1.0 if left >= right else -1.0
+            self.started = stamp
+            self.count += 1
+        turn = bearing + self.side * c.angle
+        return d * math.cos(turn), d * math.sin(turn)

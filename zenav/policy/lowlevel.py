@@ -13,7 +13,7 @@ import numpy as np
 from zenav.config import ROOT, load, project_path
 from zenav.errors import ConfigError, ModelError
 from zenav.perception.core import PerceptionConfig, padded_obstacles
-from zenav.policy.dwa import DWA, DWAConfig
+from zenav.policy.dwa import DWA, Detour, DWAConfig
 from zenav.policy.features import (
     FeatureHistory,
     FeatureSpec,
@@ -139,17 +139,19 @@ class MotionPolicy(Protocol):
 class DWAPolicy:
     def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
         self.dwa = DWA(cfg.dwa, robot)
+        self.detour = Detour(cfg.dwa.detour, robot.radius)
         self.angles = pcfg.angles()
         self.switch_behind = False  # no crowd switch
 
     def reset(self) -> None:
-        pass
+        self.detour.reset()
 
     def prepare(self, ranges: np.ndarray, pose: tuple[float, float, float], stamp: float) -> None:
         pass  # DWA has nothing to do before the tick's observation
 
     def act(self, obs: LowLevelObs) -> tuple[float, float]:
-        return self.dwa.calc_control(obs.ranges, self.angles, obs.v, obs.w, obs.subgoal)
+        goal = self.detour.goal(obs.pose, obs.stamp, obs.subgoal, obs.ranges, self.angles)
+        return self.dwa.calc_control(obs.ranges, self.angles, obs.v, obs.w, goal)
 
 
 class CrowdSwitch:
