@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import datetime as dt
 import functools
+import gc
 import json
 import math
 import os
@@ -189,7 +190,8 @@ def bench_sim(cfg: SimBenchConfig | None = None) -> tuple[dict[str, Any], str]:
 class SafetyBenchConfig:
     """scenario: static world; robot_xy: where the robot stands [m]; pedestrians: crowd size;
     crowd_inner, crowd_radius: the crowd walks between these distances [m]; speed: walking
-    speed range [m/s]; steps: timed scans; warmup: untimed ones; command: (v, w); seed."""
+    speed range [m/s]; steps: timed scans; warmup: untimed ones; command: (v, w); seed;
+    passes: how many times the scans run through a fresh filter."""
 
     scenario: str = "site30"
     robot_xy: tuple[float, float] = (15.0, 15.0)
@@ -201,6 +203,13 @@ class SafetyBenchConfig:
     warmup: int = 20
     command: tuple[float, float] = (0.6, 0.2)
     seed: int = 0
+    passes: int = 5
+
+    def validate(self) -> None:
+        if self.passes < 1 or self.steps < 1:
+            raise ValueError(
+                f"passes and steps must be at least 1, not {self.passes} and {self.steps}"
+            )
 
 
 def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], str]:
@@ -209,7 +218,9 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     to stay within ``crowd_radius``) around a robot standing in the scenario, rendered by the
     fast ray caster, so every one of them is in view and tracked. Each scan's two halves are
     timed too, as the service runs them: the scan's (tracking, when scan and odometry arrive)
-    and the command's (zones, scale search, evade: on the command's way to the wheels)."""
+    and the command's (zones, scale search, evade: on the command's way to the wheels). The
+    scans are rendered first, then run ``passes`` times through a fresh filter; a scan's time
+    is its median over the passes."""
     from zenav.perception.core import adapt_scan, load_perception_config
     from zenav.safety.core import SafetyFilter, load_safety_config
     from zenav.sim.robot import load_robot
@@ -229,12 +240,11 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
     heading = rng.uniform(-np.pi, np.pi, cfg.pedestrians)
     speed = rng.uniform(*cfg.speed, cfg.pedestrians)
     vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
-    f = SafetyFilter(load_safety_config())
     ang = pcfg.angles()
     v, om = cfg.command
     dt = 0.1
-    full, scan_half, cmd_half, fwd, tracks, evaded = [], [], [], [], [], []
-    for k in range(cfg.steps + cfg.warmup):
+    scans = []
+    for _ in range(cfg.steps + cfg.warmup):
         peds = peds + vel * dt
         rel = peds - robot[:2]
         d = np.hypot(rel[:, 0], rel[:, 1])
@@ -249,37 +259,58 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
             rb.lidar_range_max,
             pcfg,
         )
-        t = k * dt
-        pose = (float(robot[0]), float(robot[1]), float(robot[2]))
-        t0 = time.perf_counter()
-        static, moving = f.observe(r, ang, pose, t)
-        tm = time.perf_counter()
-        verdict = f.filter(v, om, pose, static, moving)
-        t1 = time.perf_counter()
-        f.ttc(pose, v, om, static, moving)
-        t2 = time.perf_counter()
-        if k >= cfg.warmup:
-            full.append((t1 - t0) * 1e3)
-            scan_half.append((tm - t0) * 1e3)
-            cmd_half.append((t1 - tm) * 1e3)
-            fwd.append((t2 - t1) * 1e3)
-            tracks.append(len(f.tracker.tracks))
-            evaded.append(verdict.kind == "evade")
-    sf, sb = stats(full), stats(fwd)
-    s_scan, s_cmd = stats(scan_half), stats(cmd_half)
+        scans.append(r)
+    pose = (float(robot[0]), float(robot[1]), float(robot[2]))
+    # times [pass, scan, part]: whole, scan's half, command's half, forward simulation
+    times = np.zeros((cfg.passes, cfg.steps, 4))
+    tracks, evaded = [], []
+    # as the service runs it (zenav/node.py): what was built before the loop (modules, the
+    # sim's numba kernels) out of the collector's sight, so a full collection on a timed
+    # scan walks only what the scans left behind
+    gc.collect()
+    gc.freeze()
+    try:
+        for p in range(cfg.passes):  # the same scans through a fresh filter: the same verdicts
+            f = SafetyFilter(load_safety_config())
+            for k, r in enumerate(scans):
+                t = k * dt
+                t0 = time.perf_counter()
+                static, moving = f.observe(r, ang, pose, t)
+                tm = time.perf_counter()
+                verdict = f.filter(v, om, pose, static, moving)
+                t1 = time.perf_counter()
+                f.ttc(pose, v, om, static, moving)
+                t2 = time.perf_counter()
+                if k >= cfg.warmup:
+                    times[p, k - cfg.warmup] = (t1 - t0, tm - t0, t1 - tm, t2 - t1)
+                    if p == 0:
+                        tracks.append(len(f.tracker.tracks))
+                        evaded.append(verdict.kind == "evade")
+    finally:
+        gc.unfreeze()
+    # each scan's time: its median over the passes, which a stray pre-emption of this shared
+    # machine's process does not move; each pass's own p99 is reported beside it
+    per_scan = np.median(times, axis=0) * 1e3
+    sf, s_scan, s_cmd, sb = (stats(per_scan[:, i]) for i in range(4))
+    pass_p99 = np.percentile(times[:, :, 0] * 1e3, 99, axis=1)
     res = {
         "safety_ms": {"filter": sf, "scan_half": s_scan, "command_half": s_cmd, "forward_sim": sb},
         "safety_ratio": sf["median"] / sb["median"],
+        # the tail against the same run's baseline: a slow spell of the machine moves both
+        "safety_p99_ratio": sf["p99"] / sb["median"],
         "tracks_mean": float(np.mean(tracks)),
         "evading_scans": int(np.sum(evaded)),
         "pedestrians": cfg.pedestrians,
+        "passes": cfg.passes,
+        "pass_p99_ms": [float(x) for x in pass_p99],
     }
     md = "\n".join(
         [
             f"{cfg.pedestrians} pedestrians walking within {cfg.crowd_radius} m of a robot in `{cfg.scenario}`, 1080 beams, {cfg.steps} scans; "
             f"{res['tracks_mean']:.1f} tracks on average (some pedestrians hide others); the filter evades on {res['evading_scans']} of the scans. "
             "The service runs each scan's two halves at different times: the scan's when scan and odometry arrive (while the low level computes), "
-            "the command's when the command does (only it lies between the low level and the wheels). Command: `zenav bench safety`.",
+            "the command's when the command does (only it lies between the low level and the wheels). "
+            f"The scans run {cfg.passes} times through a fresh filter (the same verdicts each time); a scan's time is its median over the passes. Command: `zenav bench safety`.",
             "",
             "| per scan | min | median | p99 |",
             "|---|---|---|---|",
@@ -287,7 +318,8 @@ def bench_safety(cfg: SafetyBenchConfig | None = None) -> tuple[dict[str, Any], 
             f"| the scan's half (returns, free-space test, tracking) [ms] | {s_scan['min']:.3f} | {s_scan['median']:.3f} | {s_scan['p99']:.3f} |",
             f"| the command's half (zones, scale search, evade) [ms] | {s_cmd['min']:.3f} | {s_cmd['median']:.3f} | {s_cmd['p99']:.3f} |",
             f"| forward simulation of the command alone [ms] | {sb['min']:.4f} | {sb['median']:.4f} | {sb['p99']:.4f} |",
-            f"| ratio filter / forward simulation (median) | | {res['safety_ratio']:.0f}x | |",
+            f"| ratio filter / forward simulation (median; the filter's p99 over the simulation's median) | | {res['safety_ratio']:.0f}x | {res['safety_p99_ratio']:.0f}x |",
+            f"| whole filter, each pass alone: p99 of its {cfg.steps} scans [ms] | {pass_p99.min():.3f} | {np.median(pass_p99):.3f} | max {pass_p99.max():.3f} |",
         ]
     )
     return res, md

@@ -9,3 +9,4 @@ steps: 300              # timed scans
 warmup: 20
 command: [0.6, 0.2]     # (v [m/s], w [rad/s]) filtered at each scan
 seed: 0
+passes: 5               # the scans run this often through a fresh filter; a scan's time: its median
