@@ -112,6 +112,16 @@ def test_detour_gives_up_after_max_s_and_progress_restarts_the_window():
     assert det.goal((0.5, 0.0, 0.0), 8.5, (3.5, 0.0), ranges, angles) == (3.5, 0.0)
 
 
+def test_detour_reads_unknown_beams_as_no_room():
+    # the same panel as above, the freer left side unknown (NaN: nearer than the lidar reads)
+    ranges, angles = lidar([(0.5, -3.0, 0.8, 0.5)])
+    ranges[angles > 0.3] = np.nan
+    det = Detour(DetourConfig(window_s=1.0), radius=0.2)
+    det.goal((0.0, 0.0, 0.0), 0.0, (4.0, 0.0), ranges, angles)
+    x, y = det.goal((0.0, 0.0, 0.0), 1.0, (4.0, 0.0), ranges, angles)
+    assert det.side == -1.0 and math.isfinite(x) and y == pytest.approx(-4.0)
+
+
 def test_detour_config_refuses_an_angle_outside_the_half_turn():
     with pytest.raises(ConfigError, match="angle"):
         from_dict(DetourConfig, {"angle": 3.5}, "lowlevel.yaml", "dwa.detour")

@@ -209,9 +209,10 @@ class Detour:
                 self.best, self.since = d, stamp
                 return subgoal
         else:
-            # the side of the goal's bearing with more room within clear_m
+            # the side of the goal's bearing with more room within clear_m (no return: all of
+            # it; an unknown beam, NaN, read nearer than the lidar's minimum: none)
             rel = np.angle(np.exp(1j * (a - bearing)))
-            room = np.minimum(np.where(np.isfinite(r), r, c.clear_m), c.clear_m)
+            room = np.minimum(np.where(np.isnan(r), 0.0, r), c.clear_m)
             left = room[(rel > 0) & (rel < math.pi)].mean() if (rel > 0).any() else 0.0
             right = room[(rel < 0) & (rel > -math.pi)].mean() if (rel < 0).any() else 0.0
             self.side = 1.0 if left >= right else -1.0
