@@ -45,7 +45,9 @@ GOAL_REPEATS = 3
 
 
 class GraphEvaluator:
-    """Launches the graph once and runs episodes through it (use as a context manager)."""
+    """Launches the graph once and runs episodes through it (use as a context manager).
+    lowlevel_config: a file the lowlevel service reads its settings from instead of
+    config/lowlevel.yaml ("": that one)."""
 
     def __init__(
         self,
@@ -56,6 +58,7 @@ class GraphEvaluator:
         graph: str = "launch/sim.yaml",
         log_dir: str | Path | None = None,
         lidar_noise: float | None = None,
+        lowlevel_config: str = "",
     ) -> None:
         g = load_graph(ROOT / graph)
         nodes = [
@@ -76,9 +79,10 @@ class GraphEvaluator:
         if not safety:
             sim_args += ["--set", "cmd_topic=cmd/raw", "--set", "cmd_msg=twist"]
         extra = {n.id: ["--set", f"policy={highlevel}"] for n in nodes if n.service == "highlevel"}
-        extra.update(
-            {n.id: ["--set", f"policy={lowlevel}"] for n in nodes if n.service == "lowlevel"}
-        )
+        ll_args = ["--set", f"policy={lowlevel}"]
+        if lowlevel_config:  # the low level's settings from another file than the service's
+            ll_args += ["--set", f"lowlevel={lowlevel_config}"]
+        extra.update({n.id: ll_args for n in nodes if n.service == "lowlevel"})
         extra.update({n.id: sim_args for n in nodes if n.service == "sim"})
         self.graph = g
         self.launcher = Launcher(

@@ -273,7 +273,8 @@ class EvalSpec:
     def key(self, weights: dict[str, str] | None = None) -> str:
         """Identifies the run's records (a resumed run must match it): the spec, the content
         of its scenario file, the weights it runs (``weights``: :meth:`weights`, computed
-        when not given), DWA's settings where it runs and, with the filter, config/safety.yaml's
+        when not given), DWA's settings where it runs (the learned low level's watchdog's too,
+        when on) and, with the filter, config/safety.yaml's
         settings, so records of a model since retrained, of a scenario since edited under the same
         name (its pedestrians drawn otherwise, say), or of a DWA or filter since changed, are
         never reused. (Unset options
@@ -291,8 +292,13 @@ class EvalSpec:
             if not d[k]:
                 del d[k]
         d["weights"] = self.weights() if weights is None else weights
+        lcfg = load_lowlevel_config()
         if self.lowlevel == "dwa":  # so is a DWA since retuned (the classical policy's weights)
-            d["dwa_config"] = config_hash(to_dict(load_lowlevel_config().dwa))
+            d["dwa_config"] = config_hash(to_dict(lcfg.dwa))
+        elif lcfg.watchdog.enabled and self.lowlevel in lcfg.models:  # off: as before it existed
+            d["watchdog"] = config_hash(
+                {"watchdog": to_dict(lcfg.watchdog), "dwa": to_dict(lcfg.dwa)}
+            )
         if self.safety:  # a filter since retuned or changed is a new run too
             sc = to_dict(load_safety_config())
             if not sc["slide"]["enabled"]:  # off: the filter as before the stage existed

@@ -23,6 +23,7 @@ from zenav.policy.features import (
     to_command,
 )
 from zenav.policy.recovery import Recovery, RecoveryConfig
+from zenav.policy.watchdog import Watchdog, WatchdogConfig, subgoal_in_odom
 from zenav.sim.robot import RobotProfile, load_robot
 
 if TYPE_CHECKING:
@@ -85,7 +86,9 @@ class LowLevelConfig:
     history, v_min: what the learned policies were trained with (checked against the model's
     metadata on load). recovery: what the learned
     policies do when pinned against an obstacle (zenav/policy/recovery.py). crowd: the learned
-    policies' second model among moving objects (``CrowdConfig``)."""
+    policies' second model among moving objects (``CrowdConfig``). watchdog: DWA drives
+    where the learned policy brings the robot no nearer its sub-goal
+    (zenav/policy/watchdog.py; off by default)."""
 
     policy: str = "dwa"
     robot: str = "sim"
@@ -101,6 +104,7 @@ class LowLevelConfig:
     v_min: float = 0.0
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     crowd: CrowdConfig = field(default_factory=CrowdConfig)
+    watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
 
 
 def load_lowlevel_config(path: str = "config/lowlevel.yaml") -> LowLevelConfig:
@@ -240,11 +244,8 @@ class Patience:
 
     def crowd(self, switch_on: bool, obs: LowLevelObs) -> bool:
         cfg = self.cfg
-        x, y, yaw = obs.pose
-        sx, sy = obs.subgoal
-        c, s = math.cos(yaw), math.sin(yaw)
-        goal = (x + c * sx - s * sy, y + s * sx + c * sy)
-        d, t = math.hypot(sx, sy), obs.stamp
+        goal = subgoal_in_odom(obs.pose, obs.subgoal)
+        d, t = math.hypot(*obs.subgoal), obs.stamp
         moved = self.goal is None or math.dist(goal, self.goal) > cfg.new_subgoal
         if moved or not switch_on or t < self.bold_until or d < self.best - cfg.patience_progress:
             # the count runs only while the crowd model has charge, from the last progress
@@ -299,6 +300,10 @@ class LearnedPolicy:
         self.movers = None if test is None else MoverHistory(1, pcfg, test, compiled=False)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
+        #: DWA toward the same sub-goal where this policy makes no progress (None: off)
+        self.watchdog = (
+            Watchdog(cfg.watchdog, DWAPolicy(cfg, pcfg, robot)) if cfg.watchdog.enabled else None
+        )
         self._fresh = True
         #: (stamp, crowd switch on) of the tick :meth:`prepare` ran for, until ``act`` reads it
         self._prepared: tuple[float, bool] | None = None
@@ -308,6 +313,8 @@ class LearnedPolicy:
         self._fresh = True
         self._prepared = None
         self.recovery.reset()
+        if self.watchdog is not None:
+            self.watchdog.reset()
         if self.crowd is not None:
             self.crowd[1].reset()
             self.patience.reset()
@@ -374,7 +381,8 @@ class LearnedPolicy:
             mean, dim = self.crowd[0], self.crowd_dim
         a = mean(self.history.buf[:, :, :dim].reshape(1, -1))
         v, w = to_command(a, self.spec.v_min, self.spec.v_max, self.spec.w_max)[0]
-        return self.recovery.filter((float(v), float(w)), obs.v, obs.pooled)
+        cmd = self.recovery.filter((float(v), float(w)), obs.v, obs.pooled)
+        return cmd if self.watchdog is None else self.watchdog.act(obs, cmd)
 
 
 MOTION_POLICIES = ("dwa", "cpo", "ppo")
@@ -382,9 +390,11 @@ MOTION_POLICIES = ("dwa", "cpo", "ppo")
 
 def reads_scan(cfg: LowLevelConfig) -> bool:
     """Whether ``cfg``'s motion policy needs the full scan: DWA, or a learned policy with a
-    crowd model (its switch finds moving objects in the scan) or whose model reads mover flags
-    (by the model file's metadata)."""
+    crowd model (its switch finds moving objects in the scan), with the watchdog on (its DWA),
+    or whose model reads mover flags (by the model file's metadata)."""
     if cfg.policy == "dwa" or cfg.crowd.models.get(cfg.policy):
+        return True
+    if cfg.watchdog.enabled and cfg.policy in cfg.models:  # its DWA reads the full scan
         return True
     if cfg.policy not in cfg.models:
         return False
