@@ -155,3 +155,68 @@ def test_records_key_covers_the_watchdog_only_when_it_runs(monkeypatch) -> None:
         lambda: dataclasses.replace(base, watchdog=WatchdogConfig(enabled=False, window_s=3.0)),
     )
     assert learned.key() == k_off, "off: the records of the policy alone, as before it existed"
+
+
+def test_a_run_can_turn_the_watchdog_on_or_off() -> None:
+    """``EvalSpec.watchdog`` / ``zenav eval --watchdog``: the stack runs it as asked, and the
+    records' key follows what runs, not how it was asked for."""
+    from zenav.eval.runner import make_stack
+
+    assert make_stack("direct", "cpo").lowlevel.watchdog is None  # type: ignore[attr-defined]
+    on = make_stack("direct", "cpo", watchdog=True).lowlevel
+    assert isinstance(on, LearnedPolicy) and on.watchdog is not None
+    assert isinstance(make_stack("direct", "dwa", watchdog=True).lowlevel, DWAPolicy)
+
+    def key(lowlevel: str, watchdog: bool | None) -> str:
+        return EvalSpec("home1", "direct", lowlevel, 1, 5, watchdog=watchdog).key()
+
+    assert key("cpo", None) == key("cpo", False) != key("cpo", True)
+    assert key("dwa", None) == key("dwa", True), "DWA alone runs no watchdog"
+
+
+def test_the_watchdog_asked_for_runs_through_the_graph_as_in_one_process(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """``--watchdog on --graph``: the lowlevel service gets it from a settings file of the run's
+    own; an office2 episode with the filter in which DWA takes over at the doors reads the same
+    through the graph as in one process."""
+    from zenav.eval.runner import evaluate
+
+    handovers = []
+    act = Watchdog.act
+
+    def counted(self, obs, cmd):  # type: ignore[no-untyped-def]
+        got = act(self, obs, cmd)
+        handovers.append(self.handovers)
+        return got
+
+    monkeypatch.setattr(Watchdog, "act", counted)
+    spec = EvalSpec("office2", "ddqn", "cpo", 1, 1023, safety=True, lidar_noise=0.01, watchdog=True)
+    inproc = evaluate(spec, progress=False)[1][0]
+    assert handovers and handovers[-1] > 0, "DWA never took over"
+    graph = evaluate(dataclasses.replace(spec, graph=True), progress=False)[1][0]
+    assert (graph.success, graph.collisions, graph.time, graph.subgoals) == (
+        inproc.success,
+        inproc.collisions,
+        inproc.time,
+        inproc.subgoals,
+    )
+    assert abs(graph.path_length - inproc.path_length) < 1e-6
+
+
+def test_eval_cli_takes_the_watchdog_flag(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "s.json"
+    run = subprocess.run(
+        [
+            *(sys.executable, "-m", "zenav.cli", "eval", "--scenario", "home1"),
+            *("--policy", "cpo", "--episodes", "1", "--task", "1", "--watchdog", "on"),
+            *("--json", str(out), "--quiet"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "home1 cpo watchdog=on" in run.stdout
+    assert json.loads(out.read_text())["episodes"] == 1

@@ -136,6 +136,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
         lowlevel_model=a.lowlevel_model or "",
         crowd_model=a.crowd_model or "",
         tie_margin=a.tie_margin,
+        watchdog=None if a.watchdog is None else a.watchdog == "on",
     )
     records = (
         Path(a.records)
@@ -146,6 +147,7 @@ def _cmd_eval(a: argparse.Namespace) -> int:
     label = (
         f"{a.scenario} {a.policy}"
         + (" +safety" if a.safety == "on" else "")
+        + (f" watchdog={a.watchdog}" if a.watchdog is not None else "")
         + (f" peds={a.peds}" if a.peds is not None else "")
         + (f" v={a.ped_speed}" if a.ped_speed is not None else "")
         + (f" noise={a.lidar_noise}" if a.lidar_noise is not None else "")
@@ -643,6 +645,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="the safety filter between controller and wheels (default off: the policies "
         "alone, as in the paper's tables; the default graph runs it, so 'on' is what a "
         "launched robot does)",
+    )
+    s.add_argument(
+        "--watchdog",
+        choices=["on", "off"],
+        help="the learned low level's progress watchdog (DWA drives where the policy brings the "
+        "robot no nearer its sub-goal) on or off, instead of as config/lowlevel.yaml has it "
+        "(shipped: off)",
     )
     s.add_argument(
         "--graph",

@@ -91,11 +91,13 @@ def make_stack(
     lowlevel_model: str = "",
     crowd_model: str = "",
     tie_margin: float | None = None,
+    watchdog: bool | None = None,
 ) -> Stack:
     """The cores of one stack. highlevel_model / lowlevel_model / crowd_model: weights to run
     instead of those config/highlevel.yaml and config/lowlevel.yaml name ("": those; a crowd
     model "none": no crowd switch). tie_margin: the ddqn policy's instead of
-    config/highlevel.yaml's (None: that one)."""
+    config/highlevel.yaml's (None: that one). watchdog: the learned low level's progress
+    watchdog on or off instead of as config/lowlevel.yaml has it (None: as it has it)."""
     import dataclasses
 
     pcfg = load_perception_config()
@@ -107,6 +109,10 @@ def make_stack(
         except ValueError as e:
             raise ConfigError("tie_margin", "", f"{e}, not {tie_margin}") from None
     lcfg = with_policy(load_lowlevel_config(), lowlevel, lowlevel_model, crowd_model)
+    if watchdog is not None:
+        lcfg = dataclasses.replace(
+            lcfg, watchdog=dataclasses.replace(lcfg.watchdog, enabled=watchdog)
+        )
     if highlevel_model:
         if highlevel != "ddqn":
             raise ConfigError(
@@ -250,6 +256,7 @@ class EvalSpec:
     lowlevel_model: str = ""
     crowd_model: str = ""
     tie_margin: float | None = None  # the ddqn policy's (None: config/highlevel.yaml's)
+    watchdog: bool | None = None  # the learned low level's (None: as config/lowlevel.yaml has it)
 
     def weights(self) -> dict[str, str]:
         """Content hashes of the model files this run loads (:func:`model_fingerprints`)."""
@@ -269,6 +276,13 @@ class EvalSpec:
         return (
             self.tie_margin if self.tie_margin is not None else load_highlevel_config().tie_margin
         )
+
+    def effective_watchdog(self) -> bool:
+        """Whether this run's low level runs the progress watchdog (given, else as
+        config/lowlevel.yaml has it; never for a classical low level)."""
+        lcfg = load_lowlevel_config()
+        on = lcfg.watchdog.enabled if self.watchdog is None else self.watchdog
+        return on and self.lowlevel in lcfg.models
 
     def key(self, weights: dict[str, str] | None = None) -> str:
         """Identifies the run's records (a resumed run must match it): the spec, the content
@@ -291,11 +305,12 @@ class EvalSpec:
         for k in ("highlevel_model", "lowlevel_model", "crowd_model"):
             if not d[k]:
                 del d[k]
+        del d["watchdog"]  # what runs counts (below), not how it was asked for
         d["weights"] = self.weights() if weights is None else weights
         lcfg = load_lowlevel_config()
         if self.lowlevel == "dwa":  # so is a DWA since retuned (the classical policy's weights)
             d["dwa_config"] = config_hash(to_dict(lcfg.dwa))
-        elif lcfg.watchdog.enabled and self.lowlevel in lcfg.models:  # off: as before it existed
+        elif self.effective_watchdog():  # off: as before it existed
             d["watchdog"] = config_hash(
                 {"watchdog": to_dict(lcfg.watchdog), "dwa": to_dict(lcfg.dwa)}
             )
@@ -417,6 +432,16 @@ def evaluate(
                     "tie_margin; set it there instead of giving --tie-margin",
                 )
 
+            settings = ""
+            if spec.watchdog is not None:  # the lowlevel service reads it from a file
+                import tempfile
+
+                tmp = Path(stack_ctx.enter_context(tempfile.TemporaryDirectory()))
+                settings = str(tmp / "lowlevel.yaml")
+                Path(settings).write_text(
+                    "base: config/lowlevel.yaml\n"
+                    f"watchdog: {{enabled: {'true' if spec.watchdog else 'false'}}}\n"
+                )
             ge = stack_ctx.enter_context(
                 GraphEvaluator(
                     spec.highlevel,
@@ -424,6 +449,7 @@ def evaluate(
                     spec.safety,
                     cfg.backend,
                     lidar_noise=spec.lidar_noise,
+                    lowlevel_config=settings,
                 )
             )
 
@@ -450,6 +476,7 @@ def evaluate(
                 spec.lowlevel_model,
                 spec.crowd_model,
                 spec.tie_margin,
+                spec.watchdog,
             )
 
             def one(i: int) -> Episode:
