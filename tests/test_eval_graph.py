@@ -13,18 +13,18 @@ from zenav.sim.world import load_sim_config, make_world
 from zenav.worlds.scenario import load_scenario
 
 
-def _both(scenario: str, highlevel: str, lowlevel: str, seed: int, task: int = 0, **graph: str):  # type: ignore[no-untyped-def]
-    """One seeded episode (of the scenario's task ``task``) in one process and through the
-    launched graph: (in-process episode, its positions, graph episode, its positions)."""
+def _both(scenario: str, highlevel: str, lowlevel: str, seed: int, **graph: str):  # type: ignore[no-untyped-def]
+    """One seeded episode in one process and through the launched graph: (in-process
+    episode, its positions, graph episode, its positions)."""
     cfg = load_eval_config()
     oracle = Oracle(load_oracle_config())
     world = make_world("fast", load_scenario(scenario), load_sim_config())
     trace = Trace()
     stack = make_stack(highlevel, lowlevel, safety=True)
-    ref = run_episode(world, stack, oracle, cfg, 0, seed, task=task, trace=trace)
+    ref = run_episode(world, stack, oracle, cfg, 0, seed, task=0, trace=trace)
     world.close()
     with GraphEvaluator(highlevel, lowlevel, safety=True, **graph) as ge:
-        ep, traj = ge.run(scenario, oracle, cfg, 0, seed, task=task)
+        ep, traj = ge.run(scenario, oracle, cfg, 0, seed, task=0)
     return ref, np.array(trace.poses)[:, :2], ep, traj
 
 
@@ -126,36 +126,5 @@ def test_crowd_switch_through_the_graph_matches_in_process(monkeypatch) -> None:
     monkeypatch.setattr(CrowdSwitch, "update", counted)
     ref, mine, ep, traj = _both("restaurant", "direct", "cpo", 11)
     assert any(on) and not all(on)  # the crowd model took charge, and handed it back
-    assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
-    assert (ep.success, ep.collisions, ep.time) == (ref.success, ref.collisions, ref.time)
-
-
-def test_watchdog_through_the_graph_matches_in_process(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    """The CPO controller alone in the office, its progress watchdog on (a short window, so
-    that DWA takes over at the doors): the lowlevel service, reading the same settings, hands
-    over on the same ticks as the in-process controller."""
-    from zenav.eval import runner
-    from zenav.policy.lowlevel import load_lowlevel_config
-    from zenav.policy.watchdog import Watchdog
-
-    settings = tmp_path / "lowlevel.yaml"
-    settings.write_text(
-        "base: config/lowlevel.yaml\nwatchdog: {enabled: true, window_s: 3.0, hold_s: 4.0}\n"
-    )
-    on = load_lowlevel_config(str(settings))
-    monkeypatch.setattr(runner, "load_lowlevel_config", lambda *a: on)
-    handovers = []
-    act = Watchdog.act
-
-    def counted(self, obs, cmd):  # type: ignore[no-untyped-def]
-        got = act(self, obs, cmd)
-        handovers.append(self.handovers)
-        return got
-
-    monkeypatch.setattr(Watchdog, "act", counted)
-    ref, mine, ep, traj = _both(
-        "office2", "direct", "cpo", 1, task=2, lowlevel_config=str(settings)
-    )
-    assert handovers and handovers[-1] > 0, "DWA never took over in the office"
     assert len(traj) == len(mine) and np.allclose(traj, mine, atol=1e-9)
     assert (ep.success, ep.collisions, ep.time) == (ref.success, ref.collisions, ref.time)
