@@ -14,6 +14,7 @@ from zenav.errors import ConfigError
 from zenav.eval import runner
 from zenav.eval.runner import EvalSpec
 from zenav.perception.core import Perception, load_perception_config
+from zenav.policy.dwa import subgoal_in_odom
 from zenav.policy.lowlevel import (
     DWAPolicy,
     LearnedPolicy,
@@ -22,7 +23,7 @@ from zenav.policy.lowlevel import (
     make_motion_policy,
     reads_scan,
 )
-from zenav.policy.watchdog import Watchdog, WatchdogConfig, subgoal_in_odom
+from zenav.policy.watchdog import Watchdog, WatchdogConfig
 from zenav.sim.robot import load_robot
 
 LEARNED = (0.3, 0.2)  # the learned policy's command in the stubbed ticks

@@ -143,6 +143,16 @@ class DWA:
         return float(bv), float(bw)
 
 
+def subgoal_in_odom(
+    pose: tuple[float, float, float], subgoal: tuple[float, float]
+) -> tuple[float, float]:
+    """A robot-frame sub-goal (x forward, y left) seen from the odom ``pose`` -> odom frame."""
+    x, y, yaw = pose
+    sx, sy = subgoal
+    c, s = math.cos(yaw), math.sin(yaw)
+    return x + c * sx - s * sy, y + s * sx + c * sy
+
+
 class Detour:
     """Out of DWA's local minimum, a goal straight behind an obstacle that fills the window
     (Fox et al. name it: DWA alone has no memory of where it has been). DWA's cost there holds
@@ -186,9 +196,7 @@ class Detour:
         c = self.cfg
         if not c.enabled:
             return subgoal
-        x, y, yaw = pose
-        gx = x + subgoal[0] * math.cos(yaw) - subgoal[1] * math.sin(yaw)
-        gy = y + subgoal[0] * math.sin(yaw) + subgoal[1] * math.cos(yaw)
+        gx, gy = subgoal_in_odom(pose, subgoal)
         d = math.hypot(*subgoal)
         wg = self.world_goal
         if wg is None or math.hypot(gx - wg[0], gy - wg[1]) > c.progress_m:

@@ -13,7 +13,7 @@ import numpy as np
 from zenav.config import ROOT, load, project_path
 from zenav.errors import ConfigError, ModelError
 from zenav.perception.core import PerceptionConfig, padded_obstacles
-from zenav.policy.dwa import DWA, Detour, DWAConfig
+from zenav.policy.dwa import DWA, Detour, DWAConfig, subgoal_in_odom
 from zenav.policy.features import (
     FeatureHistory,
     FeatureSpec,
@@ -23,7 +23,7 @@ from zenav.policy.features import (
     to_command,
 )
 from zenav.policy.recovery import Recovery, RecoveryConfig
-from zenav.policy.watchdog import Watchdog, WatchdogConfig, subgoal_in_odom
+from zenav.policy.watchdog import Watchdog, WatchdogConfig
 from zenav.sim.robot import RobotProfile, load_robot
 
 if TYPE_CHECKING:

@@ -23,6 +23,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from zenav.policy.dwa import subgoal_in_odom
+
 
 @dataclass(frozen=True)
 class WatchdogConfig:
@@ -55,16 +57,6 @@ class Fallback(Protocol):
 
     def act(self, obs: Any) -> tuple[float, float]: ...
     def reset(self) -> None: ...
-
-
-def subgoal_in_odom(
-    pose: tuple[float, float, float], subgoal: tuple[float, float]
-) -> tuple[float, float]:
-    """A robot-frame sub-goal (x forward, y left) seen from the odom ``pose`` -> odom frame."""
-    x, y, yaw = pose
-    sx, sy = subgoal
-    c, s = math.cos(yaw), math.sin(yaw)
-    return x + c * sx - s * sy, y + s * sx + c * sy
 
 
 class Watchdog:
