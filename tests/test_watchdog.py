@@ -158,7 +158,7 @@ def test_records_key_covers_the_watchdog_only_when_it_runs(monkeypatch) -> None:
     assert learned.key() == k_off, "off: the records of the policy alone, as before it existed"
 
 
-def test_a_run_can_turn_the_watchdog_on_or_off() -> None:
+def test_a_run_can_turn_the_watchdog_on_or_off(monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """``EvalSpec.watchdog`` / ``zenav eval --watchdog``: the stack runs it as asked, and the
     records' key follows what runs, not how it was asked for."""
     from zenav.eval.runner import make_stack
@@ -173,6 +173,11 @@ def test_a_run_can_turn_the_watchdog_on_or_off() -> None:
 
     assert key("cpo", None) == key("cpo", False) != key("cpo", True)
     assert key("dwa", None) == key("dwa", True), "DWA alone runs no watchdog"
+    asked = key("cpo", True)
+    base = runner.load_lowlevel_config()
+    on = dataclasses.replace(base, watchdog=dataclasses.replace(base.watchdog, enabled=True))
+    monkeypatch.setattr(runner, "load_lowlevel_config", lambda: on)
+    assert key("cpo", None) == asked, "configured on or asked for: the same run, the same records"
 
 
 def test_the_watchdog_asked_for_runs_through_the_graph_as_in_one_process(monkeypatch) -> None:  # type: ignore[no-untyped-def]

@@ -277,13 +277,6 @@ class EvalSpec:
             self.tie_margin if self.tie_margin is not None else load_highlevel_config().tie_margin
         )
 
-    def effective_watchdog(self) -> bool:
-        """Whether this run's low level runs the progress watchdog (given, else as
-        config/lowlevel.yaml has it; never for a classical low level)."""
-        lcfg = load_lowlevel_config()
-        on = lcfg.watchdog.enabled if self.watchdog is None else self.watchdog
-        return on and self.lowlevel in lcfg.models
-
     def key(self, weights: dict[str, str] | None = None) -> str:
         """Identifies the run's records (a resumed run must match it): the spec, the content
         of its scenario file, the weights it runs (``weights``: :meth:`weights`, computed
@@ -310,10 +303,11 @@ class EvalSpec:
         lcfg = load_lowlevel_config()
         if self.lowlevel == "dwa":  # so is a DWA since retuned (the classical policy's weights)
             d["dwa_config"] = config_hash(to_dict(lcfg.dwa))
-        elif self.effective_watchdog():  # off: as before it existed
-            d["watchdog"] = config_hash(
-                {"watchdog": to_dict(lcfg.watchdog), "dwa": to_dict(lcfg.dwa)}
-            )
+        elif self.lowlevel in lcfg.models and (
+            lcfg.watchdog.enabled if self.watchdog is None else self.watchdog
+        ):  # the watchdog as it runs, asked for or configured (off: as before it existed)
+            watchdog = {**to_dict(lcfg.watchdog), "enabled": True}
+            d["watchdog"] = config_hash({"watchdog": watchdog, "dwa": to_dict(lcfg.dwa)})
         if self.safety:  # a filter since retuned or changed is a new run too
             sc = to_dict(load_safety_config())
             if not sc["slide"]["enabled"]:  # off: the filter as before the stage existed
