@@ -125,3 +125,32 @@ def test_detour_reads_unknown_beams_as_no_room():
 def test_detour_config_refuses_an_angle_outside_the_half_turn():
     with pytest.raises(ConfigError, match="angle"):
         from_dict(DetourConfig, {"angle": 3.5}, "lowlevel.yaml", "dwa.detour")
+
+
+def test_the_numpy_scorer_chooses_as_the_compiled_one() -> None:
+    """The watchdog's DWA scores in numpy (a learned policy's process loads no numba): on
+    seeded random scans, windows and goals it picks the compiled loops' command, or finds
+    none where they find none."""
+    from zenav.policy.dwa import score_numpy
+    from zenav.policy.dwa_score import score
+    from zenav.sim.robot import load_robot
+
+    rng = np.random.default_rng(7)
+    lcfg = load_lowlevel_config()
+    cfg, rb = lcfg.dwa, load_robot(lcfg.robot)
+    steps = round(cfg.horizon_s / cfg.predict_dt)
+    found = 0
+    for _ in range(60):
+        pts = rng.uniform(-3.0, 3.0, (int(rng.integers(0, 400)), 2))
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) > rb.radius + 0.1]
+        v0, w0 = rng.uniform(0.0, rb.v_max), rng.uniform(-rb.w_max, rb.w_max)
+        vs = np.linspace(max(0.0, v0 - 0.15), min(rb.v_max, v0 + 0.15), cfg.v_samples)
+        ws = np.linspace(w0 - 0.9, w0 + 0.9, cfg.w_samples)
+        gx, gy = rng.uniform(-6.0, 6.0, 2)
+        args = (v0, w0, rb.a_max, rb.alpha_max, pts, gx, gy, steps, cfg.predict_dt, rb.radius)
+        args += (cfg.safety_margin, cfg.clearance_cap, rb.v_max, cfg.heading_weight)
+        args += (cfg.goal_weight, cfg.clearance_weight, cfg.speed_weight)
+        want = score(vs, ws, *args)
+        assert score_numpy(vs, ws, *args) == pytest.approx(want, abs=1e-12)
+        found += want[2]
+    assert 10 < found < 60, "some windows have an admissible command, some none"

@@ -1,7 +1,7 @@
 """Dynamic window approach (Fox, Burgard & Thrun 1997) over the lidar scan: the classical
 motion-policy baseline. Named after the algorithm's steps (as in PythonRobotics' DWA):
 ``calc_dynamic_window``, ``predict_trajectory`` (inside the numba scorer,
-:mod:`zenav.policy.dwa_score`), ``calc_control``.
+:mod:`zenav.policy.dwa_score`, or its numpy twin :func:`score_numpy`), ``calc_control``.
 
 All geometry in the robot frame: x forward, y left [m]; the sub-goal as (x, y).
 """
@@ -9,6 +9,7 @@ All geometry in the robot frame: x forward, y left [m]; the sub-goal as (x, y).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,17 +79,78 @@ def calc_dynamic_window(
     return max(0.0, v - dv), min(rb.v_max, v + dv), max(-rb.w_max, w - dw), min(rb.w_max, w + dw)
 
 
+def score_numpy(
+    vs: np.ndarray,
+    ws: np.ndarray,
+    v0: float,
+    w0: float,
+    amax: float,
+    alphamax: float,
+    pts: np.ndarray,
+    gx: float,
+    gy: float,
+    steps: int,
+    dt: float,
+    radius: float,
+    margin: float,
+    cap: float,
+    vmax: float,
+    wh: float,
+    wg: float,
+    wc: float,
+    wv: float,
+) -> tuple[float, float, bool]:
+    """The numba scorer (:func:`zenav.policy.dwa_score.score`) in numpy, for a process that
+    must not load numba (with LLVM and scipy about 130 MB): the same rollouts (the twist
+    ramping from (v0, w0) toward each sample within the acceleration limits, Euler steps), the
+    same clearance, cost and first-of-equals choice, to floating point (every rollout in one
+    pass: some ten times slower than the compiled loops)."""
+    v, w = (a.ravel() for a in np.meshgrid(vs, ws, indexing="ij"))  # v-major, as the loops
+    if not len(v):
+        return 0.0, 0.0, False
+    k = np.arange(1, steps + 1) * dt
+    # after k steps the twist has moved toward the sample by at most k acceleration steps
+    cv = v0 + np.clip((v - v0)[:, None], -amax * k, amax * k)
+    cw = w0 + np.clip((w - w0)[:, None], -alphamax * k, alphamax * k)
+    th = np.cumsum(cw * dt, axis=1)
+    before = np.concatenate([np.zeros((len(v), 1)), th[:, :-1]], axis=1)  # heading at the step
+    x = np.cumsum(cv * np.cos(before) * dt, axis=1)
+    y = np.cumsum(cv * np.sin(before) * dt, axis=1)
+    if len(pts):
+        from zenav.safety.core import nearest_sq
+
+        p = np.stack([x.ravel(), y.ravel()], axis=1)
+        d = np.sqrt(nearest_sq(p, np.asarray(pts, np.float64))).reshape(x.shape) - radius
+        clear = d.min(axis=1)
+    else:
+        clear = np.full(len(v), np.inf)
+    ok = clear >= margin
+    if not ok.any():
+        return 0.0, 0.0, False
+    ex, ey = gx - x[:, -1], gy - y[:, -1]
+    head = np.abs((np.arctan2(ey, ex) - th[:, -1] + math.pi) % (2 * math.pi) - math.pi) / math.pi
+    goal = (np.hypot(ex, ey) - math.hypot(gx, gy)) / (vmax * steps * dt)
+    near = np.maximum(0.0, 1.0 - clear / cap)
+    cost = np.where(ok, wh * head + wg * goal + wc * near - wv * v / vmax, np.inf)
+    best = int(np.argmin(cost))
+    return float(v[best]), float(w[best]), True
+
+
 class DWA:
-    """DWA motion policy: ``calc_control(ranges, angles, v, w, subgoal_xy) -> (v, w)``."""
+    """DWA motion policy: ``calc_control(ranges, angles, v, w, subgoal_xy) -> (v, w)``.
+    ``compiled``: score with the numba loops (:mod:`zenav.policy.dwa_score`); False: with
+    :func:`score_numpy`, never loading numba."""
 
-    def __init__(self, cfg: DWAConfig, robot: RobotProfile) -> None:
-        # the numba scorer is imported here, not with the module: a process running a learned
-        # policy reads DWAConfig from the low-level config and need not compile or load it
-        from zenav.policy.dwa_score import score
-
+    def __init__(self, cfg: DWAConfig, robot: RobotProfile, compiled: bool = True) -> None:
         self.cfg = cfg
         self.robot = robot
-        self._score = score
+        self._score: Callable[..., tuple[float, float, bool]] = score_numpy
+        if compiled:
+            # imported here, not with the module: a process running a learned policy reads
+            # DWAConfig from the low-level config and need not compile or load it
+            from zenav.policy.dwa_score import score
+
+            self._score = score
 
     def calc_control(
         self, ranges: np.ndarray, angles: np.ndarray, v: float, w: float, goal: tuple[float, float]

@@ -88,7 +88,7 @@ class LowLevelConfig:
     policies do when pinned against an obstacle (zenav/policy/recovery.py). crowd: the learned
     policies' second model among moving objects (``CrowdConfig``). watchdog: DWA drives
     where the learned policy brings the robot no nearer its sub-goal
-    (zenav/policy/watchdog.py; off by default)."""
+    (zenav/policy/watchdog.py; on in config/lowlevel.yaml, off where unset)."""
 
     policy: str = "dwa"
     robot: str = "sim"
@@ -141,8 +141,17 @@ class MotionPolicy(Protocol):
 
 
 class DWAPolicy:
-    def __init__(self, cfg: LowLevelConfig, pcfg: PerceptionConfig, robot: RobotProfile) -> None:
-        self.dwa = DWA(cfg.dwa, robot)
+    """DWA with its detour toward the sub-goal. ``compiled``: its numba scorer (False: the
+    numpy one, for a process that must not load numba)."""
+
+    def __init__(
+        self,
+        cfg: LowLevelConfig,
+        pcfg: PerceptionConfig,
+        robot: RobotProfile,
+        compiled: bool = True,
+    ) -> None:
+        self.dwa = DWA(cfg.dwa, robot, compiled)
         self.detour = Detour(cfg.dwa.detour, robot.radius)
         self.angles = pcfg.angles()
         self.switch_behind = False  # no crowd switch
@@ -300,9 +309,13 @@ class LearnedPolicy:
         self.movers = None if test is None else MoverHistory(1, pcfg, test, compiled=False)
         k = pcfg.pool
         self.recovery = Recovery(cfg.recovery, pcfg.angles()[k // 2 :: k])
-        #: DWA toward the same sub-goal where this policy makes no progress (None: off)
+        #: DWA toward the same sub-goal where this policy makes no progress (None: off); its
+        #: numpy scorer, so a learned policy's process loads no numba (in evaluation too: the
+        #: graph and one process drive alike)
         self.watchdog = (
-            Watchdog(cfg.watchdog, DWAPolicy(cfg, pcfg, robot)) if cfg.watchdog.enabled else None
+            Watchdog(cfg.watchdog, DWAPolicy(cfg, pcfg, robot, compiled=False))
+            if cfg.watchdog.enabled
+            else None
         )
         self._fresh = True
         #: (stamp, crowd switch on) of the tick :meth:`prepare` ran for, until ``act`` reads it
