@@ -60,7 +60,8 @@ crowd:                  # a second model of the learned policy among moving obje
   bold_s: 3.0           # [s] ... the shipped model drives for this long, then the crowd model
   new_subgoal: 0.25     # [m] a sub-goal that moved this far (odometry frame) starts the count anew
 watchdog:               # learned policies busy without progress (zenav/policy/watchdog.py; Nav2's progress checker)
-  enabled: false        # off: the paper's system, the report's tables (on: docs/results.md, "A progress watchdog")
+  enabled: true         # on in the deployed graph (docs/results.md); `zenav eval --watchdog off` and the
+                        # report's rows of the policies alone run the paper's system, without it
   window_s: 8.0         # [s] the robot no nearer its sub-goal by progress_m for this long ...
   progress_m: 0.5       # [m]
   hold_s: 10.0          # [s] ... DWA (dwa:, with its detour) drives toward it this long, then the policy again

@@ -17,6 +17,11 @@ restaurant_scenario: restaurant
 restaurant_speeds: [0.5, 0.8, 1.2]   # [m/s] pedestrians' desired speed
 restaurant_policy: hrl        # with and without the safety filter
 restaurant_seed: 3000
+alone_watchdog: false         # the learned low level's progress watchdog in the rows without the filter:
+                              # off, the paper's system (the learned policies alone)
+safety_watchdog: false        # ... and in the rows with it: off, the filter over the paper's system (null:
+                              # as config/lowlevel.yaml has it, the default graph's; docs/results.md
+                              # pairs the two)
 records: runs/report          # per-cell JSON lines: an interrupted report resumes
 figures: docs/figures
 results: docs/results.md      # the region between <!-- report --> markers is rewritten

@@ -107,20 +107,23 @@ def test_records_key_follows_the_safety_filter_settings(monkeypatch) -> None:  #
 
 
 def test_records_key_follows_the_dwa_settings(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    """DWA retuned (its detour here) is a new run of a DWA stack, and of no other."""
+    """DWA retuned (its detour here) is a new run of a DWA stack and of a learned one whose
+    watchdog hands over to it, and of no other."""
     import dataclasses
 
     import zenav.eval.runner as runner
 
-    dwa, learned = (
+    dwa, alone, watched = (
         EvalSpec("home1", "direct", "dwa", 1, 5),
-        EvalSpec("home1", "direct", "cpo", 1, 5),
+        EvalSpec("home1", "direct", "cpo", 1, 5, watchdog=False),
+        EvalSpec("home1", "direct", "cpo", 1, 5, watchdog=True),
     )
-    k_dwa, k_learned = dwa.key(), learned.key()
+    k_dwa, k_alone, k_watched = dwa.key(), alone.key(), watched.key()
     base = runner.load_lowlevel_config()
     off = dataclasses.replace(base.dwa, detour=dataclasses.replace(base.dwa.detour, enabled=False))
     monkeypatch.setattr(runner, "load_lowlevel_config", lambda: dataclasses.replace(base, dwa=off))
-    assert dwa.key() != k_dwa and learned.key() == k_learned
+    assert dwa.key() != k_dwa and watched.key() != k_watched
+    assert alone.key() == k_alone, "the learned policy alone never runs DWA"
 
 
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
@@ -255,11 +258,17 @@ def test_the_crowd_model_can_be_named_or_dropped(tmp_path: Path) -> None:
     assert "lowlevel_crowd" not in specs[2].weights()
     summary, _ = evaluate(specs[2], tmp_path / "r.jsonl", progress=False)
     assert summary["crowd_model"] == "none"
-    # the lowlevel service joins the scan when a crowd model or the model's mover flags need it
-    from zenav.policy.lowlevel import load_lowlevel_config, reads_scan, with_policy
+    # the lowlevel service joins the scan when a crowd model, the model's mover flags or the
+    # progress watchdog's DWA need it
+    import dataclasses
 
-    base = load_lowlevel_config()
+    from zenav.policy.lowlevel import load_lowlevel_config, reads_scan, with_policy
+    from zenav.policy.watchdog import WatchdogConfig
+
+    shipped = load_lowlevel_config()
+    base = dataclasses.replace(shipped, watchdog=WatchdogConfig())
     assert not reads_scan(with_policy(base, "cpo", crowd_model="none"))
+    assert reads_scan(with_policy(shipped, "cpo", crowd_model="none"))
     assert reads_scan(with_policy(base, "cpo", kept, crowd_model="none"))
     assert reads_scan(with_policy(base, "cpo"))
 

@@ -384,10 +384,11 @@ def test_lowlevel_service_runs_the_learned_policy(zbus: ZenohBus, start_service)
 def test_lowlevel_service_reads_perception_without_the_crowd_model(  # type: ignore[no-untyped-def]
     zbus: ZenohBus, start_service, tmp_path: Path
 ) -> None:
-    """A learned policy that does not read the scan (no crowd model) waits for perception's
-    obstacle encoding, and a degraded one stops it."""
+    """A learned policy that does not read the scan (no crowd model, no progress watchdog)
+    waits for perception's obstacle encoding, and a degraded one stops it."""
     base = yaml.safe_load((ROOT / "config/lowlevel.yaml").read_text())
     base["crowd"]["models"] = {}
+    base["watchdog"]["enabled"] = False
     for k, f in base["models"].items():
         base["models"][k] = str(ROOT / f)
     (tmp_path / "lowlevel.yaml").write_text(yaml.safe_dump(base))

@@ -18,6 +18,7 @@ from zenav.policy.dwa import subgoal_in_odom
 from zenav.policy.lowlevel import (
     DWAPolicy,
     LearnedPolicy,
+    LowLevelConfig,
     LowLevelObs,
     load_lowlevel_config,
     make_motion_policy,
@@ -90,16 +91,39 @@ def test_the_odom_frame_subgoal_is_the_pose_plus_the_robot_frame_offset() -> Non
     assert gx == pytest.approx(0.0) and gy == pytest.approx(5.0)
 
 
-def test_the_config_is_off_by_default_and_checked() -> None:
+def test_the_deployed_graph_has_it_and_the_reports_rows_say_whether_they_do() -> None:
+    from zenav.eval.report import cells, load_report_config, markdown, watchdog_note
+
+    assert load_lowlevel_config().watchdog.enabled, "the default graph runs it"
+    shipped = load_report_config()
+    todo = cells(shipped, 1)
+    assert {c.spec.watchdog for c in todo} == {False}, "the report: the paper's system"
+    assert "off in the rows without the safety filter and off in the rows with it" in (
+        watchdog_note(shipped)
+    )
+    deployed = dataclasses.replace(shipped, safety_watchdog=None)
+    filtered = {c.spec.watchdog for c in cells(deployed, 1) if c.spec.safety}
+    assert filtered == {None}, "null: as the default graph runs them"
+    assert "and on in the rows with it" in watchdog_note(deployed)
+    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in todo}
+    for cfg, title in ((shipped, "runs it, less its progress watchdog"), (deployed, "runs it) (")):
+        head = markdown(cfg, [c for c in todo if c.label == "office1 hrl"], res, "zenav report")
+        assert title in head.split("\n### Static scenes")[1].split("\n")[0]
+
+
+def test_the_config_is_checked() -> None:
     from zenav.config import from_dict
     from zenav.policy.lowlevel import LowLevelConfig
 
     shipped = load_lowlevel_config()
-    assert not shipped.watchdog.enabled, "the report's tables are of the policy alone"
     lcfg = dataclasses.replace(
-        shipped, policy="cpo", crowd=dataclasses.replace(shipped.crowd, models={})
+        shipped,
+        policy="cpo",
+        crowd=dataclasses.replace(shipped.crowd, models={}),
+        watchdog=WatchdogConfig(),
     )
-    assert not reads_scan(lcfg)
+    assert not reads_scan(lcfg), "the learned policy alone reads the scan's encoding only"
+
     assert reads_scan(dataclasses.replace(lcfg, watchdog=WatchdogConfig(enabled=True)))
     with pytest.raises(ConfigError, match="watchdog"):
         from_dict(LowLevelConfig, {"watchdog": {"window_s": 0.0}}, "lowlevel.yaml")
@@ -136,8 +160,18 @@ def test_the_learned_policy_sends_dwas_command_while_the_watchdog_has_charge() -
     assert got == dwa.act(obs(1.0))
 
 
+def _configured_off(monkeypatch) -> LowLevelConfig:  # type: ignore[no-untyped-def]
+    """config/lowlevel.yaml as shipped with its watchdog off, for the runner to read."""
+    shipped = runner.load_lowlevel_config()
+    off = dataclasses.replace(
+        shipped, watchdog=dataclasses.replace(shipped.watchdog, enabled=False)
+    )
+    monkeypatch.setattr(runner, "load_lowlevel_config", lambda: off)
+    return off
+
+
 def test_records_key_covers_the_watchdog_only_when_it_runs(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    base = runner.load_lowlevel_config()
+    base = _configured_off(monkeypatch)
     learned, classical = (
         EvalSpec("home1", "direct", "cpo", 1, 5),
         EvalSpec("home1", "direct", "dwa", 1, 5),
@@ -163,6 +197,7 @@ def test_a_run_can_turn_the_watchdog_on_or_off(monkeypatch) -> None:  # type: ig
     records' key follows what runs, not how it was asked for."""
     from zenav.eval.runner import make_stack
 
+    base = _configured_off(monkeypatch)
     assert make_stack("direct", "cpo").lowlevel.watchdog is None  # type: ignore[attr-defined]
     on = make_stack("direct", "cpo", watchdog=True).lowlevel
     assert isinstance(on, LearnedPolicy) and on.watchdog is not None
@@ -174,7 +209,6 @@ def test_a_run_can_turn_the_watchdog_on_or_off(monkeypatch) -> None:  # type: ig
     assert key("cpo", None) == key("cpo", False) != key("cpo", True)
     assert key("dwa", None) == key("dwa", True), "DWA alone runs no watchdog"
     asked = key("cpo", True)
-    base = runner.load_lowlevel_config()
     on = dataclasses.replace(base, watchdog=dataclasses.replace(base.watchdog, enabled=True))
     monkeypatch.setattr(runner, "load_lowlevel_config", lambda: on)
     assert key("cpo", None) == asked, "configured on or asked for: the same run, the same records"

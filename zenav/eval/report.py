@@ -25,6 +25,7 @@ import numpy as np
 from zenav.config import ROOT, load, project_path
 from zenav.errors import ZenavError
 from zenav.eval.runner import PRESETS, EvalSpec, Trace, evaluate
+from zenav.policy.lowlevel import load_lowlevel_config
 from zenav.policy.modelfile import SUFFIX
 
 PAPER_STATIC = {  # the paper's Table of static scenes (SR / SRN / CT / SPL / SNT)
@@ -54,7 +55,10 @@ class ReportConfig:
     compared with the runs without it). dynamic_*: the test site, its
     pedestrian counts, presets, seed, and the presets also run with the safety filter there
     (dynamic_safety: the paper's rows are the policies alone). restaurant_*: pedestrian speeds, preset, seed (with and
-    without the safety filter). records: per-cell JSON lines. figures: path pictures. results:
+    without the safety filter). alone_watchdog, safety_watchdog: the learned low level's
+    progress watchdog in the rows without the filter (the paper's system: the learned policies
+    alone) and in those with it (as the default graph runs them); None: as
+    config/lowlevel.yaml has it. records: per-cell JSON lines. figures: path pictures. results:
     the markdown file whose report region is rewritten."""
 
     episodes: int = 100
@@ -76,6 +80,8 @@ class ReportConfig:
     restaurant_speeds: list[float] = field(default_factory=lambda: [0.5, 0.8, 1.2])
     restaurant_policy: str = "hrl"
     restaurant_seed: int = 3000
+    alone_watchdog: bool | None = False
+    safety_watchdog: bool | None = None
     records: str = "runs/report"
     figures: str = "docs/figures"
     results: str = "docs/results.md"
@@ -104,7 +110,8 @@ def cells(cfg: ReportConfig, episodes: int, scenario: str | None = None) -> list
         hl, ll = PRESETS[policy]
         for safety in (False, True) if filtered else (False,):
             label = f"{name} {policy}{' +safety' if safety else ''}"
-            spec = EvalSpec(sc, hl, ll, episodes, seed, safety=safety, **kw)
+            watchdog = cfg.safety_watchdog if safety else cfg.alone_watchdog
+            spec = EvalSpec(sc, hl, ll, episodes, seed, safety=safety, watchdog=watchdog, **kw)
             out.append(Cell(section, label, policy, spec))
 
     for sc in [scenario] if scenario else cfg.static_scenarios:
@@ -257,6 +264,26 @@ HEADER = (
 )
 
 
+def watchdogs(cfg: ReportConfig) -> tuple[bool, bool]:
+    """Whether the learned low level's progress watchdog runs in the rows without and with the
+    safety filter, from the report's settings and config/lowlevel.yaml's ``watchdog:``."""
+    configured = load_lowlevel_config().watchdog.enabled
+    return tuple(  # type: ignore[return-value]
+        configured if asked is None else asked
+        for asked in (cfg.alone_watchdog, cfg.safety_watchdog)
+    )
+
+
+def watchdog_note(cfg: ReportConfig) -> str:
+    """The sentence saying which rows run the progress watchdog (:func:`watchdogs`)."""
+    alone, filtered = ("on" if w else "off" for w in watchdogs(cfg))
+    return (
+        f"The learned low level's progress watchdog (DWA drives where the policy makes no "
+        f"progress, docs/design.md) is {alone} in the rows without the safety filter and "
+        f"{filtered} in the rows with it (+safety)."
+    )
+
+
 def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]], cmd: str) -> str:
     from zenav.bench import machine
 
@@ -266,7 +293,7 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         f"commit {info['commit']}. In one process, fast backend; episode i of a cell uses seed "
         f"(section seed) + i. Extra columns beyond the paper: safety interventions per episode, "
         f"the closest the robot's surface came to a pedestrian's over the cell, and time spent "
-        f"nearly still away from the goal.",
+        f"nearly still away from the goal. {watchdog_note(cfg)}",
         "",
     ]
     noise = "" if cfg.static_lidar_noise is None else f" --lidar-noise {cfg.static_lidar_noise}"
@@ -274,9 +301,16 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
     def also(presets: list[str], why: str = "") -> str:
         return f" (and {', '.join(presets)} with the safety filter{why})" if presets else ""
 
+    deployed = load_lowlevel_config().watchdog.enabled
+    as_deployed = (
+        ", as the default graph runs it"
+        if watchdogs(cfg)[1] == deployed
+        else ", as the default graph runs it"
+        + (", less its progress watchdog" if deployed else ", with the progress watchdog")
+    )
     titles = {
         "static": "### Static scenes"
-        + also(cfg.static_safety, ", as the default graph runs it")
+        + also(cfg.static_safety, as_deployed)
         + f" (`--seed {cfg.static_seed}{noise}`)",
         "dynamic": f"### {cfg.dynamic_scenario}: pedestrians crossing, low-level policies alone"
         + also(cfg.dynamic_safety)
@@ -391,10 +425,13 @@ def path_figure(
     lidar_noise: float | None = None,
     ped_speed: float | None = None,
     safety: tuple[bool, ...] = (False,),
+    watchdog: tuple[bool | None, bool | None] = (None, None),
 ) -> Path:
     """All policies' paths of one seeded episode on one map (the paper's path figures), each
     without and/or with the safety filter (``safety``; dashed with it); pedestrians' tracks
-    (of the first run) coloured by time when there are any."""
+    (of the first run) coloured by time when there are any. ``watchdog``: the learned low
+    level's progress watchdog without and with the filter (None: as config/lowlevel.yaml has
+    it)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -416,7 +453,7 @@ def path_figure(
         hl, ll = PRESETS[p]
         world = make_world("fast", sc, sim)
         tr = Trace()
-        stack = make_stack(hl, ll, filtered)
+        stack = make_stack(hl, ll, filtered, watchdog=watchdog[filtered])
         ep = run_episode(
             world, stack, oracle, cfg, 0, seed, peds=peds, ped_speed=ped_speed, trace=tr
         )
@@ -477,6 +514,7 @@ def report(
         write_region(project_path(cfg.results), markdown(cfg, todo, res, cmd))
     if figures:
         fig_dir = project_path(cfg.figures)
+        watchdog = (cfg.alone_watchdog, cfg.safety_watchdog)  # as the tables' rows run
         scenes = [scenario] if scenario else cfg.static_scenarios
         for sc in scenes:
             path_figure(
@@ -485,6 +523,7 @@ def report(
                 cfg.static_seed,
                 fig_dir / f"paths_{slug(Path(sc).stem)}.png",
                 lidar_noise=cfg.static_lidar_noise,
+                watchdog=watchdog,
             )
         if not scenario:
             path_figure(
@@ -493,6 +532,7 @@ def report(
                 cfg.dynamic_seed,
                 fig_dir / f"paths_{cfg.dynamic_scenario}.png",
                 peds=max(cfg.dynamic_peds),
+                watchdog=watchdog,
             )
             path_figure(  # the paper's dynamic-experiment figure: the hierarchy among the diners
                 cfg.restaurant_scenario,
@@ -501,5 +541,6 @@ def report(
                 fig_dir / f"paths_{slug(Path(cfg.restaurant_scenario).stem)}.png",
                 ped_speed=max(cfg.restaurant_speeds),
                 safety=(False, True),
+                watchdog=watchdog,
             )
     return res

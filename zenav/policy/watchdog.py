@@ -13,8 +13,10 @@ moved more than ``new_subgoal`` [m] in the odometry frame (the high level chose 
 it afresh at once and hands back. The learned policy still sees every tick while the planner
 drives (its frame history stays whole), so it takes back from where the robot is.
 
-Off by default: the report's tables are of the paper's system, the learned policy alone under
-the high level (what it buys is measured in docs/results.md).
+On in the deployed graph (``config/lowlevel.yaml``); the report's tables, of the paper's
+system, run the learned policy alone (what the watchdog buys is measured in
+docs/results.md). Its DWA scores in numpy (:func:`zenav.policy.dwa.score_numpy`), so the
+learned policy's process loads no numba.
 """
 
 from __future__ import annotations
