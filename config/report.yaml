@@ -19,9 +19,8 @@ restaurant_policy: hrl        # with and without the safety filter
 restaurant_seed: 3000
 alone_watchdog: false         # the learned low level's progress watchdog in the rows without the filter:
                               # off, the paper's system (the learned policies alone)
-safety_watchdog: false        # ... and in the rows with it: off, the filter over the paper's system (null:
-                              # as config/lowlevel.yaml has it, the default graph's; docs/results.md
-                              # pairs the two)
+safety_watchdog: null         # ... and in the rows with it: null, as config/lowlevel.yaml has it (on: the
+                              # default graph's); false: the filter over the paper's system
 records: runs/report          # per-cell JSON lines: an interrupted report resumes
 figures: docs/figures
 results: docs/results.md      # the region between <!-- report --> markers is rewritten

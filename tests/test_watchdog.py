@@ -97,16 +97,18 @@ def test_the_deployed_graph_has_it_and_the_reports_rows_say_whether_they_do() ->
     assert load_lowlevel_config().watchdog.enabled, "the default graph runs it"
     shipped = load_report_config()
     todo = cells(shipped, 1)
-    assert {c.spec.watchdog for c in todo} == {False}, "the report: the paper's system"
-    assert "off in the rows without the safety filter and off in the rows with it" in (
+    alone = {c.spec.watchdog for c in todo if not c.spec.safety}
+    filtered = {c.spec.watchdog for c in todo if c.spec.safety}
+    assert alone == {False}, "the paper's rows: the learned policies alone"
+    assert filtered == {None}, "the rows with the filter: as the default graph runs them"
+    assert "off in the rows without the safety filter and on in the rows with it" in (
         watchdog_note(shipped)
     )
-    deployed = dataclasses.replace(shipped, safety_watchdog=None)
-    filtered = {c.spec.watchdog for c in cells(deployed, 1) if c.spec.safety}
-    assert filtered == {None}, "null: as the default graph runs them"
-    assert "and on in the rows with it" in watchdog_note(deployed)
+    paper = dataclasses.replace(shipped, safety_watchdog=False)
+    assert {c.spec.watchdog for c in cells(paper, 1)} == {False}
+    assert "and off in the rows with it" in watchdog_note(paper)
     res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in todo}
-    for cfg, title in ((shipped, "runs it, less its progress watchdog"), (deployed, "runs it) (")):
+    for cfg, title in ((shipped, "runs it) ("), (paper, "runs it, less its progress watchdog")):
         head = markdown(cfg, [c for c in todo if c.label == "office1 hrl"], res, "zenav report")
         assert title in head.split("\n### Static scenes")[1].split("\n")[0]
 
