@@ -154,3 +154,24 @@ def test_the_numpy_scorer_chooses_as_the_compiled_one() -> None:
         assert score_numpy(vs, ws, *args) == pytest.approx(want, abs=1e-12)
         found += want[2]
     assert 10 < found < 60, "some windows have an admissible command, some none"
+
+
+def test_the_progress_clock_counts_from_the_last_progress_or_the_last_new_goal() -> None:
+    """The clock the detour, the watchdog and the crowd model's patience share."""
+    from zenav.policy.dwa import ProgressClock
+
+    clock = ProgressClock(progress_m=0.5, new_goal_m=0.25)
+    assert clock.update((5.0, 0.0), 5.0, 0.0), "the first goal starts the count"
+    assert not clock.update((5.0, 0.0), 4.7, 3.0) and clock.idle(3.0) == 3.0, "0.3 m: none"
+    assert not clock.update((5.0, 0.0), 4.4, 4.0) and clock.idle(6.0) == 2.0, "0.6 m: progress"
+    assert not clock.update((5.2, 0.0), 4.4, 7.0) and clock.goal == (5.0, 0.0), "within 0.25 m"
+    assert clock.update((5.3, 0.0), 4.4, 8.0) and clock.idle(8.0) == 0.0, "another goal"
+    clock.restart(4.4, 20.0)
+    assert clock.idle(21.0) == 1.0 and clock.best == 4.4
+    fixed, follow = (ProgressClock(0.5, 0.25, follow_goal=f) for f in (False, True))
+    for c in (fixed, follow):
+        c.update((5.0, 0.0), 5.0, 0.0)
+        c.update((5.2, 0.0), 4.0, 1.0)  # progress, 0.2 m from the goal held
+    assert fixed.goal == (5.0, 0.0) and follow.goal == (5.2, 0.0), "follow: the tick's goal"
+    assert fixed.update((5.4, 0.0), 4.0, 2.0), "0.4 m from the first goal: another"
+    assert not follow.update((5.4, 0.0), 4.0, 2.0), "0.2 m from the goal held: the same"

@@ -215,6 +215,45 @@ def subgoal_in_odom(
     return x + c * sx - s * sy, y + s * sx + c * sy
 
 
+class ProgressClock:
+    """How long the robot has brought its goal no nearer by ``progress_m`` [m]: the clock that
+    DWA's detour, the learned policy's progress watchdog and the crowd model's patience each
+    keep. ``update(goal, d, t)`` takes the tick's goal in the odom frame, its distance ``d``
+    [m] and the stamp ``t`` [s]; a goal more than ``new_goal_m`` [m] from the one the count
+    holds starts it afresh (and ``update`` returns True), as does coming ``progress_m`` nearer
+    than the best since it began (``follow_goal``: which then holds the tick's goal too).
+    ``idle(t)``: the seconds since; ``restart(d, t, goal)``: a fresh count from there."""
+
+    def __init__(self, progress_m: float, new_goal_m: float, follow_goal: bool = False) -> None:
+        self.progress_m = progress_m
+        self.new_goal_m = new_goal_m
+        self.follow_goal = follow_goal
+        self.reset()
+
+    def reset(self) -> None:
+        self.goal: tuple[float, float] | None = None
+        self.best = math.inf  # the nearest the goal came since the count began [m]
+        self.since = 0.0  # when the count began [s]
+
+    def update(self, goal: tuple[float, float], d: float, t: float) -> bool:
+        if self.goal is None or math.dist(goal, self.goal) > self.new_goal_m:
+            self.goal, self.best, self.since = goal, d, t
+            return True
+        if d < self.best - self.progress_m:
+            self.best, self.since = d, t
+            if self.follow_goal:
+                self.goal = goal
+        return False
+
+    def restart(self, d: float, t: float, goal: tuple[float, float] | None = None) -> None:
+        self.best, self.since = d, t
+        if goal is not None:
+            self.goal = goal
+
+    def idle(self, t: float) -> float:
+        return t - self.since
+
+
 class Detour:
     """Out of DWA's local minimum, a goal straight behind an obstacle that fills the window
     (Fox et al. name it: DWA alone has no memory of where it has been). DWA's cost there holds
@@ -232,9 +271,12 @@ class Detour:
         self.reset()
 
     def reset(self) -> None:
-        self.world_goal: tuple[float, float] | None = None
-        self.best = math.inf
-        self.since = 0.0  # when the goal last came progress_m nearer [s]
+        #: since the goal (odom frame; one that moves by progress_m is another) last came
+        #: progress_m nearer
+        self.clock = ProgressClock(self.cfg.progress_m, self.cfg.progress_m)
+        self._fresh()
+
+    def _fresh(self) -> None:
         self.side = 0.0  # +1: round by the left, -1: by the right, 0: no detour
         self.started = 0.0
         self.count = 0
@@ -258,15 +300,10 @@ class Detour:
         c = self.cfg
         if not c.enabled:
             return subgoal
-        gx, gy = subgoal_in_odom(pose, subgoal)
         d = math.hypot(*subgoal)
-        wg = self.world_goal
-        if wg is None or math.hypot(gx - wg[0], gy - wg[1]) > c.progress_m:
-            self.reset()
-            self.world_goal, self.best, self.since = (gx, gy), d, stamp
-        elif d < self.best - c.progress_m:
-            self.best, self.since = d, stamp
-        if not self.side and stamp - self.since < c.window_s:
+        if self.clock.update(subgoal_in_odom(pose, subgoal), d, stamp):
+            self._fresh()  # another goal: no detour, none counted
+        if not self.side and self.clock.idle(stamp) < c.window_s:
             return subgoal
         r = np.asarray(ranges, np.float64)
         a = np.asarray(angles, np.float64)
@@ -276,7 +313,7 @@ class Detour:
         if self.side:
             if stamp - self.started >= c.max_s or self._free(pts, bearing, min(d, c.clear_m)):
                 self.side = 0.0  # round it (or long enough): the goal again, a fresh window
-                self.best, self.since = d, stamp
+                self.clock.restart(d, stamp)
                 return subgoal
         else:
             # the side of the goal's bearing with more room within clear_m (no return: all of

@@ -13,7 +13,7 @@ import numpy as np
 from zenav.config import ROOT, load, project_path
 from zenav.errors import ConfigError, ModelError
 from zenav.perception.core import PerceptionConfig, padded_obstacles
-from zenav.policy.dwa import DWA, Detour, DWAConfig, subgoal_in_odom
+from zenav.policy.dwa import DWA, Detour, DWAConfig, ProgressClock, subgoal_in_odom
 from zenav.policy.features import (
     FeatureHistory,
     FeatureSpec,
@@ -246,24 +246,24 @@ class Patience:
         self.reset()
 
     def reset(self) -> None:
-        self.goal: tuple[float, float] | None = None
-        self.best = math.inf
-        self.since = 0.0
+        #: since the sub-goal (odom frame, held from the last progress) came nearer
+        cfg = self.cfg
+        self.clock = ProgressClock(cfg.patience_progress, cfg.new_subgoal, follow_goal=True)
         self.bold_until = -math.inf
 
     def crowd(self, switch_on: bool, obs: LowLevelObs) -> bool:
         cfg = self.cfg
         goal = subgoal_in_odom(obs.pose, obs.subgoal)
         d, t = math.hypot(*obs.subgoal), obs.stamp
-        moved = self.goal is None or math.dist(goal, self.goal) > cfg.new_subgoal
-        if moved or not switch_on or t < self.bold_until or d < self.best - cfg.patience_progress:
+        self.clock.update(goal, d, t)
+        if not switch_on or t < self.bold_until:
             # the count runs only while the crowd model has charge, from the last progress
-            self.goal, self.best, self.since = goal, d, t
+            self.clock.restart(d, t, goal)
         if not switch_on:
             return False
         if t < self.bold_until:
             return False
-        if cfg.patience_s > 0 and t - self.since >= cfg.patience_s:
+        if cfg.patience_s > 0 and self.clock.idle(t) >= cfg.patience_s:
             self.bold_until = t + cfg.bold_s
             return False
         return True

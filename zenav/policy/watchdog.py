@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from zenav.policy.dwa import subgoal_in_odom
+from zenav.policy.dwa import ProgressClock, subgoal_in_odom
 
 
 @dataclass(frozen=True)
@@ -72,28 +72,24 @@ class Watchdog:
         self.reset()
 
     def reset(self) -> None:
-        self.goal: tuple[float, float] | None = None
-        self.best = math.inf  # the nearest the robot came to the sub-goal since the count began
-        self.since = 0.0  # when the count began [s]
+        #: since the sub-goal (odom frame) last came progress_m nearer
+        self.clock = ProgressClock(self.cfg.progress_m, self.cfg.new_subgoal)
         self.until = -math.inf  # the fallback drives until this stamp [s]
         self.handovers = 0
         self.fallback.reset()
 
     def act(self, obs: Observation, cmd: tuple[float, float]) -> tuple[float, float]:
         cfg = self.cfg
-        goal = subgoal_in_odom(obs.pose, obs.subgoal)
         d, t = math.hypot(*obs.subgoal), obs.stamp
-        if self.goal is None or math.dist(goal, self.goal) > cfg.new_subgoal:
-            self.goal, self.best, self.since, self.until = goal, d, t, -math.inf
+        if self.clock.update(subgoal_in_odom(obs.pose, obs.subgoal), d, t):
+            self.until = -math.inf  # another sub-goal: the learned policy's at once
             self.fallback.reset()
-        elif d < self.best - cfg.progress_m:
-            self.best, self.since = d, t
         if t < self.until:
             return self.fallback.act(obs)
-        if t - self.since >= cfg.window_s:
+        if self.clock.idle(t) >= cfg.window_s:
             # hand over; when the fallback gives back, the count starts afresh from there
-            self.until = self.since = t + cfg.hold_s
-            self.best = d
+            self.until = t + cfg.hold_s
+            self.clock.restart(d, self.until)
             self.handovers += 1
             self.fallback.reset()
             return self.fallback.act(obs)
