@@ -60,8 +60,9 @@ crowd:                  # a second model of the learned policy among moving obje
   bold_s: 3.0           # [s] ... the shipped model drives for this long, then the crowd model
   new_subgoal: 0.25     # [m] a sub-goal that moved this far (odometry frame) starts the count anew
 watchdog:               # learned policies busy without progress (zenav/policy/watchdog.py; Nav2's progress checker)
-  enabled: true         # on in the deployed graph (docs/results.md); `zenav eval --watchdog off` and the
-                        # report's rows of the policies alone run the paper's system, without it
+  enabled: false        # off in the deployed graph: while its DWA drives, the control path's p99 goes
+                        # from 6 to 14 ms (docs/benchmarks.md); the report's rows with the filter run
+                        # it (config/report.yaml), `zenav eval --watchdog on` for one run
   window_s: 8.0         # [s] the robot no nearer its sub-goal by progress_m for this long ...
   progress_m: 0.5       # [m]
   hold_s: 10.0          # [s] ... DWA (dwa:, with its detour) drives toward it this long, then the policy again

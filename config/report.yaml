@@ -19,8 +19,9 @@ restaurant_policy: hrl        # with and without the safety filter
 restaurant_seed: 3000
 alone_watchdog: false         # the learned low level's progress watchdog in the rows without the filter:
                               # off, the paper's system (the learned policies alone)
-safety_watchdog: null         # ... and in the rows with it: null, as config/lowlevel.yaml has it (on: the
-                              # default graph's); false: the filter over the paper's system
+safety_watchdog: true         # ... and in the rows with it: on, the filter and the watchdog (null: as
+                              # config/lowlevel.yaml has it, the default graph's; false: the filter over
+                              # the paper's system)
 records: runs/report          # per-cell JSON lines: an interrupted report resumes
 figures: docs/figures
 results: docs/results.md      # the region between <!-- report --> markers is rewritten

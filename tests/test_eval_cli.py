@@ -267,8 +267,9 @@ def test_the_crowd_model_can_be_named_or_dropped(tmp_path: Path) -> None:
 
     shipped = load_lowlevel_config()
     base = dataclasses.replace(shipped, watchdog=WatchdogConfig())
+    watched = dataclasses.replace(shipped, watchdog=WatchdogConfig(enabled=True))
     assert not reads_scan(with_policy(base, "cpo", crowd_model="none"))
-    assert reads_scan(with_policy(shipped, "cpo", crowd_model="none"))
+    assert reads_scan(with_policy(watched, "cpo", crowd_model="none"))
     assert reads_scan(with_policy(base, "cpo", kept, crowd_model="none"))
     assert reads_scan(with_policy(base, "cpo"))
 

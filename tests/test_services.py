@@ -476,13 +476,28 @@ LOWLEVEL = (
             "models={}))\nmake_motion_policy(cfg, load_perception_config())",
             [],
         ),
+        (  # the watchdog's DWA, scoring in numpy, as it drives
+            LOWLEVEL + "from zenav.policy.watchdog import WatchdogConfig\n"
+            "cfg = dataclasses.replace(cfg, watchdog=WatchdogConfig(enabled=True))\n"
+            "p = make_motion_policy(cfg, load_perception_config())\n"
+            "import numpy as np\n"
+            "p.watchdog.fallback.dwa.calc_control(np.full(1080, 2.0), "
+            "np.linspace(-np.pi, np.pi, 1080, endpoint=False), 0.3, 0.0, (3.0, 1.0))",
+            [],
+        ),
         (
             HIGHLEVEL + "make_subgoal_policy(dataclasses.replace(cfg, tie_margin=0.0))",
             [],
         ),
         (HIGHLEVEL + "make_subgoal_policy(cfg)", []),
     ],
-    ids=["lowlevel", "lowlevel-without-crowd-model", "highlevel-argmax", "highlevel"],
+    ids=[
+        "lowlevel",
+        "lowlevel-without-crowd-model",
+        "lowlevel-with-watchdog",
+        "highlevel-argmax",
+        "highlevel",
+    ],
 )
 def test_learned_planners_load_neither_torch_nor_numba(build: str, loaded: list[str]) -> None:
     """The learned planners' processes run their networks in numpy from safetensors files and

@@ -91,24 +91,27 @@ def test_the_odom_frame_subgoal_is_the_pose_plus_the_robot_frame_offset() -> Non
     assert gx == pytest.approx(0.0) and gy == pytest.approx(5.0)
 
 
-def test_the_deployed_graph_has_it_and_the_reports_rows_say_whether_they_do() -> None:
+def test_the_reports_rows_with_the_filter_run_it_and_say_so() -> None:
+    """Off in the deployed graph (its DWA is slow on the control path); the report's rows
+    without the filter are the paper's system, those with it run the watchdog, and the
+    static section's title says how they differ from the default graph."""
     from zenav.eval.report import cells, load_report_config, markdown, watchdog_note
 
-    assert load_lowlevel_config().watchdog.enabled, "the default graph runs it"
+    assert not load_lowlevel_config().watchdog.enabled, "the default graph runs without it"
     shipped = load_report_config()
     todo = cells(shipped, 1)
     alone = {c.spec.watchdog for c in todo if not c.spec.safety}
     filtered = {c.spec.watchdog for c in todo if c.spec.safety}
     assert alone == {False}, "the paper's rows: the learned policies alone"
-    assert filtered == {None}, "the rows with the filter: as the default graph runs them"
+    assert filtered == {True}, "the rows with the filter: the filter and the watchdog"
     assert "off in the rows without the safety filter and on in the rows with it" in (
         watchdog_note(shipped)
     )
-    paper = dataclasses.replace(shipped, safety_watchdog=False)
-    assert {c.spec.watchdog for c in cells(paper, 1)} == {False}
-    assert "and off in the rows with it" in watchdog_note(paper)
+    deployed = dataclasses.replace(shipped, safety_watchdog=None)
+    assert {c.spec.watchdog for c in cells(deployed, 1) if c.spec.safety} == {None}
+    assert "and off in the rows with it" in watchdog_note(deployed)
     res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in todo}
-    for cfg, title in ((shipped, "runs it) ("), (paper, "runs it, less its progress watchdog")):
+    for cfg, title in ((shipped, "runs it, with the progress watchdog"), (deployed, "runs it) (")):
         head = markdown(cfg, [c for c in todo if c.label == "office1 hrl"], res, "zenav report")
         assert title in head.split("\n### Static scenes")[1].split("\n")[0]
 

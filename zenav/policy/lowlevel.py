@@ -88,7 +88,7 @@ class LowLevelConfig:
     policies do when pinned against an obstacle (zenav/policy/recovery.py). crowd: the learned
     policies' second model among moving objects (``CrowdConfig``). watchdog: DWA drives
     where the learned policy brings the robot no nearer its sub-goal
-    (zenav/policy/watchdog.py; on in config/lowlevel.yaml, off where unset)."""
+    (zenav/policy/watchdog.py; off by default)."""
 
     policy: str = "dwa"
     robot: str = "sim"

@@ -13,10 +13,11 @@ moved more than ``new_subgoal`` [m] in the odometry frame (the high level chose 
 it afresh at once and hands back. The learned policy still sees every tick while the planner
 drives (its frame history stays whole), so it takes back from where the robot is.
 
-On in the deployed graph (``config/lowlevel.yaml``); the report's tables, of the paper's
-system, run the learned policy alone (what the watchdog buys is measured in
-docs/results.md). Its DWA scores in numpy (:func:`zenav.policy.dwa.score_numpy`), so the
-learned policy's process loads no numba.
+Off by default (``config/lowlevel.yaml``): its DWA scores in numpy
+(:func:`zenav.policy.dwa.score_numpy`), so the learned policy's process loads no numba, and
+while it drives, the control path's tail through the graph is some 14 ms against the 5 ms
+target (docs/benchmarks.md). The report's rows with the safety filter run it, those without
+it run the paper's system (what it buys: docs/results.md).
 """
 
 from __future__ import annotations
