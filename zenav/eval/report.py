@@ -302,12 +302,11 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         return f" (and {', '.join(presets)} with the safety filter{why})" if presets else ""
 
     deployed = load_lowlevel_config().watchdog.enabled
-    as_deployed = (
-        ", as the default graph runs it"
-        if watchdogs(cfg)[1] == deployed
-        else ", as the default graph runs it"
-        + (", less its progress watchdog" if deployed else ", with the progress watchdog")
-    )
+    as_deployed = ", as the default graph runs it"
+    if watchdogs(cfg)[1] != deployed:
+        as_deployed += (
+            ", less its progress watchdog" if deployed else ", with the progress watchdog"
+        )
     titles = {
         "static": "### Static scenes"
         + also(cfg.static_safety, as_deployed)

@@ -104,7 +104,8 @@ def score_numpy(
     must not load numba (with LLVM and scipy about 130 MB): the same rollouts (the twist
     ramping from (v0, w0) toward each sample within the acceleration limits, Euler steps), the
     same clearance, cost and first-of-equals choice, to floating point (every rollout in one
-    pass: some ten times slower than the compiled loops)."""
+    pass, with no early exit: about twice the compiled loops' time, 2.5 ms against 1.2 on
+    random windows of a few hundred points)."""
     v, w = (a.ravel() for a in np.meshgrid(vs, ws, indexing="ij"))  # v-major, as the loops
     if not len(v):
         return 0.0, 0.0, False
