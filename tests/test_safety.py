@@ -351,20 +351,53 @@ def test_circle_fit_recovers_centres_from_noisy_arcs_and_leaves_a_lone_point() -
     rng = np.random.default_rng(0)
     k = 50
     centres = rng.uniform(-3.0, 3.0, (k, 2))
-    pts, of = [], []
-    for i, c in enumerate(centres):
+    pts = []
+    for c in centres:
         mid, span = rng.uniform(-math.pi, math.pi), math.radians(rng.uniform(40.0, 120.0))
         a = mid + np.linspace(-span / 2, span / 2, 25)
         arc = c + 0.25 * np.c_[np.cos(a), np.sin(a)] + rng.normal(0.0, 0.01, (25, 2))
         pts.append(arc)
-        of += [i] * 25
     pts.append(np.array([[9.0, 9.0]]))
-    of.append(k)
     start = np.vstack([centres + rng.normal(0.0, 0.15 / math.sqrt(2), (k, 2)), [[9.5, 9.0]]])
-    fitted = fit_circles(np.vstack(pts), np.array(of), start, 0.25, 3)
+    fitted = fit_circles(np.vstack(pts), np.array([25] * k + [1]), start, 0.25, 3)
     err = np.hypot(*(fitted[:k] - centres).T)
     assert err.max() < 0.02, err.max()
     assert np.array_equal(fitted[k], start[k])
+
+
+def _gauss_newton_by_definition(
+    pts: np.ndarray, start: np.ndarray, radius: float, iters: int
+) -> np.ndarray:
+    """One cluster's circle fit in the plain form: residuals |c - p| - radius, their
+    Jacobian's normal equations solved in real arithmetic, steps held to ``radius``."""
+    c = start.astype(np.float64).copy()
+    for _ in range(iters):
+        d = c - pts
+        n = np.hypot(d[:, 0], d[:, 1])
+        j = d / n[:, None]
+        h, g = j.T @ j, j.T @ (n - radius)
+        step = -np.linalg.solve(h, g)
+        c += step * min(1.0, radius / np.hypot(*step))
+    return c
+
+
+def test_circle_fit_equals_gauss_newton_by_definition() -> None:
+    """The batched fit (two complex sums a cluster a step) takes each cluster the steps of the
+    plain Gauss-Newton fit, from starts near and far (the step limit at work)."""
+    rng = np.random.default_rng(1)
+    pts, counts, starts, want = [], [], [], []
+    for _ in range(30):
+        c = rng.uniform(-4.0, 4.0, 2)
+        n = int(rng.integers(3, 40))
+        a = rng.uniform(-math.pi, math.pi) + np.linspace(0.0, rng.uniform(0.5, 2.5), n)
+        arc = c + 0.25 * np.c_[np.cos(a), np.sin(a)] + rng.normal(0.0, 0.01, (n, 2))
+        start = c + rng.normal(0.0, rng.choice([0.05, 0.6]), 2)
+        pts.append(arc)
+        counts.append(n)
+        starts.append(start)
+        want.append(_gauss_newton_by_definition(arc, start, 0.25, 3))
+    got = fit_circles(np.vstack(pts), np.array(counts), np.array(starts), 0.25, 3)
+    np.testing.assert_allclose(got, np.array(want), rtol=0.0, atol=1e-9)
 
 
 @pytest.mark.parametrize("pose", [(0.0, 0.0, 0.0), (1.0, -2.0, 2.5)])
@@ -597,6 +630,30 @@ def test_objects_beyond_the_commands_reach_are_left_out_exactly() -> None:
         assert got == want
         hits += math.isfinite(want)
     assert 20 < hits < 180
+
+
+class _EveryObject(SafetyFilter):
+    """The evade stage asking about every tracked object, as before it picked those in reach."""
+
+    def _distances(self, xs, ys, static, pred, objects=None):  # type: ignore[no-untyped-def]
+        return super()._distances(xs, ys, static, pred)
+
+
+def test_the_evade_stage_leaves_out_only_objects_out_of_reach() -> None:
+    """The evade stage rolls its lattice out against only the tracked objects it can reach; it
+    decides as with every one of them (the same command and the same reason), in crowds that
+    walk into a robot standing or driving, and it does evade in many of them."""
+    rng = np.random.default_rng(4)
+    f, every = SafetyFilter(SHIPPED), _EveryObject(SHIPPED)
+    evaded = 0
+    for _ in range(300):
+        pts, movers, pose = random_scene(rng, 3.0, 30, 15, 1.5)
+        v, w = random_command(rng)
+        twist = (float(rng.uniform(-0.2, 0.8)), float(rng.uniform(-1.5, 1.5)))
+        got = f.filter(v, w, pose, pts, movers, twist)
+        assert got == every.filter(v, w, pose, pts, movers, twist)
+        evaded += got.kind == "evade"
+    assert evaded > 100
 
 
 def test_stopping_bound_never_skips_a_stop_that_touches() -> None:

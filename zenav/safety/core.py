@@ -442,55 +442,60 @@ def _clusters(
     near = np.minimum.reduceat(r, first)[keep] + radius
     norm = np.hypot(cx, cy)
     norm[norm == 0.0] = 1.0
+    mine = np.repeat(keep, cnt)  # the returns of the clusters kept
     flagged = np.zeros(len(ck), bool)
     if moved is not None:
-        flagged = np.logical_or.reduceat(moved(np.repeat(keep, cnt)), first)[keep]
+        flagged = np.logical_or.reduceat(moved(mine), first)[keep]
     scale = near / norm
     cents = np.empty((len(ck), 2))
     cents[:, 0] = at[0] + cx * scale
     cents[:, 1] = at[1] + cy * scale
     if fit_iters > 0:
-        # each return's cluster (-1: its run was not kept)
-        ids = np.full(len(first), -1)
-        ids[keep] = np.arange(len(ck))
-        of = ids[np.cumsum(start) - 1]
-        mine = of >= 0
-        cents = fit_circles(ret.xy[mine], of[mine], cents, radius, fit_iters)
+        cents = fit_circles(ret.xy[mine], ck, cents, radius, fit_iters)
     return cents, flagged
 
 
 def fit_circles(
-    pts: np.ndarray, of: np.ndarray, cents: np.ndarray, radius: float, iters: int
+    pts: np.ndarray, counts: np.ndarray, cents: np.ndarray, radius: float, iters: int
 ) -> np.ndarray:
     """The centres float[k, 2] of circles of ``radius`` fitted (least squares on the points'
-    distances from the circle) to the points float[n, 2] of k clusters (``of`` int[n]: each
-    point's cluster), from ``cents`` float[k, 2], in ``iters`` Gauss-Newton steps. A cluster
-    steps only where its normal equations are well posed (points that do not all pull along
-    one line), and at most ``radius`` a step: a fit starts a radius behind the near surface,
-    and a good one stays near."""
-    px, py = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
-    cx, cy = np.array(cents[:, 0], np.float64), np.array(cents[:, 1], np.float64)
-    k = len(cx)
+    distances from the circle) to the points float[n, 2] of k clusters (in order, ``counts``
+    int[k] >= 1 points each), from ``cents`` float[k, 2], in ``iters`` Gauss-Newton steps. A
+    cluster steps only where its normal equations are well posed (points that do not all pull
+    along one line), and at most ``radius`` a step: a fit starts a radius behind the near
+    surface, and a good one stays near.
+
+    In complex numbers (a point p, a centre c, d = c - p, u = d / |d|): the normal matrix
+    sum(u u^T) has trace N (the cluster's count, unit u) and, from S2 = sum(u^2), a - e =
+    Re S2, 2 b = Im S2; the gradient sum(u (|d| - radius)) is N c - sum(p) - radius sum(u).
+    So a step needs two complex sums a cluster, one reduction of the points for both."""
+    p = pts[:, 0] + 1j * pts[:, 1]
+    c = cents[:, 0] + 1j * cents[:, 1]
+    starts = np.zeros(len(counts), np.intp)
+    np.cumsum(counts[:-1], out=starts[1:])
+    n = counts.astype(np.float64)
+    n2 = n * n
+    sum_p = np.add.reduceat(p, starts)
+    # the determinant is (N^2 - |S2|^2) / 4, the squared trace N^2
+    ill = 4.0 * _WELL_POSED * n2
+    sums = np.empty((len(p), 2), complex)  # u and u^2 of each point
+    u, u2 = sums[:, 0], sums[:, 1]
     for _ in range(iters):
-        # d(residual)/d(centre) = (centre - point) / distance, and the residual itself
-        jx, jy = cx[of] - px, cy[of] - py
-        n = np.hypot(jx, jy)
-        np.maximum(n, _TINY, out=n)
-        res = n - radius
-        jx /= n
-        jy /= n
-        a, b, e = (np.bincount(of, q, k) for q in (jx * jx, jx * jy, jy * jy))
-        gx, gy = np.bincount(of, jx * res, k), np.bincount(of, jy * res, k)
-        det = a * e - b * b
-        bad = det <= _WELL_POSED * (a + e) ** 2
-        det[bad] = 1.0
-        sx, sy = (b * gy - e * gx) / det, (b * gx - a * gy) / det
-        sx[bad] = 0.0
-        sy[bad] = 0.0
-        lim = np.minimum(1.0, radius / np.maximum(np.hypot(sx, sy), _TINY))
-        cx += sx * lim
-        cy += sy * lim
-    return np.column_stack([cx, cy])
+        d = np.repeat(c, counts) - p
+        dist = np.abs(d)
+        np.maximum(dist, _TINY, out=dist)
+        np.divide(d, dist, out=u)
+        np.multiply(u, u, out=u2)
+        s1, s2 = np.add.reduceat(sums, starts, axis=0).T
+        g = n * c - sum_p - radius * s1
+        q = n2 - (s2.real * s2.real + s2.imag * s2.imag)
+        q[q <= ill] = np.inf  # ill posed: no step
+        # the Newton step -H^-1 g, with H^-1 = adj(H) / det and adj(H) g = (N g - S2 conj(g)) / 2
+        step = (s2 * g.conj() - n * g) * (2.0 / q)
+        length = np.abs(step)
+        np.maximum(length, radius, out=length)
+        c += step * (radius / length)
+    return np.column_stack([c.real, c.imag])
 
 
 class Tracker:
@@ -587,6 +592,9 @@ class SafetyFilter:
         #: free-space test
         self._history: list[tuple[np.ndarray, np.ndarray]] = []
         self._zones = sorted(cfg.zones, key=lambda z: ZONE_ORDER.index(z.kind))
+        #: the full command's scale, then the fixed scales of the zones that have one
+        fixed = [0.0 if z.kind == "stop" else z.factor for z in self._zones if z.kind != "approach"]
+        self._zone_scales = list(dict.fromkeys([1.0, *fixed]))
         self._steps = max(1, round(cfg.horizon_s / cfg.dt_s))  # rollout steps
         self.robot = load_robot(cfg.robot)
         self._evade_steps = min(self._steps, max(1, round(cfg.evade.horizon_s / cfg.dt_s)))
@@ -616,6 +624,8 @@ class SafetyFilter:
         self._evade_soon = int((self._times < ev.time_s).sum())
         #: how much speed [m/s] braking takes off by each of those steps
         self._braked = k[: self._evade_soon] * rb.a_max * dt
+        #: the fastest the evade stage's rollouts drive [m/s] (from a twist within the limits)
+        self._evade_speed = max(rb.v_max, -rb.v_min)
         sl = cfg.slide
         #: the slide stage's candidates (share of v, turn rate) and the steps they must keep
         #: clear (a contact first at step k + 1 or later)
@@ -731,8 +741,8 @@ class SafetyFilter:
         """Distance to contact with the nearest tracked moving object [m] (inf if none)."""
         if not len(moving):
             return math.inf
-        d = float(np.min(np.hypot(moving[:, 0] - pose[0], moving[:, 1] - pose[1])))
-        return d - self.cfg.contact_moving
+        dx, dy = moving[:, 0] - pose[0], moving[:, 1] - pose[1]
+        return math.sqrt(float(np.minimum.reduce(dx * dx + dy * dy))) - self.cfg.contact_moving
 
     def filter(
         self,
@@ -851,7 +861,9 @@ class SafetyFilter:
             moving[keep],
             (pred[0][keep], pred[1][keep]),
         )
-        ttc1 = float(rollouts.ttcs([1.0])[0])
+        # the full command's, and (in the same batch, as cheap as one) the stop and slowdown
+        # zones' scales, which the check against sitting ducks below asks for when they cut
+        ttc1 = float(rollouts.ttcs(self._zone_scales)[0])
         eps = cfg.trap_epsilon
         # already within the static margin (a lidar that reads nearer than it), every rollout
         # touches at its first step: the command passes if it goes no deeper into that margin
@@ -918,18 +930,40 @@ class SafetyFilter:
         near_pts = self._within_reach(near)
         cands = self._cands.copy()
         cands[0] = verdict.v, verdict.w
-        xs, ys = self._ramp(pose, twist, cands)
+        soon_k, kh = self._evade_soon, self._evade_steps
+        xs, ys = self._ramp(pose, twist, cands, max(soon_k, kh))
         first = [0, len(cands) - 1]  # the filtered command and stopping
-        ds, dm = self._distances(xs[first], ys[first], near_pts, pred)
+        # each check asks only about the tracked objects its rollouts can reach: a centre
+        # that stays farther from the pose than they drive, plus the distance that counts
+        # (until the trigger time, contact with the margins; over the lattice's horizon,
+        # ``enough_m`` from touching), is nowhere nearer than that to any of their samples
+        nearest = np.sqrt(apart.min(axis=1))
+        drive = max(self._evade_speed, abs(twist[0])) * cfg.dt_s
+        ds, dm = self._distances(
+            xs[first, :soon_k],
+            ys[first, :soon_k],
+            near_pts,
+            pred,
+            nearest < drive * soon_k + cfg.contact_moving + _SURE_M,
+        )
         hits = self._margin_clearance(ds, dm) < 0.0
-        soon = np.asarray(hits[:, : self._evade_soon].any(axis=1))
+        soon = np.asarray(hits.any(axis=1))
         if not soon[0] or (ev.resting_hit and not soon[1]):
             return None
         hit = hits[0]
-        kh = self._evade_steps
         cands = cands[:-1]  # the filtered command, then the lattice
-        true = self._lattice_clearance(*self._distances(xs[:-1, :kh], ys[:-1, :kh], near_pts, pred))
-        score = np.round(np.minimum(true, ev.enough_m) / ev.resolution_m)
+        true = self._lattice_clearance(
+            *self._distances(
+                xs[:-1, :kh],
+                ys[:-1, :kh],
+                near_pts,
+                pred,
+                nearest < drive * kh + cfg.contact_walker + ev.enough_m + _SURE_M,
+            )
+        )
+        # (beyond ``enough_m`` the pruned objects' distances are not known: all clear alike)
+        true = np.minimum(true, ev.enough_m)
+        score = np.round(true / ev.resolution_m)
         off = self._offset(cands[:, 0], cands[:, 1], v, w)
         best = int(np.lexsort((off, -score))[0])
         if best == 0 or score[best] <= score[0]:
@@ -942,7 +976,8 @@ class SafetyFilter:
             "evade",
             verdict.ttc,
             f"evade: contact predicted in {(np.argmax(hit) + 1) * cfg.dt_s:.2f} s; "
-            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear (scored)",
+            f"({ev_v:.2f}, {ev_w:.2f}) keeps {true[best]:.2f} m clear (scored; at most "
+            f"{ev.enough_m:.2f})",
         )
 
     def _stopping_clear(
@@ -1010,11 +1045,14 @@ class SafetyFilter:
         ys: np.ndarray,
         static: np.ndarray,
         pred: tuple[np.ndarray, np.ndarray],
+        objects: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(The distance [m] from the robot's centre to the nearest of ``static`` float[n, 2],
-        and to the nearest tracked object's :meth:`_predicted` centre ``pred``) float[c, k]
-        each, at the positions float[c, k] of the first k steps of c rollouts (:meth:`_ramp`);
-        inf where none."""
+        and to the nearest tracked object's :meth:`_predicted` centre ``pred`` (of those
+        ``objects`` selects, bool[m]; all without it)) float[c, k] each, at the positions
+        float[c, k] of the first k steps of c rollouts (:meth:`_ramp`); inf where none."""
+        if objects is not None:
+            pred = pred[0][objects], pred[1][objects]
         ds = np.full(xs.shape, np.inf)
         if len(static):  # among clutter some ten times faster than the pairs' differences
             p = np.empty((xs.size, 2))
@@ -1027,14 +1065,19 @@ class SafetyFilter:
         return ds, np.sqrt((dx * dx + dy * dy).min(axis=0))
 
     def _ramp(
-        self, pose: tuple[float, float, float], twist: tuple[float, float], cands: np.ndarray
+        self,
+        pose: tuple[float, float, float],
+        twist: tuple[float, float],
+        cands: np.ndarray,
+        steps: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Positions float[c, steps] of the robot driving each of ``cands`` float[c, 2] from
-        ``pose`` at ``twist``, as the simulator steps it: the command held within the robot's
-        limits, the twist moving toward it by at most an acceleration step per rollout step
-        (after k steps v0 + clip(v - v0, -k dv, k dv)), each step the exact arc of its twist."""
+        ``pose`` at ``twist`` (the first ``steps`` of the rollout, all without it), as the
+        simulator steps it: the command held within the robot's limits, the twist moving toward
+        it by at most an acceleration step per rollout step (after k steps v0 + clip(v - v0,
+        -k dv, k dv)), each step the exact arc of its twist."""
         lo, hi = self._limits
-        reach = self._twist_reach
+        reach = self._twist_reach[..., :steps]
         now = np.array(twist, np.float64)[:, None, None] * self.cfg.dt_s
         # each step's length [m] and turn [rad], (v dt, w dt) float[2, c, steps]
         step = np.minimum(np.maximum(cands.T[..., None] * self.cfg.dt_s, lo), hi) - now
@@ -1043,8 +1086,11 @@ class SafetyFilter:
         mid = (pose[2] + w.cumsum(axis=1)) - half  # heading halfway through each step
         # the chord of each step's arc, (2 v / w) sin(w dt / 2), as v dt where w = 0
         np.copyto(half, 1e-20, where=half == 0.0)
-        z = (v * (np.sin(half) / half) * np.exp(1j * mid)).cumsum(axis=1)
-        return pose[0] + z.real, pose[1] + z.imag
+        chord = v * (np.sin(half) / half)
+        return (
+            pose[0] + (chord * np.cos(mid)).cumsum(axis=1),
+            pose[1] + (chord * np.sin(mid)).cumsum(axis=1),
+        )
 
     def _approach_scale(self, rollouts: _Rollouts, t_min: float) -> float:
         """The largest s in [0, 1] with ttc(s) >= t_min, to 2^-scales: the best of a coarse
