@@ -375,12 +375,16 @@ def first_steps(
 class Returns:
     """A scan's returns in the odom frame, in beam order: the beams that have one int[k]
     (ascending), their ranges float[k] [m] and positions ``xy`` float[k, 2] [m], of a scan of
-    ``beams`` beams. A beam without a return (none in range, unknown) has no entry."""
+    ``beams`` beams; ``x`` and ``y`` float[k] are those positions' columns, each contiguous
+    (numpy gathers and reduces them some twice as fast as strided columns). A beam without a
+    return (none in range, unknown) has no entry."""
 
     beam: np.ndarray
     r: np.ndarray
     xy: np.ndarray
     beams: int
+    x: np.ndarray
+    y: np.ndarray
 
 
 def scan_returns(
@@ -391,10 +395,10 @@ def scan_returns(
     beam = np.flatnonzero(np.isfinite(r))
     rb = r[beam]
     a = np.asarray(angles, np.float64)[beam] + pose[2]
+    x, y = pose[0] + rb * np.cos(a), pose[1] + rb * np.sin(a)
     xy = np.empty((len(beam), 2))
-    xy[:, 0] = pose[0] + rb * np.cos(a)
-    xy[:, 1] = pose[1] + rb * np.sin(a)
-    return Returns(beam, rb, xy, len(r))
+    xy[:, 0], xy[:, 1] = x, y
+    return Returns(beam, rb, xy, len(r), x, y)
 
 
 def _clusters(
@@ -419,7 +423,7 @@ def _clusters(
     object is hidden, or its cluster's edge is another's, the centroid's bearing is off, and
     the arc still lies on the circle."""
     none = np.zeros((0, 2)), np.zeros(0, bool)
-    r, xs, ys = ret.r, ret.xy[:, 0], ret.xy[:, 1]
+    r, xs, ys = ret.r, ret.x, ret.y
     if not len(r):
         return none
     # a run starts at the first return, after a beam without one, and where the range jumps
@@ -499,8 +503,10 @@ def fit_circles(
 
 
 class Tracker:
-    """Moving-object tracks from scan clusters (odom frame): state (x, y, vx, vy); ``origin``
-    float[m, 2] is where each track was first seen."""
+    """Moving-object tracks from scan clusters (odom frame): state (x, y, vx, vy) float[m, 4],
+    when each was last seen float[m] and when its returns last moved into free space float[m]
+    [s], and where each was first seen ``origin`` float[m, 2] (the low level's crowd switch
+    asks how far a track went)."""
 
     def __init__(self, cfg: SafetyConfig) -> None:
         self.cfg = cfg
@@ -510,7 +516,7 @@ class Tracker:
         self.tracks = np.zeros((0, 4))
         self.seen = np.zeros(0)
         self.origin = np.zeros((0, 2))
-        self.moved_at = np.zeros(0)  # when each track's returns last moved into free space
+        self.moved_at = np.zeros(0)
         self.stamp: float | None = None
 
     def update(
@@ -538,6 +544,7 @@ class Tracker:
         dt = 0.0 if self.stamp is None else max(0.0, stamp - self.stamp)
         self.stamp = stamp
         pred = self.tracks[:, :2] + self.tracks[:, 2:] * dt
+        self.tracks[:, :2] = pred  # the unmatched coast; the matched move on from it below
         used = np.zeros(len(cents), bool)
         keep = np.zeros(len(self.tracks), bool)
         gate = cfg.gate_min + cfg.gate * dt
@@ -563,21 +570,22 @@ class Tracker:
                 self.tracks[ti, 2:] += cfg.beta * resid / dt
             self.seen[ti] = stamp
             self.moved_at[ti[flagged[ci]]] = stamp
-        stale = (~keep) & (stamp - self.seen > cfg.track_timeout_s)
-        if len(self.tracks):
-            self.tracks[~keep, :2] = pred[~keep]
-        self.tracks = self.tracks[~stale]
-        self.seen = self.seen[~stale]
-        self.origin = self.origin[~stale]
-        self.moved_at = self.moved_at[~stale]
-        new = cents[~used]
-        if len(new):
+        alive = keep | (stamp - self.seen <= cfg.track_timeout_s)
+        if not alive.all():
+            self.tracks = self.tracks[alive]
+            self.seen = self.seen[alive]
+            self.origin = self.origin[alive]
+            self.moved_at = self.moved_at[alive]
+        if not used.all():
+            new = ~used
             self.moved_at = np.concatenate(
-                [self.moved_at, np.where(flagged[~used], stamp, -math.inf)]
+                [self.moved_at, np.where(flagged[new], stamp, -math.inf)]
             )
-            self.tracks = np.vstack([self.tracks, np.hstack([new, np.zeros((len(new), 2))])])
-            self.seen = np.concatenate([self.seen, np.full(len(new), stamp)])
-            self.origin = np.vstack([self.origin, new])
+            self.tracks = np.vstack(
+                [self.tracks, np.hstack([cents[new], np.zeros((new.sum(), 2))])]
+            )
+            self.seen = np.concatenate([self.seen, np.full(new.sum(), stamp)])
+            self.origin = np.vstack([self.origin, cents[new]])
         return self.tracks
 
 
@@ -667,7 +675,7 @@ class SafetyFilter:
             sel = np.flatnonzero(ask & within)
             hit = np.zeros((1, ret.beams), bool)
             if len(sel):
-                dx, dy = ret.xy[sel, 0] - ox, ret.xy[sel, 1] - oy
+                dx, dy = ret.x[sel] - ox, ret.y[sel] - oy
                 hit[0, ret.beam[sel]] = seen_through(dx, dy, reach, 0, oth, a0, inc, movers.margin)
             return in_runs(hit, movers.run)[0, ret.beam]
 
