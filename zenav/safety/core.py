@@ -473,10 +473,10 @@ def fit_circles(
     sum(u u^T) has trace N (the cluster's count, unit u) and, from S2 = sum(u^2), a - e =
     Re S2, 2 b = Im S2; the gradient sum(u (|d| - radius)) is N c - sum(p) - radius sum(u).
     So a step needs two complex sums a cluster, one reduction of the points for both."""
-    p = pts[:, 0] + 1j * pts[:, 1]
-    c = cents[:, 0] + 1j * cents[:, 1]
-    starts = np.zeros(len(counts), np.intp)
-    np.cumsum(counts[:-1], out=starts[1:])
+    # (x, y) rows as complex numbers: the same memory read as complex128
+    p = np.ascontiguousarray(pts, np.float64).view(np.complex128).ravel()
+    c = np.array(cents, np.float64).view(np.complex128).ravel()
+    starts = np.cumsum(counts) - counts
     n = counts.astype(np.float64)
     n2 = n * n
     sum_p = np.add.reduceat(p, starts)
@@ -499,7 +499,7 @@ def fit_circles(
         length = np.abs(step)
         np.maximum(length, radius, out=length)
         c += step * (radius / length)
-    return np.column_stack([c.real, c.imag])
+    return c.view(np.float64).reshape(-1, 2)
 
 
 class Tracker:
