@@ -259,9 +259,6 @@ class Patience:
         if not switch_on or t < self.bold_until:
             # the count runs only while the crowd model has charge, from the last progress
             self.clock.restart(d, t, goal)
-        if not switch_on:
-            return False
-        if t < self.bold_until:
             return False
         if cfg.patience_s > 0 and self.clock.idle(t) >= cfg.patience_s:
             self.bold_until = t + cfg.bold_s

@@ -576,16 +576,14 @@ class Tracker:
             self.seen = self.seen[alive]
             self.origin = self.origin[alive]
             self.moved_at = self.moved_at[alive]
-        if not used.all():
-            new = ~used
+        new = cents[~used]
+        if len(new):
             self.moved_at = np.concatenate(
-                [self.moved_at, np.where(flagged[new], stamp, -math.inf)]
+                [self.moved_at, np.where(flagged[~used], stamp, -math.inf)]
             )
-            self.tracks = np.vstack(
-                [self.tracks, np.hstack([cents[new], np.zeros((new.sum(), 2))])]
-            )
-            self.seen = np.concatenate([self.seen, np.full(new.sum(), stamp)])
-            self.origin = np.vstack([self.origin, cents[new]])
+            self.tracks = np.vstack([self.tracks, np.hstack([new, np.zeros((len(new), 2))])])
+            self.seen = np.concatenate([self.seen, np.full(len(new), stamp)])
+            self.origin = np.vstack([self.origin, new])
         return self.tracks
 
 
