@@ -25,3 +25,5 @@ safety_watchdog: true         # ... and in the rows with it: on, the filter and 
 records: runs/report          # per-cell JSON lines: an interrupted report resumes
 figures: docs/figures
 results: docs/results.md      # the region between <!-- report --> markers is rewritten
+paper_episodes: 100           # the paper's episodes a scene (its tables), for the comparison with it ...
+paper_alpha: 0.05             # ... where a rate short of the paper's by more than chance at this level is "short"

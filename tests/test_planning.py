@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from zenav.eval.metrics import Episode, summarize
+from zenav.eval.metrics import Episode, intervals, summarize
 from zenav.perception.core import PerceptionConfig
 from zenav.planning.highlevel import DirectPolicy, HighLevel, HighLevelConfig
 from zenav.planning.oracle import Oracle, OracleConfig
@@ -214,6 +214,43 @@ def test_metrics_on_hand_made_episodes() -> None:
     assert math.isclose(m["SNT"], 100 * (1 + 0.25 + 0 + 0.5) / 4)
     with pytest.raises(ValueError):
         summarize([])
+
+
+def test_rate_intervals_are_wilsons_by_hand() -> None:
+    """SR and SRN get Wilson's score interval: (p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) /
+    (1 + z^2/n), z the normal quantile of the level (1.959964 at 95 %)."""
+    eps = [_ep(True, 0, 10.0, 10.0)] * 5 + [_ep(True, 1, 10.0, 10.0)] * 2 + [_ep(False, 0, 1, 60)]
+    z, n = 1.959963984540054, len(eps)
+
+    def wilson(k: int) -> list[float]:
+        p = k / n
+        mid, half = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+        return [100 * (mid - half) / (1 + z * z / n), 100 * (mid + half) / (1 + z * z / n)]
+
+    ci = intervals(eps, 0.95, 500, 0)
+    for key, k in (("SR", 7), ("SRN", 5)):
+        assert ci[key] == pytest.approx(wilson(k), abs=1e-9), key
+        assert ci[key][0] < 100 * k / n < ci[key][1]
+    # no success at all: the interval starts at 0 and still admits some
+    none = intervals([_ep(False, 0, 1.0, 60.0)] * 10, 0.95, 500, 0)
+    assert none["SR"][0] == pytest.approx(0.0, abs=1e-9) and 20 < none["SR"][1] < 35
+
+
+def test_mean_intervals_bracket_the_mean_and_repeat_for_a_seed() -> None:
+    """CT and SPL: a seeded bootstrap round the cell's mean, the same for the same seed, wider
+    at a higher level; a cell whose episodes all read alike has that value as its interval,
+    and one episode gives none."""
+    eps = [_ep(i % 3 != 0, i % 4, 10.0 + i, 30.0) for i in range(30)]
+    m, ci = summarize(eps), intervals(eps, 0.9, 1000, 1)
+    for key in ("CT", "SPL"):
+        lo, hi = ci[key]
+        assert lo < m[key] < hi, key
+    assert intervals(eps, 0.9, 1000, 1) == ci
+    wide = intervals(eps, 0.99, 1000, 1)
+    assert wide["CT"][0] < ci["CT"][0] and wide["CT"][1] > ci["CT"][1]
+    alike = intervals([_ep(True, 0, 10.0, 10.0)] * 6, 0.95, 1000, 0)
+    assert alike["CT"] == [0.0, 0.0] and alike["SPL"] == [100.0, 100.0]
+    assert set(intervals([_ep(True, 0, 10.0, 10.0)], 0.95, 1000, 0)) == {"SR", "SRN"}
 
 
 def test_needs_map_says_when_step_chooses() -> None:

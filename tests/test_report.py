@@ -4,11 +4,19 @@ results region is rewritten in place, and the path figure is drawn."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import yaml
 
-from zenav.eval.report import ReportConfig, cells, markdown, path_figure, report
+from zenav.eval.report import (
+    ReportConfig,
+    cells,
+    markdown,
+    path_figure,
+    rate_against,
+    report,
+)
 
 ROOM = {
     "name": "myroom",
@@ -53,7 +61,13 @@ def test_report_on_a_user_scenario_serial_equals_parallel(tmp_path: Path):
     for k in serial:
         for m in ("SR", "SRN", "CT", "SPL", "SNT"):
             assert serial[k][m] == parallel[k][m], (k, m)
+        assert serial[k]["intervals"] == parallel[k]["intervals"], k  # seeded: the same
     assert serial["myroom oracle-cpo"]["SR"] == 100  # the map-based upper bound gets there
+    # each rate with its interval in brackets, and the header says which intervals
+    assert "Wilson's score interval for SR and SRN" in text
+    row = next(ln for ln in text.splitlines() if ln.startswith("| myroom oracle-cpo |"))
+    lo, hi = serial["myroom oracle-cpo"]["intervals"]["SR"]
+    assert hi == 100.0 and lo < 100.0 and f"| 100 ({lo:.0f}–100) |" in row
 
 
 def test_static_scenes_take_the_configured_lidar_noise(tmp_path: Path):
@@ -65,7 +79,10 @@ def test_static_scenes_take_the_configured_lidar_noise(tmp_path: Path):
     assert {c.spec.lidar_noise for c in todo if c.section != "static"} == {None}
     plain = cells(small_cfg(tmp_path), 2)
     assert todo[0].spec.key() != plain[0].spec.key()
-    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in todo}
+    res = {
+        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
+        for c in todo
+    }
     assert "### Static scenes (`--seed 1000 --lidar-noise 0.01`)" in markdown(cfg, todo, res, "x")
 
 
@@ -82,7 +99,10 @@ def test_test_site_runs_the_configured_policies_with_the_filter_too(tmp_path: Pa
         ("site30 peds=5 cpo +safety", True),
         ("site30 peds=5 dwa", False),
     ]
-    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in dyn}
+    res = {
+        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
+        for c in dyn
+    }
     md = markdown(cfg, dyn, res, "x").splitlines()
     paper = "100 / 100 / 0 |"
     assert [ln.startswith("| site30 peds=5 cpo |") for ln in md if ln.endswith(paper)] == [True]
@@ -105,7 +125,10 @@ def test_static_scenes_run_the_configured_policies_with_the_filter_too(tmp_path:
         ("office2 dwa", False),
     ]
     assert st[0].spec.key() != st[1].spec.key()
-    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in st}
+    res = {
+        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
+        for c in st
+    }
     md = markdown(cfg, st, res, "x").splitlines()
     paper = "| 100 / 83 / 3.37 / 91.77 / 73.19 |"
     assert [ln.startswith("| office2 hrl |") for ln in md if ln.endswith(paper)] == [True]
@@ -231,3 +254,44 @@ def test_models_table_names_each_shipped_models_role() -> None:
     assert rows["`lowlevel_ppo.safetensors`"] == "**default**"
     assert rows["`lowlevel_cpo_berth.safetensors`"] == "**default** among moving objects"
     assert rows["`lowlevel_cpo_v1.safetensors`"] == "kept"
+
+
+def test_a_rate_short_of_the_papers_is_tested_by_hand() -> None:
+    """Fisher's exact test, one-sided: 95 of 100 against the paper's 100 of 100 leaves all 5
+    failures of the 195 + 5 episodes on our side with probability 100 x 99 x 98 x 97 x 96 /
+    (200 x 199 x 198 x 197 x 196); a rate not below the paper's is not tested."""
+    by_hand = (100 * 99 * 98 * 97 * 96) / (200 * 199 * 198 * 197 * 196)
+    assert math.isclose(rate_against(95.0, 100, 100.0, 100), by_hand, rel_tol=1e-9)
+    assert rate_against(97.0, 100, 97.0, 100) == 1.0 and rate_against(99.0, 100, 97.0, 100) == 1.0
+    # the same gap on ten times the episodes is far less likely by chance
+    assert rate_against(93.0, 1000, 95.0, 1000) < rate_against(93.0, 100, 95.0, 100)
+
+
+def test_the_comparison_with_the_paper_reads_each_gap(tmp_path: Path):
+    """Every cell whose stack has a paper row gets a line, those with the filter beside the
+    same stack's; a rate at or above the paper's is matched, one below it short (by more than
+    chance or within it)."""
+    cfg = dataclasses.replace(
+        small_cfg(tmp_path),
+        static_scenarios=["office2"],
+        static_policies=["hrl", "dwa"],
+        static_safety=["hrl"],
+    )
+    st = [c for c in cells(cfg, 100) if c.section == "static"]
+    base = dict.fromkeys(("CT", "SPL", "SNT"), 0.0)
+    res = {
+        "office2 hrl": {**base, "SR": 90.0, "SRN": 80.0, "episodes": 100},  # paper 100 / 83
+        "office2 hrl +safety": {**base, "SR": 100.0, "SRN": 95.0, "episodes": 100},
+        "office2 dwa": {**base, "SR": 50.0, "SRN": 50.0, "episodes": 100},  # no paper row
+    }
+    md = markdown(cfg, st, res, "x")
+    table = md[md.index("### Against the paper") :].splitlines()
+    assert [ln.split(" | ")[0] for ln in table if ln.startswith("| office2")] == [
+        "| office2 hrl",
+        "| office2 hrl +safety",
+    ]
+    hrl = next(ln for ln in table if ln.startswith("| office2 hrl |"))
+    assert "SR short (p = " in hrl and "SRN short within chance" in hrl
+    assert next(ln for ln in table if ln.startswith("| office2 hrl +safety |")).endswith(
+        "| matched or beaten |"
+    )

@@ -110,7 +110,10 @@ def test_the_reports_rows_with_the_filter_run_it_and_say_so() -> None:
     deployed = dataclasses.replace(shipped, safety_watchdog=None)
     assert {c.spec.watchdog for c in cells(deployed, 1) if c.spec.safety} == {None}
     assert "and off in the rows with it" in watchdog_note(deployed)
-    res = {c.label: dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0) for c in todo}
+    res = {
+        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
+        for c in todo
+    }
     for cfg, title in ((shipped, "runs it, with the progress watchdog"), (deployed, "runs it) (")):
         head = markdown(cfg, [c for c in todo if c.label == "office1 hrl"], res, "zenav report")
         assert title in head.split("\n### Static scenes")[1].split("\n")[0]

@@ -5,12 +5,18 @@ CT: mean number of collision events per episode (collisions do not end an episod
 exceed 1). SPL: 100/N sum S_i p~_i / max(p_i, p~_i) with p~ the shortest path length and p the
 driven length. SNT: 100/N sum S_i t_i / max(q_i, t_i) with t = shortest length / max speed and
 q the navigation time.
+
+Each summary comes with two-sided intervals (:func:`intervals`): with 100 episodes a rate near
+90 % is known to some 5-7 points either way, which is what a row's gap to the paper's must be
+read against.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from typing import Any
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -72,11 +78,82 @@ def summarize(episodes: list[Episode]) -> dict[str, float]:
     }
 
 
-def markdown_table(rows: dict[str, dict[str, float]]) -> str:
+def with_interval(m: dict[str, Any], key: str, digits: int, interval_digits: int) -> str:
+    """A summary's metric, and its interval (:func:`intervals`) in brackets where the summary
+    has one: ``93 (86–97)``."""
+    text = f"{m[key]:.{digits}f}"
+    lo_hi = m.get("intervals", {}).get(key)
+    if lo_hi is None:
+        return text
+    lo, hi = lo_hi
+    return f"{text} ({lo:.{interval_digits}f}–{hi:.{interval_digits}f})"
+
+
+def rated_cells(m: dict[str, Any]) -> str:
+    """The SR | SRN | CT | SPL cells of a table row, each with its interval where there is one."""
+    return " | ".join(
+        with_interval(m, key, digits, interval_digits)
+        for key, digits, interval_digits in (
+            ("SR", 0, 0),
+            ("SRN", 0, 0),
+            ("CT", 2, 2),
+            ("SPL", 2, 1),
+        )
+    )
+
+
+def markdown_table(rows: dict[str, dict[str, Any]]) -> str:
     """A paper-style table: one row per label."""
     out = ["| run | SR | SRN | CT | SPL | SNT | episodes |", "|---|---|---|---|---|---|---|"]
     for label, m in rows.items():
-        out.append(
-            f"| {label} | {m['SR']:.0f} | {m['SRN']:.0f} | {m['CT']:.2f} | {m['SPL']:.2f} | {m['SNT']:.2f} | {m['episodes']} |"
-        )
+        out.append(f"| {label} | {rated_cells(m)} | {m['SNT']:.2f} | {m['episodes']} |")
     return "\n".join(out)
+
+
+def intervals(
+    episodes: list[Episode], level: float, resamples: int, seed: int
+) -> dict[str, list[float]]:
+    """Two-sided ``level`` intervals [lo, hi] of the summary's SR and SRN [%] (Wilson's score
+    interval of the binomial, scipy's ``binomtest``) and of its CT and SPL (a BCa bootstrap of
+    the per-episode values, ``resamples`` draws from ``seed``: the same episodes, the same
+    interval). Where every episode gives the same value there is nothing to resample, and the
+    interval is that value; with fewer than two episodes CT and SPL have none."""
+    from scipy import stats
+
+    n = len(episodes)
+    if n == 0:
+        raise ValueError("no episodes to summarize")
+    out: dict[str, list[float]] = {}
+    rates = {
+        "SR": sum(e.success for e in episodes),
+        "SRN": sum(e.success and e.collisions == 0 for e in episodes),
+    }
+    for key, k in rates.items():
+        ci = stats.binomtest(k, n).proportion_ci(confidence_level=level, method="wilson")
+        out[key] = [100.0 * float(ci.low), 100.0 * float(ci.high)]
+    if n < 2:
+        return out
+    values = {
+        "CT": np.array([e.collisions for e in episodes], np.float64),
+        "SPL": 100.0
+        * np.array(
+            [
+                e.shortest_length / max(e.path_length, e.shortest_length) if e.success else 0.0
+                for e in episodes
+            ]
+        ),
+    }
+    for key, x in values.items():
+        if np.all(x == x[0]):
+            out[key] = [float(x[0]), float(x[0])]
+            continue
+        res = stats.bootstrap(
+            (x,),
+            np.mean,
+            confidence_level=level,
+            n_resamples=resamples,
+            method="BCa",
+            rng=np.random.default_rng(seed),
+        )
+        out[key] = [float(res.confidence_interval.low), float(res.confidence_interval.high)]
+    return out

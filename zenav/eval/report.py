@@ -24,6 +24,7 @@ import numpy as np
 
 from zenav.config import ROOT, load, project_path
 from zenav.errors import ZenavError
+from zenav.eval.metrics import rated_cells, with_interval
 from zenav.eval.runner import PRESETS, EvalSpec, Trace, evaluate
 from zenav.policy.lowlevel import load_lowlevel_config
 from zenav.policy.modelfile import SUFFIX
@@ -59,7 +60,8 @@ class ReportConfig:
     progress watchdog in the rows without the filter (the paper's system: the learned policies
     alone) and in those with it (as the default graph runs them); None: as
     config/lowlevel.yaml has it. records: per-cell JSON lines. figures: path pictures. results:
-    the markdown file whose report region is rewritten."""
+    the markdown file whose report region is rewritten. paper_episodes: the paper's episodes a
+    scene; paper_alpha: a rate short of the paper's by more than chance at this level."""
 
     episodes: int = 100
     static_scenarios: list[str] = field(
@@ -85,6 +87,15 @@ class ReportConfig:
     records: str = "runs/report"
     figures: str = "docs/figures"
     results: str = "docs/results.md"
+    paper_episodes: int = 100
+    paper_alpha: float = 0.05
+
+    def validate(self) -> None:
+        if self.paper_episodes < 1 or not 0.0 < self.paper_alpha < 1.0:
+            raise ValueError(
+                f"need paper_episodes >= 1 and paper_alpha in (0, 1), not "
+                f"{self.paper_episodes} and {self.paper_alpha}"
+            )
 
 
 def load_report_config(path: str = "config/report.yaml") -> ReportConfig:
@@ -251,7 +262,7 @@ def _row(label: str, m: dict[str, Any], paper: str = "") -> str:
     mpd = m.get("min_ped_distance", float("inf"))
     mpd_s = "–" if mpd is None or not np.isfinite(mpd) else f"{mpd:.2f}"
     return (
-        f"| {label} | {m['SR']:.0f} | {m['SRN']:.0f} | {m['CT']:.2f} | {m['SPL']:.2f} | "
+        f"| {label} | {rated_cells(m)} | "
         f"{m['SNT']:.2f} | {m.get('interventions', 0):.1f} | {mpd_s} | "
         f"{m.get('stuck_time', 0):.1f} | {paper or '–'} |"
     )
@@ -284,6 +295,18 @@ def watchdog_note(cfg: ReportConfig) -> str:
     )
 
 
+def interval_note(res: dict[str, dict[str, Any]]) -> str:
+    """The sentence saying what the bracketed intervals are (none where no summary has any)."""
+    levels = {m["interval_level"] for m in res.values() if "interval_level" in m}
+    if not levels:
+        return ""
+    level = ", ".join(f"{100 * lv:g} %" for lv in sorted(levels))
+    return (
+        f"In brackets, each cell's {level} interval: Wilson's score interval for SR and SRN, a "
+        f"BCa bootstrap over the cell's episodes for CT and SPL (config/eval.yaml)."
+    )
+
+
 def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]], cmd: str) -> str:
     from zenav.bench import machine
 
@@ -293,7 +316,7 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
         f"commit {info['commit']}. In one process, fast backend; episode i of a cell uses seed "
         f"(section seed) + i. Extra columns beyond the paper: safety interventions per episode, "
         f"the closest the robot's surface came to a pedestrian's over the cell, and time spent "
-        f"nearly still away from the goal. {watchdog_note(cfg)}",
+        f"nearly still away from the goal. {watchdog_note(cfg)} {interval_note(res)}",
         "",
     ]
     noise = "" if cfg.static_lidar_noise is None else f" --lidar-noise {cfg.static_lidar_noise}"
@@ -324,17 +347,74 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
             continue
         out += [titles[section], "", HEADER]
         for c in rows:
-            sc = Path(c.spec.scenario).stem
-            paper = ""
-            if section == "static" and not c.spec.safety:
-                paper = PAPER_STATIC.get((sc, c.policy), "")
-            elif section == "dynamic" and c.policy == "cpo" and not c.spec.safety:
-                paper = PAPER_DYNAMIC.get(c.spec.peds or 0, "")
-            elif section == "restaurant" and not c.spec.safety:
-                paper = PAPER_RESTAURANT.get(c.spec.ped_speed or 0.0, "")
-            out.append(_row(c.label, res[c.label], paper))
+            out.append(_row(c.label, res[c.label], "" if c.spec.safety else paper_row(c)))
         out.append("")
+    out += against_paper(cfg, todo, res)
     return "\n".join(out)
+
+
+def paper_row(c: Cell) -> str:
+    """The paper's figures for the stack a cell runs (SR / SRN / CT, and SPL / SNT where its
+    table has them; "" where it has none), whether or not the cell adds the safety filter."""
+    if c.section == "static":
+        return PAPER_STATIC.get((Path(c.spec.scenario).stem, c.policy), "")
+    if c.section == "dynamic" and c.policy == "cpo":
+        return PAPER_DYNAMIC.get(c.spec.peds or 0, "")
+    if c.section == "restaurant":
+        return PAPER_RESTAURANT.get(c.spec.ped_speed or 0.0, "")
+    return ""
+
+
+def rate_against(ours: float, episodes: int, paper: float, paper_episodes: int) -> float:
+    """One-sided p-value that our success rate [%] over ``episodes`` is lower than the paper's
+    over ``paper_episodes`` by more than chance: Fisher's exact test (scipy's), 1 where ours is
+    not lower."""
+    from scipy import stats
+
+    k, kp = round(ours * episodes / 100), round(paper * paper_episodes / 100)
+    if k * paper_episodes >= kp * episodes:
+        return 1.0
+    table = [[k, episodes - k], [kp, paper_episodes - kp]]
+    return float(stats.fisher_exact(table, alternative="less").pvalue)
+
+
+def against_paper(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]) -> list[str]:
+    """The table of our rates beside the paper's for every cell whose stack the paper has a
+    row for (those with the safety filter beside the paper's row of the same stack): SR and
+    SRN with their intervals, and whether a rate short of the paper's is short by more than
+    chance (:func:`rate_against` below ``cfg.paper_alpha``)."""
+    rows = [c for c in todo if paper_row(c) and c.label in res]
+    if not rows:
+        return []
+    out = [
+        "### Against the paper",
+        "",
+        f"Our SR and SRN beside the paper's for the same stack (its tables: "
+        f"{cfg.paper_episodes} episodes a scene). Where ours is lower, p is the one-sided "
+        f"probability of a gap at least that large by chance alone (Fisher's exact test on "
+        f"the two counts); below {cfg.paper_alpha:g} the gap is called real. SPL and CT have "
+        f"no such test: the paper gives no spread for them.",
+        "",
+        "| run | SR (ours, interval) | paper | SRN (ours, interval) | paper | reading |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in rows:
+        m = res[c.label]
+        figures = [float(x) for x in paper_row(c).split(" / ")]
+        reading = []
+        for key, paper in (("SR", figures[0]), ("SRN", figures[1])):
+            if m[key] >= paper:
+                continue
+            p = rate_against(m[key], int(m["episodes"]), paper, cfg.paper_episodes)
+            verdict = "short" if p < cfg.paper_alpha else "short within chance"
+            reading.append(f"{key} {verdict} (p = {p:.2g})")
+        out.append(
+            f"| {c.label} | {with_interval(m, 'SR', 0, 0)} | {figures[0]:g} | "
+            f"{with_interval(m, 'SRN', 0, 0)} | {figures[1]:g} | "
+            f"{'; '.join(reading) or 'matched or beaten'} |"
+        )
+    out.append("")
+    return out
 
 
 def models_table(models: Path) -> str:

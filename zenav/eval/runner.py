@@ -17,7 +17,7 @@ import numpy as np
 
 from zenav.config import ROOT, config_hash, load, to_dict
 from zenav.errors import ConfigError
-from zenav.eval.metrics import Episode, summarize
+from zenav.eval.metrics import Episode, intervals, summarize
 from zenav.perception.core import Perception, PerceptionConfig, load_perception_config
 from zenav.planning.highlevel import (
     MAP_POLICIES,
@@ -58,12 +58,22 @@ PRESETS: dict[str, tuple[str, str]] = {
 class EvalConfig:
     """time_limit_factor, min_time_s: an episode's time limit is max(min_time_s, factor x
     shortest path / max speed) [s of sim time]. backend: "fast" or "pybullet". stuck_speed:
-    below this speed [m/s] away from the goal the robot counts as stuck."""
+    below this speed [m/s] away from the goal the robot counts as stuck. interval_level,
+    bootstrap_resamples, bootstrap_seed: the summary's intervals (:func:`intervals`)."""
 
     backend: str = "fast"
     time_limit_factor: float = 4.0
     min_time_s: float = 60.0
     stuck_speed: float = 0.05
+    interval_level: float = 0.95
+    bootstrap_resamples: int = 2000
+    bootstrap_seed: int = 0
+
+    def validate(self) -> None:
+        if not 0.0 < self.interval_level < 1.0:
+            raise ValueError(f"interval_level must lie in (0, 1), not {self.interval_level}")
+        if self.bootstrap_resamples < 100:
+            raise ValueError(f"bootstrap_resamples must be >= 100, not {self.bootstrap_resamples}")
 
 
 def load_eval_config(path: str = "config/eval.yaml") -> EvalConfig:
@@ -508,6 +518,10 @@ def evaluate(
                 m = summarize(episodes)
                 bar.set_postfix(SR=f"{m['SR']:.0f}", CT=f"{m['CT']:.2f}")
     summary: dict[str, Any] = dict(summarize(episodes))
+    summary["intervals"] = intervals(
+        episodes, cfg.interval_level, cfg.bootstrap_resamples, cfg.bootstrap_seed
+    )
+    summary["interval_level"] = cfg.interval_level
     summary.update(
         {
             "scenario": spec.scenario,
