@@ -126,6 +126,40 @@ def test_records_key_follows_the_dwa_settings(monkeypatch) -> None:  # type: ign
     assert alone.key() == k_alone, "the learned policy alone never runs DWA"
 
 
+def test_records_key_follows_every_setting_an_episode_depends_on(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A time limit, a pedestrian model or a sub-goal rule since changed is a new run; the
+    summary's own settings (its intervals, recomputed from the records) are not."""
+    import dataclasses
+
+    import zenav.eval.runner as runner
+
+    spec = EvalSpec("home1", "ddqn", "cpo", 1, 5)
+    k = spec.key()
+    ecfg, sim, hl = (
+        runner.load_eval_config(),
+        runner.load_sim_config(),
+        runner.load_highlevel_config(),
+    )
+    changed = {
+        "load_eval_config": lambda *a: dataclasses.replace(ecfg, time_limit_factor=5.0),
+        "load_sim_config": lambda *a: dataclasses.replace(
+            sim, pedestrians=dataclasses.replace(sim.pedestrians, V0=3.0)
+        ),
+        "load_highlevel_config": lambda *a: dataclasses.replace(hl, forced_update_s=20.0),
+    }
+    for name, load in changed.items():
+        with monkeypatch.context() as m:
+            m.setattr(runner, name, load)
+            assert spec.key() != k, name
+    assert spec.key() == k
+    monkeypatch.setattr(
+        runner,
+        "load_eval_config",
+        lambda *a: dataclasses.replace(ecfg, interval_level=0.9, bootstrap_seed=3),
+    )
+    assert spec.key() == k
+
+
 def test_eval_cli_writes_the_summary(tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     r = subprocess.run(

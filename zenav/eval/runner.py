@@ -291,11 +291,13 @@ class EvalSpec:
         """Identifies the run's records (a resumed run must match it): the spec, the content
         of its scenario file, the weights it runs (``weights``: :meth:`weights`, computed
         when not given), DWA's settings where it runs (the learned low level's watchdog's too,
-        when on) and, with the filter, config/safety.yaml's
-        settings, so records of a model since retrained, of a scenario since edited under the same
-        name (its pedestrians drawn otherwise, say), or of a DWA or filter since changed, are
-        never reused. (Unset options
-        added later are left out, so older records still match.)"""
+        when on), with the filter, config/safety.yaml's settings, and every other setting an
+        episode's course depends on (:func:`episode_configs`: the time limit, the sim,
+        perception, the sub-goal rule, ...), so records of a model since retrained, of a
+        scenario since edited under the same name (its pedestrians drawn otherwise, say), or of
+        any of those settings since changed, are never reused. (Spec options added later and
+        left unset are left out of it.) Settings of the summary alone (its intervals) are not
+        in it: a summary is recomputed from the records."""
         import hashlib
 
         d = {k: v for k, v in to_dict(self).items() if k != "episodes"}
@@ -323,7 +325,39 @@ class EvalSpec:
             if not sc["slide"]["enabled"]:  # off: the filter as before the stage existed
                 del sc["slide"]
             d["safety_config"] = config_hash(sc)
+        d["configs"] = config_hash(episode_configs())
         return config_hash(d)
+
+
+def episode_configs() -> dict[str, Any]:
+    """The rest of what an episode's course depends on, as configured (for the records' key,
+    :meth:`EvalSpec.key`): the time limit, the sim and its robots, perception, the sub-goal
+    rule, the low level's settings, the tie-break's local planner and the map oracle (the
+    shortest path SPL divides by). Left to the key's other entries: the weights (hashed by
+    content, so their paths are left out here), DWA and the watchdog (only where they run),
+    the filter (only with it) and what the spec itself says (sub-goal policy, tie margin)."""
+    from zenav.planning.local import load_local_planner_config
+    from zenav.sim.robot import load_robot
+
+    ecfg, sim = load_eval_config(), load_sim_config()
+    hl = to_dict(load_highlevel_config())
+    for k in ("policy", "tie_margin", "model"):
+        del hl[k]
+    lcfg = load_lowlevel_config()
+    ll = to_dict(lcfg)
+    for k in ("policy", "models", "dwa", "watchdog"):
+        del ll[k]
+    del ll["crowd"]["models"]
+    return {
+        "eval": {k: getattr(ecfg, k) for k in ("time_limit_factor", "min_time_s", "stuck_speed")},
+        "sim": to_dict(sim),
+        "robots": {name: to_dict(load_robot(name)) for name in sorted({sim.robot, lcfg.robot})},
+        "perception": to_dict(load_perception_config()),
+        "highlevel": hl,
+        "lowlevel": ll,
+        "local_planner": to_dict(load_local_planner_config()),
+        "oracle": to_dict(load_oracle_config()),
+    }
 
 
 def model_fingerprints(
