@@ -37,6 +37,17 @@ def small_cfg(tmp: Path) -> ReportConfig:
     )
 
 
+def office2_cfg(tmp: Path) -> ReportConfig:
+    """office2 with HRL (also with the filter) and DWA: a row with the paper's figures beside
+    it, one with the filter, one the paper has none for."""
+    return dataclasses.replace(
+        small_cfg(tmp),
+        static_scenarios=["office2"],
+        static_policies=["hrl", "dwa"],
+        static_safety=["hrl"],
+    )
+
+
 def test_report_on_a_user_scenario_serial_equals_parallel(tmp_path: Path):
     scen = tmp_path / "myroom.yaml"
     scen.write_text(yaml.safe_dump(ROOM))
@@ -112,12 +123,7 @@ def test_test_site_runs_the_configured_policies_with_the_filter_too(tmp_path: Pa
 def test_static_scenes_run_the_configured_policies_with_the_filter_too(tmp_path: Path):
     """static_safety: those presets get a second cell per scene with the safety filter, in the
     records apart from the first; the paper's figures stand beside the runs without it."""
-    cfg = dataclasses.replace(
-        small_cfg(tmp_path),
-        static_scenarios=["office2"],
-        static_policies=["hrl", "dwa"],
-        static_safety=["hrl"],
-    )
+    cfg = office2_cfg(tmp_path)
     st = [c for c in cells(cfg, 2) if c.section == "static"]
     assert [(c.label, c.spec.safety) for c in st] == [
         ("office2 hrl", False),
@@ -271,12 +277,7 @@ def test_the_comparison_with_the_paper_reads_each_gap(tmp_path: Path):
     """Every cell whose stack has a paper row gets a line, those with the filter beside the
     same stack's; a rate at or above the paper's is matched, one below it short (by more than
     chance or within it)."""
-    cfg = dataclasses.replace(
-        small_cfg(tmp_path),
-        static_scenarios=["office2"],
-        static_policies=["hrl", "dwa"],
-        static_safety=["hrl"],
-    )
+    cfg = office2_cfg(tmp_path)
     st = [c for c in cells(cfg, 100) if c.section == "static"]
     base = dict.fromkeys(("CT", "SPL", "SNT"), 0.0)
     res = {
