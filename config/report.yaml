@@ -27,3 +27,7 @@ figures: docs/figures
 results: docs/results.md      # the region between <!-- report --> markers is rewritten
 paper_episodes: 100           # the paper's episodes a scene (its tables), for the comparison with it ...
 paper_alpha: 0.05             # ... where a rate short of the paper's by more than chance at this level is "short"
+claims:                       # the paper's qualitative claims, each tested on two cells' paired episodes
+  - {claim: "HRL escapes the local minimum where the low level alone is trapped", better: home2 hrl, than: home2 cpo, metric: SR}
+  - {claim: "CPO collides less than PPO", better: site30 peds=15 cpo, than: site30 peds=15 ppo, metric: CT}
+  - {claim: "the safety filter cuts collisions at high pedestrian speed", better: restaurant v=1.2 hrl +safety, than: restaurant v=1.2 hrl, metric: CT}

@@ -10,9 +10,12 @@ from pathlib import Path
 import yaml
 
 from zenav.eval.report import (
+    Claim,
     ReportConfig,
     cells,
+    claims_table,
     markdown,
+    paired_test,
     path_figure,
     rate_against,
     report,
@@ -296,3 +299,45 @@ def test_the_comparison_with_the_paper_reads_each_gap(tmp_path: Path):
     assert next(ln for ln in table if ln.startswith("| office2 hrl +safety |")).endswith(
         "| matched or beaten |"
     )
+
+
+def test_a_claim_is_tested_on_paired_episodes_by_hand() -> None:
+    """SR: the exact McNemar test, the episodes only one cell succeeds in as coin flips (5 of
+    5 for the first: 1 / 2^5); SRN counts a success with a contact as none; CT: Wilcoxon's
+    signed-rank test, every one of ten episodes with fewer collisions by distinct amounts
+    being the exact test's most extreme of 2^10 sign patterns."""
+    win = {"success": [True] * 8, "collisions": [0] * 8}
+    lose = {"success": [True] * 3 + [False] * 5, "collisions": [0] * 8}
+    assert math.isclose(paired_test(win, lose, "SR"), 1 / 32)
+    assert paired_test(win, win, "SR") == 1.0 and paired_test(lose, win, "SR") == 1.0
+    touched = {"success": [True] * 8, "collisions": [1] * 8}  # every success with a contact
+    assert paired_test(touched, lose, "SR") == 1 / 32 and paired_test(touched, lose, "SRN") == 1.0
+    few = {"success": [True] * 10, "collisions": [0] * 10}
+    many = {"success": [True] * 10, "collisions": list(range(1, 11))}
+    assert math.isclose(paired_test(few, many, "CT"), 1 / 1024)
+    assert paired_test(few, few, "CT") == 1.0
+
+
+def test_the_claims_table_reads_each_claim_and_skips_cells_not_run() -> None:
+    """A claim whose two cells carry their outcomes gets a row read at the report's alpha; one
+    whose cells did not run (or carry no outcomes) is left out."""
+    cfg = dataclasses.replace(
+        ReportConfig(),
+        claims=[
+            Claim("the first beats the second", "a", "b", "SR"),
+            Claim("about cells not run", "a", "missing", "CT"),
+        ],
+    )
+    base = dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0)
+    res = {
+        "a": {**base, "SR": 100.0, "outcomes": {"success": [True] * 6, "collisions": [0] * 6}},
+        "b": {**base, "SR": 0.0, "outcomes": {"success": [False] * 6, "collisions": [0] * 6}},
+    }
+    rows = [
+        ln for ln in claims_table(cfg, res) if ln.startswith("| the") or ln.startswith("| about")
+    ]
+    assert rows == [
+        "| the first beats the second | a against b | SR 100 against 0 | McNemar, exact | 0.016 "
+        "| shown |"
+    ]
+    assert claims_table(dataclasses.replace(cfg, claims=cfg.claims[1:]), res) == []

@@ -48,6 +48,25 @@ PAPER_RESTAURANT = {0.5: "100 / 100 / 0", 0.8: "97 / 90 / 0.15", 1.2: "95 / 78 /
 
 
 @dataclass(frozen=True)
+class Claim:
+    """One of the paper's qualitative claims, tested on the report's records: cell ``better``
+    beats cell ``than`` (labels of two cells run on the same seeded episodes) on ``metric``:
+    SR or SRN (more episodes succeed), CT (fewer collisions)."""
+
+    claim: str = ""
+    better: str = ""
+    than: str = ""
+    metric: str = "SR"
+
+    def validate(self) -> None:
+        if self.metric not in ("SR", "SRN", "CT") or not (self.claim and self.better and self.than):
+            raise ValueError(
+                f"a claim needs its text, two cell labels and a metric of SR, SRN or CT, not "
+                f"{self.metric!r}"
+            )
+
+
+@dataclass(frozen=True)
 class ReportConfig:
     """episodes: per cell. static_*: scenes, presets, seed, the lidar's range noise there [m]
     (None: the sim config's; without noise a static scene's fixed-start task is one trajectory
@@ -61,7 +80,9 @@ class ReportConfig:
     alone) and in those with it (as the default graph runs them); None: as
     config/lowlevel.yaml has it. records: per-cell JSON lines. figures: path pictures. results:
     the markdown file whose report region is rewritten. paper_episodes: the paper's episodes a
-    scene; paper_alpha: a rate short of the paper's by more than chance at this level."""
+    scene; paper_alpha: a rate short of the paper's by more than chance at this level (and a
+    claim shown at it). claims: the paper's qualitative claims, each tested on a pair of cells
+    (:class:`Claim`, :func:`claims_table`)."""
 
     episodes: int = 100
     static_scenarios: list[str] = field(
@@ -89,6 +110,7 @@ class ReportConfig:
     results: str = "docs/results.md"
     paper_episodes: int = 100
     paper_alpha: float = 0.05
+    claims: list[Claim] = field(default_factory=list)
 
     def validate(self) -> None:
         if self.paper_episodes < 1 or not 0.0 < self.paper_alpha < 1.0:
@@ -175,8 +197,13 @@ def records_path(cfg: ReportConfig, cell: Cell) -> Path:
 
 
 def run_cell(spec: EvalSpec, records: str) -> dict[str, Any]:
-    """One cell (in a worker process or a Ray task)."""
-    summary, _ = evaluate(spec, Path(records), progress=False)
+    """One cell (in a worker process or a Ray task): its summary, with each episode's outcome
+    in episode order (``outcomes``: success, collisions) for the paired tests of the claims."""
+    summary, episodes = evaluate(spec, Path(records), progress=False)
+    summary["outcomes"] = {
+        "success": [e.success for e in episodes],
+        "collisions": [e.collisions for e in episodes],
+    }
     return summary
 
 
@@ -350,7 +377,67 @@ def markdown(cfg: ReportConfig, todo: list[Cell], res: dict[str, dict[str, Any]]
             out.append(_row(c.label, res[c.label], "" if c.spec.safety else paper_row(c)))
         out.append("")
     out += against_paper(cfg, todo, res)
+    out += claims_table(cfg, res)
     return "\n".join(out)
+
+
+def paired_test(better: dict[str, list[Any]], than: dict[str, list[Any]], metric: str) -> float:
+    """One-sided p-value that cell ``better`` beats cell ``than`` on ``metric`` only by chance,
+    from their per-episode ``outcomes`` on the same episodes. SR, SRN: the exact McNemar test
+    (a binomial test on the episodes where exactly one of the two succeeds); CT: Wilcoxon's
+    signed-rank test on the per-episode collision counts. 1 where nothing tells them apart."""
+    from scipy import stats
+
+    if metric == "CT":
+        d = np.asarray(than["collisions"], np.float64) - np.asarray(better["collisions"])
+        if not d.any():
+            return 1.0
+        return float(stats.wilcoxon(d, alternative="greater").pvalue)
+
+    def wins(o: dict[str, list[Any]]) -> np.ndarray:
+        ok = np.asarray(o["success"], bool)
+        return ok & (np.asarray(o["collisions"]) == 0) if metric == "SRN" else ok
+
+    a, b = wins(better), wins(than)
+    only_a, only_b = int((a & ~b).sum()), int((b & ~a).sum())
+    if only_a + only_b == 0:
+        return 1.0
+    return float(stats.binomtest(only_a, only_a + only_b, 0.5, alternative="greater").pvalue)
+
+
+def claims_table(cfg: ReportConfig, res: dict[str, dict[str, Any]]) -> list[str]:
+    """The paper's qualitative claims (``cfg.claims``) each tested on its two cells' episodes
+    (:func:`paired_test`): shown below ``cfg.paper_alpha``. Claims whose cells this report did
+    not run (or ran without per-episode outcomes) are left out."""
+    rows = []
+    for c in cfg.claims:
+        a, b = res.get(c.better, {}), res.get(c.than, {})
+        if "outcomes" not in a or "outcomes" not in b:
+            continue
+        if len(a["outcomes"]["success"]) != len(b["outcomes"]["success"]):
+            continue  # not the same episodes
+        p = paired_test(a["outcomes"], b["outcomes"], c.metric)
+        digits = 2 if c.metric == "CT" else 0
+        rows.append(
+            f"| {c.claim} | {c.better} against {c.than} | {c.metric} "
+            f"{a[c.metric]:.{digits}f} against {b[c.metric]:.{digits}f} | "
+            f"{'McNemar, exact' if c.metric != 'CT' else 'Wilcoxon signed-rank'} | {p:.2g} | "
+            f"{'shown' if p < cfg.paper_alpha else 'not shown'} |"
+        )
+    if not rows:
+        return []
+    return [
+        "### The paper's claims, tested",
+        "",
+        f"Each claim on two cells run on the same seeded episodes, paired episode by episode "
+        f"(one-sided: p is the probability of a difference at least this large in the claim's "
+        f"favour by chance alone); shown below {cfg.paper_alpha:g}.",
+        "",
+        "| claim | cells | ours | test | p | reading |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
 
 
 def paper_row(c: Cell) -> str:
