@@ -341,3 +341,17 @@ def test_the_claims_table_reads_each_claim_and_skips_cells_not_run() -> None:
         "| shown |"
     ]
     assert claims_table(dataclasses.replace(cfg, claims=cfg.claims[1:]), res) == []
+
+
+def test_a_claim_naming_no_cell_is_refused_before_any_episode(tmp_path: Path) -> None:
+    """A typo in a claim's cell label stops the report at once, naming the claim and the
+    cells there are, instead of leaving the claim out of the tables after an hour's run."""
+    import pytest
+
+    from zenav.errors import ConfigError
+
+    cfg = dataclasses.replace(
+        office2_cfg(tmp_path), claims=[Claim("typo", "office2 hrl", "office2 hlr", "SR")]
+    )
+    with pytest.raises(ConfigError, match=r"claims\[0\]\.than.*'office2 hlr'.*office2 dwa"):
+        report(cfg, episodes=1, figures=False, progress=False, write=False)

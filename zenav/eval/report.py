@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from zenav.config import ROOT, load, project_path
-from zenav.errors import ZenavError
+from zenav.errors import ConfigError, ZenavError
 from zenav.eval.metrics import rated_cells, with_interval
 from zenav.eval.runner import PRESETS, EvalSpec, Trace, evaluate
 from zenav.policy.lowlevel import load_lowlevel_config
@@ -59,11 +59,10 @@ class Claim:
     metric: str = "SR"
 
     def validate(self) -> None:
-        if self.metric not in ("SR", "SRN", "CT") or not (self.claim and self.better and self.than):
-            raise ValueError(
-                f"a claim needs its text, two cell labels and a metric of SR, SRN or CT, not "
-                f"{self.metric!r}"
-            )
+        if not (self.claim and self.better and self.than):
+            raise ValueError("a claim needs its text (claim) and two cell labels (better, than)")
+        if self.metric not in ("SR", "SRN", "CT"):
+            raise ValueError(f"a claim's metric is SR, SRN or CT, not {self.metric!r}")
 
 
 @dataclass(frozen=True)
@@ -405,6 +404,20 @@ def paired_test(better: dict[str, list[Any]], than: dict[str, list[Any]], metric
     return float(stats.binomtest(only_a, only_a + only_b, 0.5, alternative="greater").pvalue)
 
 
+def check_claims(cfg: ReportConfig, todo: list[Cell]) -> None:
+    """Refuse, before any episode runs, a claim that names a cell the matrix does not have."""
+    labels = [c.label for c in todo]
+    for i, claim in enumerate(cfg.claims):
+        for side in ("better", "than"):
+            if getattr(claim, side) not in labels:
+                raise ConfigError(
+                    "config/report.yaml",
+                    f"claims[{i}].{side}",
+                    f"no cell is labelled {getattr(claim, side)!r}; the cells are: "
+                    + ", ".join(labels),
+                )
+
+
 def claims_table(cfg: ReportConfig, res: dict[str, dict[str, Any]]) -> list[str]:
     """The paper's qualitative claims (``cfg.claims``) each tested on its two cells' episodes
     (:func:`paired_test`): shown below ``cfg.paper_alpha``. Claims whose cells this report did
@@ -675,6 +688,8 @@ def report(
 ) -> dict[str, dict[str, Any]]:
     n = episodes or cfg.episodes
     todo = cells(cfg, n, scenario)
+    if scenario is None:  # the whole matrix: every claim must name two of its cells
+        check_claims(cfg, todo)
     res = run_cells(cfg, todo, workers, ray_address, progress)
     if write:
         write_region(project_path(cfg.results), markdown(cfg, todo, res, cmd))
