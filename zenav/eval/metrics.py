@@ -45,20 +45,25 @@ class Episode:
         return asdict(self)
 
 
+def clean(e: Episode) -> bool:
+    """Whether an episode counts toward SRN: it succeeded without a collision."""
+    return e.success and e.collisions == 0
+
+
+def spl_term(e: Episode) -> float:
+    """An episode's term of SPL (before the 100/N): p~ / max(p, p~) if it succeeded, else 0."""
+    return e.shortest_length / max(e.path_length, e.shortest_length) if e.success else 0.0
+
+
 def summarize(episodes: list[Episode]) -> dict[str, float]:
     """SR, SRN (%), CT (count), SPL, SNT (%) and the episode count."""
     n = len(episodes)
     if n == 0:
         raise ValueError("no episodes to summarize")
     sr = sum(e.success for e in episodes) / n
-    srn = sum(e.success and e.collisions == 0 for e in episodes) / n
+    srn = sum(clean(e) for e in episodes) / n
     ct = sum(e.collisions for e in episodes) / n
-    spl = (
-        sum(
-            e.shortest_length / max(e.path_length, e.shortest_length) for e in episodes if e.success
-        )
-        / n
-    )
+    spl = sum(spl_term(e) for e in episodes) / n
     snt = 0.0
     for e in episodes:
         if e.success:
@@ -126,7 +131,7 @@ def intervals(
     out: dict[str, list[float]] = {}
     rates = {
         "SR": sum(e.success for e in episodes),
-        "SRN": sum(e.success and e.collisions == 0 for e in episodes),
+        "SRN": sum(clean(e) for e in episodes),
     }
     for key, k in rates.items():
         ci = stats.binomtest(k, n).proportion_ci(confidence_level=level, method="wilson")
@@ -135,13 +140,7 @@ def intervals(
         return out
     values = {
         "CT": np.array([e.collisions for e in episodes], np.float64),
-        "SPL": 100.0
-        * np.array(
-            [
-                e.shortest_length / max(e.path_length, e.shortest_length) if e.success else 0.0
-                for e in episodes
-            ]
-        ),
+        "SPL": 100.0 * np.array([spl_term(e) for e in episodes]),
     }
     for key, x in values.items():
         if np.all(x == x[0]):
