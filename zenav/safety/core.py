@@ -576,10 +576,11 @@ class Tracker:
             self.seen = self.seen[alive]
             self.origin = self.origin[alive]
             self.moved_at = self.moved_at[alive]
-        new = cents[~used]
+        fresh = ~used
+        new = cents[fresh]
         if len(new):
             self.moved_at = np.concatenate(
-                [self.moved_at, np.where(flagged[~used], stamp, -math.inf)]
+                [self.moved_at, np.where(flagged[fresh], stamp, -math.inf)]
             )
             self.tracks = np.vstack([self.tracks, np.hstack([new, np.zeros((len(new), 2))])])
             self.seen = np.concatenate([self.seen, np.full(len(new), stamp)])
