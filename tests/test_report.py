@@ -40,6 +40,11 @@ def small_cfg(tmp: Path) -> ReportConfig:
     )
 
 
+def blank(**figures: float) -> dict[str, float]:
+    """A cell's summary with every metric 0 but those given."""
+    return {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), **figures}
+
+
 def office2_cfg(tmp: Path) -> ReportConfig:
     """office2 with HRL (also with the filter) and DWA: a row with the paper's figures beside
     it, one with the filter, one the paper has none for."""
@@ -93,10 +98,7 @@ def test_static_scenes_take_the_configured_lidar_noise(tmp_path: Path):
     assert {c.spec.lidar_noise for c in todo if c.section != "static"} == {None}
     plain = cells(small_cfg(tmp_path), 2)
     assert todo[0].spec.key() != plain[0].spec.key()
-    res = {
-        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
-        for c in todo
-    }
+    res = {c.label: blank(episodes=2) for c in todo}
     assert "### Static scenes (`--seed 1000 --lidar-noise 0.01`)" in markdown(cfg, todo, res, "x")
 
 
@@ -113,10 +115,7 @@ def test_test_site_runs_the_configured_policies_with_the_filter_too(tmp_path: Pa
         ("site30 peds=5 cpo +safety", True),
         ("site30 peds=5 dwa", False),
     ]
-    res = {
-        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
-        for c in dyn
-    }
+    res = {c.label: blank(episodes=2) for c in dyn}
     md = markdown(cfg, dyn, res, "x").splitlines()
     paper = "100 / 100 / 0 |"
     assert [ln.startswith("| site30 peds=5 cpo |") for ln in md if ln.endswith(paper)] == [True]
@@ -134,10 +133,7 @@ def test_static_scenes_run_the_configured_policies_with_the_filter_too(tmp_path:
         ("office2 dwa", False),
     ]
     assert st[0].spec.key() != st[1].spec.key()
-    res = {
-        c.label: {**dict.fromkeys(("SR", "SRN", "CT", "SPL", "SNT"), 0.0), "episodes": 2}
-        for c in st
-    }
+    res = {c.label: blank(episodes=2) for c in st}
     md = markdown(cfg, st, res, "x").splitlines()
     paper = "| 100 / 83 / 3.37 / 91.77 / 73.19 |"
     assert [ln.startswith("| office2 hrl |") for ln in md if ln.endswith(paper)] == [True]
@@ -282,11 +278,10 @@ def test_the_comparison_with_the_paper_reads_each_gap(tmp_path: Path):
     chance or within it)."""
     cfg = office2_cfg(tmp_path)
     st = [c for c in cells(cfg, 100) if c.section == "static"]
-    base = dict.fromkeys(("CT", "SPL", "SNT"), 0.0)
     res = {
-        "office2 hrl": {**base, "SR": 90.0, "SRN": 80.0, "episodes": 100},  # paper 100 / 83
-        "office2 hrl +safety": {**base, "SR": 100.0, "SRN": 95.0, "episodes": 100},
-        "office2 dwa": {**base, "SR": 50.0, "SRN": 50.0, "episodes": 100},  # no paper row
+        "office2 hrl": blank(SR=90.0, SRN=80.0, episodes=100),  # paper 100 / 83
+        "office2 hrl +safety": blank(SR=100.0, SRN=95.0, episodes=100),
+        "office2 dwa": blank(SR=50.0, SRN=50.0, episodes=100),  # no paper row
     }
     md = markdown(cfg, st, res, "x")
     table = md[md.index("### Against the paper") :].splitlines()
