@@ -84,6 +84,10 @@ class LowLevelEnvConfig:
     frames per observation (paper: 4). v_min [m/s]: the policy's lowest speed command.
     movers: each frame also carries the mover flag of each pooled sector, by ``mover_test``
     (the crowd switch's free-space test, from the scans alone; an addition to the paper).
+    tight_p: chance a sub-goal in straight-line sight is drawn so that its line grazes an
+    obstacle: somewhere along it the robot's surface comes within ``tight_band`` [m] of one,
+    as the sub-goals that a mask's straight-line test passes through a narrow door or past a
+    corner do (0: off, and no draw is made, so other recipes keep their random streams).
     """
 
     num_envs: int = 32
@@ -121,6 +125,8 @@ class LowLevelEnvConfig:
     v_min: float = 0.0
     movers: bool = False
     mover_test: MoverTest = field(default_factory=MoverTest)
+    tight_p: float = 0.0
+    tight_band: float = 0.2
 
     def validate(self) -> None:
         if self.num_envs < 1 or self.maps < 1 or self.max_steps < 1 or self.history < 1:
@@ -136,6 +142,8 @@ class LowLevelEnvConfig:
             raise ValueError("berth_movers_only needs movers: true and ped_near_distance > 0")
         if not 0.0 <= self.unyielding_p <= 1.0:
             raise ValueError("unyielding_p must be in [0, 1]")
+        if not 0.0 <= self.tight_p <= 1.0 or self.tight_band <= 0:
+            raise ValueError("tight_p must be in [0, 1] and tight_band > 0")
         for m in self.ped_modes:
             if m not in ("random", "cross"):
                 raise ValueError(f"ped_modes: {m!r} is not random or cross")
@@ -250,6 +258,15 @@ class SubgoalVecEnv(VectorEnv):
             ok[inside] = geo.clearance(pts[inside]) >= need
         return ok
 
+    def _grazes(self, clear: np.ndarray, length: float) -> bool:
+        """Whether a line of ``length`` [m], whose clearance at evenly spaced points is
+        ``clear``, brings the robot's surface within ``tight_band`` of an obstacle more than
+        a robot diameter from either end."""
+        r = self.robot.radius
+        s = np.linspace(0.0, length, len(clear))
+        inner = (s >= 2 * r) & (s <= length - 2 * r)
+        return bool(inner.any() and clear[inner].min() <= r + self.cfg.tight_band)
+
     def _sample_subgoal(self, e: int, pose: np.ndarray) -> np.ndarray:
         """A free point 1-6 m from ``pose``, in straight-line sight unless drawn otherwise."""
         sc, geo, indoor = self.pool.get(int(self.map_index[e]))
@@ -257,6 +274,7 @@ class SubgoalVecEnv(VectorEnv):
         r = self.robot.radius
         need = r + self.cfg.spawn_margin
         visible = indoor or self.rng.uniform() < self.cfg.visible_p
+        tight = visible and self.cfg.tight_p > 0 and self.rng.uniform() < self.cfg.tight_p
         lo, hi = self.cfg.subgoal_distance
         for attempt in range(200):
             scale = 1.0 if attempt < 100 else 0.5
@@ -267,8 +285,12 @@ class SubgoalVecEnv(VectorEnv):
                 continue
             if visible:
                 t = np.linspace(0.0, 1.0, max(2, int(d / r) + 1))[:, None]
-                line = pose[None, :2] + t * (p - pose[:2])[None]
-                if not (geo.clearance(line) >= r).all():
+                clear = geo.clearance(pose[None, :2] + t * (p - pose[:2])[None])
+                if not (clear >= r).all():
+                    continue
+                # a grazing line if asked for (away from its ends, which may lie near
+                # something anyway); none found in the first half: any line in sight
+                if tight and attempt < 100 and not self._grazes(clear, d):
                     continue
             return p
         # a robot boxed in by clutter: any free point will do
