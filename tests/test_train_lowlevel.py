@@ -322,6 +322,38 @@ def test_unyielding_share_of_fresh_starts_have_pedestrians_blind_to_the_robot():
         dataclasses.replace(small_env_cfg(1), unyielding_p=1.5).validate()
 
 
+def test_tight_share_of_subgoals_in_sight_graze_an_obstacle_mid_way():
+    """``tight_p``: that share of the sub-goals in sight lies along a line on which the robot's
+    surface comes within ``tight_band`` of an obstacle away from the line's ends (measured
+    here on a line ten times finer than the sampler's); every line stays in sight; 0 leaves
+    the share where the maps put it; out of range is refused."""
+
+    def grazing(p: float) -> float:
+        cfg = dataclasses.replace(small_env_cfg(4), indoor_p=1.0, tight_p=p)
+        env = SubgoalVecEnv(cfg, seed=0, autoreset=False)
+        env.reset(seed=0)
+        r, band = env.robot.radius, cfg.tight_band
+        hits = []
+        for k in range(60):
+            e = k % 4
+            env._start_fresh(e)
+            _, geo, indoor = env.pool.get(int(env.map_index[e]))
+            assert indoor
+            a, b = env.world.pose[e, :2], env.subgoal[e]
+            length = float(np.hypot(*(b - a)))
+            s = np.linspace(0.0, length, 200)
+            clear = geo.clearance(a[None] + (s / max(length, 1e-9))[:, None] * (b - a)[None])
+            assert clear.min() >= r - 0.05, "a sub-goal out of sight"
+            inner = (s >= 2 * r) & (s <= length - 2 * r)
+            hits.append(bool(inner.any() and clear[inner].min() <= r + band))
+        return float(np.mean(hits))
+
+    plain, tight = grazing(0.0), grazing(1.0)
+    assert tight >= 0.8 and tight >= plain + 0.3, (plain, tight)
+    with pytest.raises(ValueError, match="tight_p"):
+        dataclasses.replace(small_env_cfg(1), tight_p=1.5).validate()
+
+
 # -- CPO solver -------------------------------------------------------------------------------
 
 
