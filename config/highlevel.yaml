@@ -26,3 +26,7 @@ tie_margin: 4.0         # ddqn: among the allowed sectors whose Q is within this
                         # local planner (config/local_planner.yaml) puts nearest the goal over the current
                         # LOMap (an addition; 0: the plain argmax, the paper's). Chosen among 0, 0.5, 1, 2,
                         # 4 and 8 on 100 generated maps no training or report uses (docs/learning.md)
+lost_sight_ticks: 0     # a new sub-goal when this many tick maps in a row show the line from the robot to its
+                        # sub-goal through an occupied cell (an addition; 0: off, the paper's rule). 2 raises
+                        # office2's SRN without the filter from 35 to 53 and cuts its contacts by half, but
+                        # with the filter and the watchdog costs 6 arrivals there (docs/learning.md, stop 57)

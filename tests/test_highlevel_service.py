@@ -9,22 +9,25 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pytest
 
 from zenav import keys
 from zenav.bus import MemoryBus
+from zenav.eval import runner
 from zenav.eval.runner import load_eval_config, make_stack, run_episode
 from zenav.msg import Congestion, Goal, LoMap, Odom, Subgoal
-from zenav.planning.highlevel import HighLevel
+from zenav.planning.highlevel import HighLevel, HighLevelConfig, load_highlevel_config
 from zenav.planning.oracle import Oracle, load_oracle_config
 from zenav.sim.world import load_sim_config, make_world
 from zenav.worlds.scenario import load_scenario
 
 
-def _record(monkeypatch) -> tuple[list[dict[str, Any]], tuple[float, float]]:  # type: ignore[no-untyped-def]
-    """One in-process hierarchy episode on home2: each tick's planner inputs and decision,
-    and the goal."""
+def _record(monkeypatch, hcfg: HighLevelConfig) -> tuple[list[dict[str, Any]], tuple[float, float]]:  # type: ignore[no-untyped-def]
+    """One in-process hierarchy episode on home2 with the planner settings ``hcfg``: each
+    tick's planner inputs and decision, and the goal."""
     ticks: list[dict[str, Any]] = []
     step = HighLevel.step
+    monkeypatch.setattr(runner, "load_highlevel_config", lambda *a: hcfg)
 
     def recorded(self, t, pose, lomap, mask, update_distance):  # type: ignore[no-untyped-def]
         d = step(self, t, pose, lomap, mask, update_distance)
@@ -42,14 +45,20 @@ def _record(monkeypatch) -> tuple[list[dict[str, Any]], tuple[float, float]]:  #
     return ticks, goal
 
 
-def test_late_maps_give_the_in_process_sub_goals(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("lost_sight_ticks", [0, 2])
+def test_late_maps_give_the_in_process_sub_goals(monkeypatch, tmp_path, lost_sight_ticks) -> None:  # type: ignore[no-untyped-def]
+    """The shipped planner settings, and with the watch on the line to the sub-goal
+    (``lost_sight_ticks``), which also looks at every tick's map."""
     from services.highlevel import HighLevelService, HighLevelServiceConfig
 
-    ticks, goal = _record(monkeypatch)
+    settings = tmp_path / "highlevel.yaml"
+    settings.write_text(f"base: config/highlevel.yaml\nlost_sight_ticks: {lost_sight_ticks}\n")
+    ticks, goal = _record(monkeypatch, load_highlevel_config(str(settings)))
     monkeypatch.undo()
     reasons = [tk["d"].reason for tk in ticks]
     assert "final" in reasons and "sighted" not in reasons[:1]
-    svc = HighLevelService(HighLevelServiceConfig(), MemoryBus())
+    assert ("lost" in reasons) == bool(lost_sight_ticks)
+    svc = HighLevelService(HighLevelServiceConfig(highlevel=str(settings)), MemoryBus())
     sent: dict[int, Subgoal] = {}
 
     def publish(topic: str, msg: Any) -> None:

@@ -186,6 +186,36 @@ def test_a_map_showing_the_goal_between_decisions_makes_the_next_tick_a_decision
             assert hl.step(0.3, (0.6, 0.0, 0.0), FREE_MAP, MASK, 0.5).reason == "hold"
 
 
+def test_a_line_to_the_sub_goal_blocked_in_maps_in_a_row_makes_the_next_tick_a_decision() -> None:
+    """``lost_sight_ticks`` 2: two tick maps in a row that show the line to the sub-goal through
+    an occupied cell make the next tick a decision ("lost"); one, then a clear map, does not;
+    a wall beside the line, as the robot touches it, does not block it; off (0), nothing."""
+    c = PCFG.lomap_size // 2
+    across = FREE_MAP.copy()
+    across[c + 10 : c + 12, c - 6 : c + 7] = 1  # a wall across the line, 0.5 m ahead
+    beside = FREE_MAP.copy()
+    beside[c - 6 : c + 40, c + 4 : c + 6] = 1  # a wall along the line, 0.2 m to its left
+    for n in (2, 0):
+        hl = _hl(lost_sight_ticks=n)
+        hl.set_goal(10.0, 0.0, 1)
+        assert hl.step(0.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5).reason == "new_goal"
+        pose = (0.2, 0.0, 0.0)
+        assert hl.wants_sight(pose) == bool(n)
+        for seen in (across, FREE_MAP, across, beside):  # never two blocked in a row
+            hl.see(pose, seen)
+            assert not hl.needs_map(0.1, pose, 0.5)
+            assert hl.step(0.1, pose, None, None, 0.5).reason == "hold"
+        for _ in range(2):
+            hl.see(pose, across)
+        assert hl.needs_map(0.2, pose, 0.5) == bool(n)
+        d = hl.step(0.2, pose, FREE_MAP, MASK, 0.5)
+        assert (d.reason == "lost") == bool(n) and d.new == bool(n)
+        if n:
+            assert (d.x, d.y) == (3.2, 0.0) and d.subgoals == 2 and hl.lost == 0
+    with pytest.raises(ValueError, match="lost_sight_ticks"):
+        HighLevelConfig(lost_sight_ticks=-1).validate()
+
+
 def _ep(
     success: bool, collisions: int, length: float, time: float, shortest: float = 10.0
 ) -> Episode:

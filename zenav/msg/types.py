@@ -25,7 +25,7 @@ from zenav.msg.codec import (
 )
 
 NAV_STATES = ("idle", "navigating", "reached", "failed")
-SUBGOAL_REASONS = ("new_goal", "reached", "timeout", "sighted", "hold", "final")
+SUBGOAL_REASONS = ("new_goal", "reached", "timeout", "sighted", "lost", "hold", "final")
 EPISODE_OPS = ("reset", "stop", "info")
 LOMAP_CELLS = (0, 1, 2)  # free, occupied, unknown
 

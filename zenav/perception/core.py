@@ -499,20 +499,37 @@ def goal_in_sight(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConf
     return d <= cfg.range_max and lomap_clear_path(lomap, d, theta, cfg)
 
 
+def _line_cells(
+    n: int, d: float, theta: float, cfg: PerceptionConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The LOMap cells (i, j) of samples ``lomap_step`` cells apart along the straight line
+    from the robot to the robot-frame point (d, theta), and which of them lie in the map."""
+    res = cfg.lomap_resolution
+    half = n / 2.0
+    steps = int(math.ceil(d / (res * cfg.lomap_step))) + 1
+    t = d * np.arange(steps + 1) / steps
+    i = np.floor(math.cos(theta) * t / res + half).astype(np.int64)
+    j = np.floor(math.sin(theta) * t / res + half).astype(np.int64)
+    return i, j, (i >= 0) & (i < n) & (j >= 0) & (j < n)
+
+
+def lomap_line_blocked(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
+    """Whether the straight line from the robot to the robot-frame point (d, theta) crosses an
+    occupied LOMap cell where it runs in the map (no margin: unlike the last-leg test, a robot
+    touching a wall beside the line is not blocked by it)."""
+    i, j, inside = _line_cells(lomap.shape[0], d, theta, cfg)
+    return bool((lomap[i[inside], j[inside]] == OCCUPIED).any())
+
+
 def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
     """Whether the straight line from the robot to the robot-frame point (d, theta) runs
     through observed-free LOMap cells with the robot radius to spare (the last-leg test):
     every sample along it (``lomap_step`` cells apart) in the map, on a free cell, with no
     occupied cell in the square of the robot radius around it."""
-    res = cfg.lomap_resolution
     n = lomap.shape[0]
-    half = n / 2.0
-    rad = int(math.ceil(cfg.robot_radius / res))
-    steps = int(math.ceil(d / (res * cfg.lomap_step))) + 1
-    t = d * np.arange(steps + 1) / steps
-    i = np.floor(math.cos(theta) * t / res + half).astype(np.int64)
-    j = np.floor(math.sin(theta) * t / res + half).astype(np.int64)
-    if not ((i >= 0) & (i < n) & (j >= 0) & (j < n)).all():
+    rad = int(math.ceil(cfg.robot_radius / cfg.lomap_resolution))
+    i, j, inside = _line_cells(n, d, theta, cfg)
+    if not inside.all():
         return False
     if (lomap[i, j] != FREE).any():
         return False

@@ -19,7 +19,13 @@ from typing import Protocol
 import numpy as np
 
 from zenav.config import ROOT, load
-from zenav.perception.core import LoMapHistory, PerceptionConfig, goal_in_sight, sector_polar
+from zenav.perception.core import (
+    LoMapHistory,
+    PerceptionConfig,
+    goal_in_sight,
+    lomap_line_blocked,
+    sector_polar,
+)
 from zenav.policy.lowlevel import subgoal_in_robot_frame
 
 Point = tuple[float, float]
@@ -41,7 +47,11 @@ class HighLevelConfig:
     threads: torch threads of the raw-lidar ablation's network (the LOMap one runs in numpy).
     tie_margin: ddqn: among the allowed sectors whose Q is within this of the best, the one
     the local planner (config/local_planner.yaml) puts nearest the goal over the current
-    LOMap (:class:`~zenav.planning.local.LocalTieBreak`; 0: the plain argmax, the paper's)."""
+    LOMap (:class:`~zenav.planning.local.LocalTieBreak`; 0: the plain argmax, the paper's).
+    lost_sight_ticks: a new sub-goal when this many tick maps in a row show the straight line
+    from the robot to its sub-goal through an occupied cell (:meth:`HighLevel.see`): the robot
+    has drifted off the line it was given and would push at what now stands between (0: off,
+    the paper's rule; an addition)."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -61,10 +71,13 @@ class HighLevelConfig:
     trail_sigma: float = 0.0
     threads: int = 1
     tie_margin: float = 0.0
+    lost_sight_ticks: int = 0
 
     def validate(self) -> None:
         if self.tie_margin < 0:
             raise ValueError("tie_margin must be >= 0 (0: the plain argmax)")
+        if self.lost_sight_ticks < 0:
+            raise ValueError("lost_sight_ticks must be >= 0 (0: off)")
         if (
             min(self.goal_tolerance, self.forced_update_s, self.time_limit_s, self.direct_range)
             <= 0
@@ -257,6 +270,7 @@ class HighLevel:
         self.history.reset()
         self.visited: list[Point] = []  # where this goal's last decisions were, newest first
         self.sighted = False  # a tick's LOMap showed the goal in clear sight (see)
+        self.lost = 0  # tick maps in a row that showed the line to the sub-goal blocked (see)
 
     def set_goal(self, x: float, y: float, goal_id: int, time_limit_s: float | None = None) -> None:
         """A new goal (odom frame): the next tick chooses a sub-goal for it. ``time_limit_s``
@@ -295,6 +309,7 @@ class HighLevel:
         self.chosen_at = t
         self.count += 1
         self.sighted = False
+        self.lost = 0
         self.visited.insert(0, (float(pose[0]), float(pose[1])))
         del self.visited[self.cfg.trail :]  # as many as the policy sees
         return reason
@@ -312,11 +327,26 @@ class HighLevel:
             return "timeout"
         if self.sighted and not self.final:
             return "sighted"
+        if self.cfg.lost_sight_ticks and self.lost >= self.cfg.lost_sight_ticks:
+            return "lost"
         return ""
 
     def wants_sight(self, pose: tuple[float, float, float]) -> bool:
         """Whether :meth:`see` could change anything with a map taken at ``pose``: watching
-        for the final leg, a goal being driven to by other sub-goals, within range."""
+        for the final leg, a goal being driven to by other sub-goals, within range; or
+        watching the line to the policy's sub-goal (``lost_sight_ticks``)."""
+        return self._watches_goal(pose) or self._watches_line()
+
+    def _watches_line(self) -> bool:
+        return (
+            self.cfg.lost_sight_ticks > 0
+            and self.goal is not None
+            and self.state == "navigating"
+            and self.subgoal is not None
+            and not self.final
+        )
+
+    def _watches_goal(self, pose: tuple[float, float, float]) -> bool:
         return (
             self.cfg.final_leg
             and self.cfg.final_leg_watch
@@ -333,8 +363,13 @@ class HighLevel:
         goal in clear sight within range, the next tick is a decision ("sighted"): the last leg
         if that tick's map still shows the goal, else the policy's sub-goal from there (the
         policy looks only when its sub-goal is reached, and may otherwise drive past a door
-        that shows the goal). Returns whether it did."""
-        if not self.wants_sight(pose):
+        that shows the goal). Returns whether it did. Watching the line to the sub-goal, it
+        counts the maps in a row that show that line blocked (:func:`lomap_line_blocked`)."""
+        if self._watches_line():
+            assert self.subgoal is not None
+            blocked = lomap_line_blocked(lomap, *to_polar(pose, *self.subgoal), self.pcfg)
+            self.lost = self.lost + 1 if blocked else 0
+        if not self._watches_goal(pose):
             return False
         self.sighted = self._in_sight(pose, lomap)
         return self.sighted
