@@ -30,3 +30,6 @@ lost_sight_ticks: 0     # a new sub-goal when this many tick maps in a row show 
                         # sub-goal through an occupied cell (an addition; 0: off, the paper's rule). 2 raises
                         # office2's SRN without the filter from 35 to 53 and cuts its contacts by half, but
                         # with the filter and the watchdog costs 6 arrivals there (docs/learning.md, stop 57)
+lost_tie_margin: 0.0    # ddqn: the tie margin on those lost decisions (0: tie_margin's; 1000, more than the network's values
+                        # ever spread: the local planner's pick among every allowed sector; with lost_sight_ticks 2, office2
+                        # SR 100 without the filter, 92 with it and the watchdog: docs/learning.md, stop 57)

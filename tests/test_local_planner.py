@@ -159,6 +159,34 @@ def test_a_tie_margin_gives_the_learned_policy_the_tie_break():
         dataclasses.replace(base, tie_margin=-1.0).validate()
 
 
+def test_a_lost_tie_margin_gives_the_lost_decisions_their_own_tie_break():
+    """``lost_tie_margin`` 1000 (wider than the network's values spread): a decision whose line
+    was lost takes the local planner's pick among every allowed sector; the others keep the
+    network's (here its argmax)."""
+    from zenav.planning.ddqn import DDQNPolicy
+
+    cfg = HighLevelConfig(
+        policy="ddqn",
+        model="models/highlevel_ddqn_nstep_long.safetensors",
+        goal_sigma=0.5,
+        trail=16,
+        trail_sigma=0.5,
+        lost_tie_margin=1000.0,
+    )
+    pol = make_subgoal_policy(cfg, PCFG)
+    assert isinstance(pol, DDQNPolicy) and pol.tie_break is None
+    free = np.full((N, N), FREE, np.uint8)
+    goal = (4.0, 2.5)
+    obs = HighLevelObs(np.stack([free] * 4), ALL, goal)
+    toward = local_sector(free, goal, ALL, POLAR, NO_TRAIL, RES, LocalPlannerConfig())
+    learned = int(np.argmax(pol.q_values(obs)))
+    assert learned != toward  # the two choices differ here, so the test tells them apart
+    assert pol.choose(obs)[2] == learned
+    assert pol.choose(dataclasses.replace(obs, reason="lost"))[2] == toward
+    with pytest.raises(ValueError, match="lost_tie_margin"):
+        dataclasses.replace(cfg, lost_tie_margin=-1.0).validate()
+
+
 def test_the_numpy_dijkstra_is_the_oracles_bit_for_bit():
     """The local planner's geodesic (numpy, so the services load no numba) against the
     oracle's compiled Dijkstra: random maps, per-cell costs, a seeded cell or a seeded border,

@@ -213,8 +213,9 @@ def check_qnet_meta(path: Path, meta: dict[str, Any], spec: HighLevelSpec, hidde
 class DDQNPolicy:
     """The trained sub-goal policy for :class:`~zenav.planning.highlevel.HighLevel`: the
     allowed sector of highest Q, or ``tie_break(obs, masked_q)``'s choice (e.g.
-    :class:`~zenav.planning.local.LocalTieBreak`). With no sector allowed it falls back to the
-    direct policy. The LOMap network runs in numpy; the raw-lidar ablation's in torch
+    :class:`~zenav.planning.local.LocalTieBreak`); on a decision whose line was lost
+    (``obs.reason`` "lost"), ``lost_tie_break``'s where one is given. With no sector allowed it
+    falls back to the direct policy. The LOMap network runs in numpy; the raw-lidar ablation's in torch
     (``threads``)."""
 
     def __init__(
@@ -225,9 +226,11 @@ class DDQNPolicy:
         hidden: int,
         threads: int,
         tie_break: Callable[[HighLevelObs, np.ndarray], int] | None = None,
+        lost_tie_break: Callable[[HighLevelObs, np.ndarray], int] | None = None,
     ) -> None:
         self.spec = spec
         self.tie_break = tie_break
+        self.lost_tie_break = lost_tie_break
         self.path = path
         state, meta = read_model(path)
         check_qnet_meta(path, meta, spec, hidden)
@@ -263,6 +266,9 @@ class DDQNPolicy:
         if not mask.any():
             return self.fallback.choose(obs)
         q = np.where(mask, self.q_values(obs), MASKED_Q)
-        k = int(np.argmax(q)) if self.tie_break is None else self.tie_break(obs, q)
+        tie_break = self.tie_break
+        if obs.reason == "lost" and self.lost_tie_break is not None:
+            tie_break = self.lost_tie_break
+        k = int(np.argmax(q)) if tie_break is None else tie_break(obs, q)
         d, th = self.polar[k]
         return float(d), float(th), k

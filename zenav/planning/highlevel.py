@@ -51,7 +51,9 @@ class HighLevelConfig:
     lost_sight_ticks: a new sub-goal when this many tick maps in a row show the straight line
     from the robot to its sub-goal through an occupied cell (:meth:`HighLevel.see`): the robot
     has drifted off the line it was given and would push at what now stands between (0: off,
-    the paper's rule; an addition)."""
+    the paper's rule; an addition). lost_tie_margin: ddqn: the tie margin on those decisions
+    (0: ``tie_margin``'s; one wider than the network's values ever spread, e.g. 1000: the local
+    planner's pick among every allowed sector)."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -72,12 +74,15 @@ class HighLevelConfig:
     threads: int = 1
     tie_margin: float = 0.0
     lost_sight_ticks: int = 0
+    lost_tie_margin: float = 0.0
 
     def validate(self) -> None:
         if self.tie_margin < 0:
             raise ValueError("tie_margin must be >= 0 (0: the plain argmax)")
         if self.lost_sight_ticks < 0:
             raise ValueError("lost_sight_ticks must be >= 0 (0: off)")
+        if not self.lost_tie_margin >= 0:
+            raise ValueError("lost_tie_margin must be >= 0 (0: tie_margin's)")
         if (
             min(self.goal_tolerance, self.forced_update_s, self.time_limit_s, self.direct_range)
             <= 0
@@ -95,13 +100,15 @@ class HighLevelObs:
     """What a sub-goal policy sees: LOMap stack uint8[k, H, W] (newest first), sector mask
     bool[225], goal polar (d [m], theta [rad]) in the robot frame, the odom pose, and where the
     robot was at this goal's previous decisions (odom frame, newest first; the learned policy
-    with a trail sees them relative to the pose, the map-based reference uses the pose)."""
+    with a trail sees them relative to the pose, the map-based reference uses the pose), and why
+    the decision is due (:meth:`HighLevel._due`'s reason)."""
 
     lomaps: np.ndarray
     mask: np.ndarray
     goal_polar: tuple[float, float]
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     visited: tuple[Point, ...] = ()
+    reason: str = ""
 
 
 #: Where an unused trail slot lies, robot frame [m]: so far off the map that its plane is 0.
@@ -301,7 +308,7 @@ class HighLevel:
             self.subgoal, self.sector, self.final = self.goal, -1, True
             reason = "final"
         else:
-            obs = HighLevelObs(stack, mask, (gd, gth), pose, tuple(self.visited))
+            obs = HighLevelObs(stack, mask, (gd, gth), pose, tuple(self.visited), reason)
             d, th, sector = self.policy.choose(obs)
             a = pose[2] + th
             self.subgoal = (pose[0] + d * math.cos(a), pose[1] + d * math.sin(a))
@@ -492,12 +499,22 @@ def make_subgoal_policy(
             trail=cfg.trail,
             trail_sigma=cfg.trail_sigma,
         )
-        tie_break = None
-        if cfg.tie_margin > 0:
-            from zenav.planning.local import LocalTieBreak, load_local_planner_config
+        from zenav.planning.local import LocalTieBreak, load_local_planner_config
 
+        tie_break = lost_tie_break = None
+        if cfg.tie_margin > 0:
             tie_break = LocalTieBreak(pcfg, load_local_planner_config(), cfg.tie_margin)
-        return DDQNPolicy(project_path(cfg.model), pcfg, spec, cfg.hidden, cfg.threads, tie_break)
+        if cfg.lost_tie_margin > 0:
+            lost_tie_break = LocalTieBreak(pcfg, load_local_planner_config(), cfg.lost_tie_margin)
+        return DDQNPolicy(
+            project_path(cfg.model),
+            pcfg,
+            spec,
+            cfg.hidden,
+            cfg.threads,
+            tie_break,
+            lost_tie_break,
+        )
     raise ValueError(
         f"unknown sub-goal policy {cfg.policy!r} (available: direct, ddqn, local, oracle, oracle-sectors)"
     )
