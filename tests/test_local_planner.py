@@ -117,6 +117,16 @@ def test_config_is_checked_and_the_policy_is_named_local():
     )
 
 
+#: The shipped sub-goal model with the settings it was trained with (no tie-break).
+LEARNED = HighLevelConfig(
+    policy="ddqn",
+    model="models/highlevel_ddqn_nstep_long.safetensors",
+    goal_sigma=0.5,
+    trail=16,
+    trail_sigma=0.5,
+)
+
+
 def test_the_tie_break_takes_the_planners_pick_among_near_values_only():
     """The learned policy's values decide unless another allowed sector is within the
     margin of the best; then the one the planner puts nearest the goal. Masked sectors never
@@ -144,13 +154,7 @@ def test_a_tie_margin_gives_the_learned_policy_the_tie_break():
     from zenav.planning.ddqn import DDQNPolicy
     from zenav.planning.local import LocalTieBreak
 
-    base = HighLevelConfig(
-        policy="ddqn",
-        model="models/highlevel_ddqn_nstep_long.safetensors",
-        goal_sigma=0.5,
-        trail=16,
-        trail_sigma=0.5,
-    )
+    base = LEARNED
     plain = make_subgoal_policy(base, PCFG)
     assert isinstance(plain, DDQNPolicy) and plain.tie_break is None
     tied = make_subgoal_policy(dataclasses.replace(base, tie_margin=1.0), PCFG)
@@ -165,14 +169,7 @@ def test_a_lost_tie_margin_gives_the_lost_decisions_their_own_tie_break():
     network's (here its argmax)."""
     from zenav.planning.ddqn import DDQNPolicy
 
-    cfg = HighLevelConfig(
-        policy="ddqn",
-        model="models/highlevel_ddqn_nstep_long.safetensors",
-        goal_sigma=0.5,
-        trail=16,
-        trail_sigma=0.5,
-        lost_tie_margin=1000.0,
-    )
+    cfg = dataclasses.replace(LEARNED, lost_tie_margin=1000.0)
     pol = make_subgoal_policy(cfg, PCFG)
     assert isinstance(pol, DDQNPolicy) and pol.tie_break is None
     free = np.full((N, N), FREE, np.uint8)
