@@ -216,6 +216,32 @@ def test_a_line_to_the_sub_goal_blocked_in_maps_in_a_row_makes_the_next_tick_a_d
         HighLevelConfig(lost_sight_ticks=-1).validate()
 
 
+def test_with_lost_static_ticks_only_what_stood_there_before_counts_as_lost() -> None:
+    """``lost_static_ticks`` 3: a wall across the line counts once the map 3 ticks before
+    showed it too, matched in the odometry frame while the robot drives on (a walker that
+    steps into the way does not count at first); with it 0, at once."""
+    c, res = PCFG.lomap_size // 2, PCFG.lomap_resolution
+
+    def wall_at(x_wall: float, x_robot: float) -> np.ndarray:
+        m = FREE_MAP.copy()
+        i = c + int(round((x_wall - x_robot) / res))
+        m[i : i + 2, c - 6 : c + 7] = 1
+        return m
+
+    for k in (3, 0):
+        hl = _hl(lost_sight_ticks=2, lost_static_ticks=k)
+        hl.set_goal(10.0, 0.0, 1)
+        hl.step(0.0, (0.0, 0.0, 0.0), FREE_MAP, MASK, 0.5)
+        seen = [FREE_MAP] * 3 + [wall_at(1.5, 0.1 * t) for t in range(3, 8)]
+        lost = []
+        for t, m in enumerate(seen):
+            hl.see((0.1 * t, 0.0, 0.0), m)
+            lost.append(hl.lost)
+        assert lost == ([0, 0, 0, 0, 0, 0, 1, 2] if k else [0, 0, 0, 1, 2, 3, 4, 5])
+    with pytest.raises(ValueError, match="lost_static_ticks"):
+        HighLevelConfig(lost_static_ticks=-1).validate()
+
+
 def _ep(
     success: bool, collisions: int, length: float, time: float, shortest: float = 10.0
 ) -> Episode:

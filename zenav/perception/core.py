@@ -513,12 +513,43 @@ def _line_cells(
     return i, j, (i >= 0) & (i < n) & (j >= 0) & (j < n)
 
 
-def lomap_line_blocked(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:
-    """Whether the straight line from the robot to the robot-frame point (d, theta) crosses an
-    occupied LOMap cell where it runs in the map (no margin: unlike the last-leg test, a robot
-    touching a wall beside the line is not blocked by it)."""
-    i, j, inside = _line_cells(lomap.shape[0], d, theta, cfg)
-    return bool((lomap[i[inside], j[inside]] == OCCUPIED).any())
+def lomap_line_hits(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> np.ndarray:
+    """float[K, 2]: the robot-frame centres of the occupied LOMap cells that the straight line
+    from the robot to the robot-frame point (d, theta) crosses where it runs in the map (no
+    margin: unlike the last-leg test, a robot touching a wall beside the line is not blocked)."""
+    n = lomap.shape[0]
+    i, j, inside = _line_cells(n, d, theta, cfg)
+    i, j = i[inside], j[inside]
+    hit = lomap[i, j] == OCCUPIED
+    return (np.stack([i[hit], j[hit]], axis=1) + 0.5 - n / 2.0) * cfg.lomap_resolution
+
+
+def occupied_before(
+    points: np.ndarray,
+    pose: tuple[float, float, float],
+    before: tuple[tuple[float, float, float], np.ndarray],
+    cfg: PerceptionConfig,
+    slack: int = 1,
+) -> bool:
+    """Whether any of the robot-frame ``points`` float[K, 2], taken at the odometry ``pose``,
+    lies within ``slack`` cells of an occupied cell of an earlier LOMap ``before`` = (its
+    pose, the map): something that stood there then too, not a walker that came into the way."""
+    (bx, by, byaw), old = before
+    n = old.shape[0]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    wx = pose[0] + c * points[:, 0] - s * points[:, 1] - bx
+    wy = pose[1] + s * points[:, 0] + c * points[:, 1] - by
+    c, s = math.cos(byaw), math.sin(byaw)
+    res, half = cfg.lomap_resolution, n / 2.0
+    oi = np.floor((c * wx + s * wy) / res + half).astype(np.int64)
+    oj = np.floor((-s * wx + c * wy) / res + half).astype(np.int64)
+    for a, b in zip(oi, oj, strict=True):
+        cells = old[
+            max(a - slack, 0) : max(a + slack + 1, 0), max(b - slack, 0) : max(b + slack + 1, 0)
+        ]
+        if (cells == OCCUPIED).any():
+            return True
+    return False
 
 
 def lomap_clear_path(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConfig) -> bool:

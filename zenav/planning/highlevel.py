@@ -11,6 +11,7 @@ Times are message stamps (sim time), never the wall clock.
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -23,7 +24,8 @@ from zenav.perception.core import (
     LoMapHistory,
     PerceptionConfig,
     goal_in_sight,
-    lomap_line_blocked,
+    lomap_line_hits,
+    occupied_before,
     sector_polar,
 )
 from zenav.policy.lowlevel import subgoal_in_robot_frame
@@ -53,7 +55,9 @@ class HighLevelConfig:
     has drifted off the line it was given and would push at what now stands between (0: off,
     the paper's rule; an addition). lost_tie_margin: ddqn: the tie margin on those decisions
     (0: ``tie_margin``'s; one wider than the network's values ever spread, e.g. 1000: the local
-    planner's pick among every allowed sector)."""
+    planner's pick among every allowed sector). lost_static_ticks: count only the line's occupied
+    cells that the map this many ticks before showed occupied too, in the odometry frame (one
+    cell of slack): what stands still, not walkers crossing the line (0: every occupied cell)."""
 
     policy: str = "direct"
     goal_tolerance: float = 0.5
@@ -75,12 +79,13 @@ class HighLevelConfig:
     tie_margin: float = 0.0
     lost_sight_ticks: int = 0
     lost_tie_margin: float = 0.0
+    lost_static_ticks: int = 0
 
     def validate(self) -> None:
         if self.tie_margin < 0:
             raise ValueError("tie_margin must be >= 0 (0: the plain argmax)")
-        if self.lost_sight_ticks < 0:
-            raise ValueError("lost_sight_ticks must be >= 0 (0: off)")
+        if self.lost_sight_ticks < 0 or self.lost_static_ticks < 0:
+            raise ValueError("lost_sight_ticks and lost_static_ticks must be >= 0 (0: off)")
         if not self.lost_tie_margin >= 0:
             raise ValueError("lost_tie_margin must be >= 0 (0: tie_margin's)")
         if (
@@ -278,6 +283,10 @@ class HighLevel:
         self.visited: list[Point] = []  # where this goal's last decisions were, newest first
         self.sighted = False  # a tick's LOMap showed the goal in clear sight (see)
         self.lost = 0  # tick maps in a row that showed the line to the sub-goal blocked (see)
+        # the last lost_static_ticks tick maps with their poses, oldest first (see)
+        self.seen: collections.deque[tuple[tuple[float, float, float], np.ndarray]] = (
+            collections.deque(maxlen=max(self.cfg.lost_static_ticks, 1))
+        )
 
     def set_goal(self, x: float, y: float, goal_id: int, time_limit_s: float | None = None) -> None:
         """A new goal (odom frame): the next tick chooses a sub-goal for it. ``time_limit_s``
@@ -371,10 +380,18 @@ class HighLevel:
         if that tick's map still shows the goal, else the policy's sub-goal from there (the
         policy looks only when its sub-goal is reached, and may otherwise drive past a door
         that shows the goal). Returns whether it did. Watching the line to the sub-goal, it
-        counts the maps in a row that show that line blocked (:func:`lomap_line_blocked`)."""
+        counts the maps in a row that show that line blocked (:func:`lomap_line_hits`; with
+        ``lost_static_ticks``, only by what :func:`occupied_before` says stood there then too)."""
         if self._watches_line():
             assert self.subgoal is not None
-            blocked = lomap_line_blocked(lomap, *to_polar(pose, *self.subgoal), self.pcfg)
+            hits = lomap_line_hits(lomap, *to_polar(pose, *self.subgoal), self.pcfg)
+            k = self.cfg.lost_static_ticks
+            blocked = len(hits) > 0
+            if k and blocked:
+                full = len(self.seen) == k
+                blocked = full and occupied_before(hits, pose, self.seen[0], self.pcfg)
+            if k:
+                self.seen.append((pose, lomap))
             self.lost = self.lost + 1 if blocked else 0
         if not self._watches_goal(pose):
             return False
