@@ -34,4 +34,5 @@ lost_tie_margin: 0.0    # ddqn: the tie margin on those lost decisions (0: tie_m
                         # ever spread: the local planner's pick among every allowed sector; with lost_sight_ticks 2, office2
                         # SR 100 without the filter, 92 with it and the watchdog: docs/learning.md, stop 57)
 lost_static_ticks: 0    # with lost_sight_ticks: count only the line's occupied cells that the map this many ticks before showed
-                        # occupied too (odometry frame): what stands still, not walkers crossing (0: every occupied cell)
+                        # occupied too (odometry frame): what stands still, not walkers crossing (0: every occupied cell; 10 with
+                        # the two above still costs the restaurant's arrivals at every speed: docs/learning.md, stop 57)
