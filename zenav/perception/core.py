@@ -182,18 +182,11 @@ class RayTable:
         self.t[1:] = np.add.accumulate(np.full(n - 1, step))
         ang = cfg.angles()
         self.cos, self.sin = np.cos(ang), np.sin(ang)
-        i, j = self._cells(self.cos[:, None] * self.t[None, :], self.sin[:, None] * self.t[None, :])
+        x, y = self.cos[:, None] * self.t[None, :], self.sin[:, None] * self.t[None, :]
+        i, j = lomap_cells(x, y, self.size, self.res)
         inb = (i >= 0) & (j >= 0) & (i < self.size) & (j < self.size)
         self.inside = np.logical_and.accumulate(inb, axis=1)
         self.flat = np.where(self.inside, i * self.size + j, 0)
-
-    def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cell indices of robot-frame points (the map is centred on the robot)."""
-        half = self.size / 2.0
-        return (
-            np.floor(x / self.res + half).astype(np.int64),
-            np.floor(y / self.res + half).astype(np.int64),
-        )
 
     def lomap(self, ranges: np.ndarray) -> np.ndarray:
         """uint8[H, W]: cells a beam passed before its return FREE, return cells OCCUPIED,
@@ -205,7 +198,7 @@ class RayTable:
         passed = self.inside & ~np.isnan(r)[:, None] & (self.t[None, :] < reach[:, None])
         out[self.flat[passed]] = FREE
         hit = np.isfinite(r)
-        i, j = self._cells(self.cos[hit] * r[hit], self.sin[hit] * r[hit])
+        i, j = lomap_cells(self.cos[hit] * r[hit], self.sin[hit] * r[hit], self.size, self.res)
         ok = (i >= 0) & (j >= 0) & (i < self.size) & (j < self.size)
         out[i[ok] * self.size + j[ok]] = OCCUPIED
         return out.reshape(self.size, self.size)
@@ -499,17 +492,24 @@ def goal_in_sight(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionConf
     return d <= cfg.range_max and lomap_clear_path(lomap, d, theta, cfg)
 
 
+def lomap_cells(x: Any, y: Any, n: int, res: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cell indices (i, j) of robot-frame points in an n x n LOMap of cell size ``res``
+    (centred on the robot)."""
+    half = n / 2.0
+    return (
+        np.floor(np.asarray(x) / res + half).astype(np.int64),
+        np.floor(np.asarray(y) / res + half).astype(np.int64),
+    )
+
+
 def _line_cells(
     n: int, d: float, theta: float, cfg: PerceptionConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The LOMap cells (i, j) of samples ``lomap_step`` cells apart along the straight line
     from the robot to the robot-frame point (d, theta), and which of them lie in the map."""
-    res = cfg.lomap_resolution
-    half = n / 2.0
-    steps = int(math.ceil(d / (res * cfg.lomap_step))) + 1
+    steps = int(math.ceil(d / (cfg.lomap_resolution * cfg.lomap_step))) + 1
     t = d * np.arange(steps + 1) / steps
-    i = np.floor(math.cos(theta) * t / res + half).astype(np.int64)
-    j = np.floor(math.sin(theta) * t / res + half).astype(np.int64)
+    i, j = lomap_cells(math.cos(theta) * t, math.sin(theta) * t, n, cfg.lomap_resolution)
     return i, j, (i >= 0) & (i < n) & (j >= 0) & (j < n)
 
 
@@ -524,27 +524,14 @@ def lomap_line_hits(lomap: np.ndarray, d: float, theta: float, cfg: PerceptionCo
     return (np.stack([i[hit], j[hit]], axis=1) + 0.5 - n / 2.0) * cfg.lomap_resolution
 
 
-def occupied_before(
-    points: np.ndarray,
-    pose: tuple[float, float, float],
-    before: tuple[tuple[float, float, float], np.ndarray],
-    cfg: PerceptionConfig,
-    slack: int = 1,
+def occupied_near(
+    lomap: np.ndarray, x: np.ndarray, y: np.ndarray, cfg: PerceptionConfig, slack: int = 1
 ) -> bool:
-    """Whether any of the robot-frame ``points`` float[K, 2], taken at the odometry ``pose``,
-    lies within ``slack`` cells of an occupied cell of an earlier LOMap ``before`` = (its
-    pose, the map): something that stood there then too, not a walker that came into the way."""
-    (bx, by, byaw), old = before
-    n = old.shape[0]
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    wx = pose[0] + c * points[:, 0] - s * points[:, 1] - bx
-    wy = pose[1] + s * points[:, 0] + c * points[:, 1] - by
-    c, s = math.cos(byaw), math.sin(byaw)
-    res, half = cfg.lomap_resolution, n / 2.0
-    oi = np.floor((c * wx + s * wy) / res + half).astype(np.int64)
-    oj = np.floor((-s * wx + c * wy) / res + half).astype(np.int64)
-    for a, b in zip(oi, oj, strict=True):
-        cells = old[
+    """Whether any of the points (x, y), in the robot frame ``lomap`` was taken in, lies within
+    ``slack`` cells of one of its occupied cells."""
+    n = lomap.shape[0]
+    for a, b in zip(*lomap_cells(x, y, n, cfg.lomap_resolution), strict=True):
+        cells = lomap[
             max(a - slack, 0) : max(a + slack + 1, 0), max(b - slack, 0) : max(b + slack + 1, 0)
         ]
         if (cells == OCCUPIED).any():

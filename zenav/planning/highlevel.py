@@ -25,7 +25,7 @@ from zenav.perception.core import (
     PerceptionConfig,
     goal_in_sight,
     lomap_line_hits,
-    occupied_before,
+    occupied_near,
     sector_polar,
 )
 from zenav.policy.lowlevel import subgoal_in_robot_frame
@@ -381,7 +381,7 @@ class HighLevel:
         policy looks only when its sub-goal is reached, and may otherwise drive past a door
         that shows the goal). Returns whether it did. Watching the line to the sub-goal, it
         counts the maps in a row that show that line blocked (:func:`lomap_line_hits`; with
-        ``lost_static_ticks``, only by what :func:`occupied_before` says stood there then too)."""
+        ``lost_static_ticks``, only by what :meth:`_stood_there` says stood there then too)."""
         if self._watches_line():
             assert self.subgoal is not None
             hits = lomap_line_hits(lomap, *to_polar(pose, *self.subgoal), self.pcfg)
@@ -389,7 +389,7 @@ class HighLevel:
             blocked = len(hits) > 0
             if k and blocked:
                 full = len(self.seen) == k
-                blocked = full and occupied_before(hits, pose, self.seen[0], self.pcfg)
+                blocked = full and self._stood_there(hits, pose, *self.seen[0])
             if k:
                 self.seen.append((pose, lomap))
             self.lost = self.lost + 1 if blocked else 0
@@ -397,6 +397,21 @@ class HighLevel:
             return False
         self.sighted = self._in_sight(pose, lomap)
         return self.sighted
+
+    def _stood_there(
+        self,
+        hits: np.ndarray,
+        pose: tuple[float, float, float],
+        then: tuple[float, float, float],
+        lomap: np.ndarray,
+    ) -> bool:
+        """Whether any of the robot-frame points ``hits`` float[K, 2], taken at the odometry
+        ``pose``, lies within a cell of an occupied cell of the earlier ``lomap`` taken at
+        ``then``: something that stood there then too, not a walker that came into the way."""
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        x = pose[0] + c * hits[:, 0] - s * hits[:, 1]
+        y = pose[1] + s * hits[:, 0] + c * hits[:, 1]
+        return occupied_near(lomap, *subgoal_in_robot_frame(then, x, y), self.pcfg)
 
     def _in_sight(self, pose: tuple[float, float, float], lomap: np.ndarray) -> bool:
         """Whether ``lomap``, taken at ``pose``, shows the goal within range in clear sight."""
